@@ -1,0 +1,70 @@
+"""Collision test of oriented, inflated vehicle footprints (REFERENCE section 5).
+
+Two rectangles overlap unless one of their four edge normals separates them
+(separating-axis theorem). Everything broadcasts, so one call tests candidates x
+time steps x vehicles. Shapely is the ground truth this is tested against.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planner import vehicle
+from planner.traffic import TrafficScene
+
+INFLATION = 1.1  #: footprints are scaled by 10 %, as in the authors' code
+HALF_LENGTH = 0.5 * vehicle.LENGTH * INFLATION
+HALF_WIDTH = 0.5 * vehicle.WIDTH * INFLATION
+#: centres farther apart than this along x can never touch
+REACH = 2.0 * np.hypot(HALF_LENGTH, HALF_WIDTH)
+
+
+def overlaps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """True where footprints at states ``a`` and ``b`` (broadcastable ``(..., 4)``) overlap.
+
+    Touching edges count as overlap (closed rectangles), as in shapely's ``intersects``.
+    """
+    dx = b[..., 0] - a[..., 0]
+    dy = b[..., 1] - a[..., 1]
+    ca, sa = np.cos(a[..., 2]), np.sin(a[..., 2])
+    cb, sb = np.cos(b[..., 2]), np.sin(b[..., 2])
+    cos_rel = np.abs(ca * cb + sa * sb)  # |cos(theta_a - theta_b)|
+    sin_rel = np.abs(sa * cb - ca * sb)
+    separated = np.zeros(np.broadcast(dx, cos_rel).shape, dtype=bool)
+    for c, s in ((ca, sa), (cb, sb)):
+        # The two axes of one box: along its heading (c, s) and across it (-s, c).
+        along = np.abs(dx * c + dy * s)
+        across = np.abs(-dx * s + dy * c)
+        # Radius of the *other* box on each axis.
+        r_along = HALF_LENGTH * cos_rel + HALF_WIDTH * sin_rel
+        r_across = HALF_LENGTH * sin_rel + HALF_WIDTH * cos_rel
+        separated |= along > HALF_LENGTH + r_along
+        separated |= across > HALF_WIDTH + r_across
+    return ~separated
+
+
+def path_collides(paths: np.ndarray, start_step: int | np.ndarray, scene: TrafficScene) -> np.ndarray:
+    """True for each ``(C, T + 1, 4)`` path whose any state overlaps traffic at its time.
+
+    State ``j`` of path ``c`` is at time step ``start_step[c] + j``. Vehicles that
+    cannot come within reach of any path state are dropped before the exact test.
+    """
+    n_paths, n_states = paths.shape[:2]
+    if scene.n_vehicles == 0 or n_paths == 0:
+        return np.zeros(n_paths, dtype=bool)
+    steps = np.asarray(start_step).reshape(-1, 1) + np.arange(n_states)  # (C or 1, T+1)
+    times = np.broadcast_to(steps, (n_paths, n_states)) * scene.dt
+    initial = scene.initial
+    # In the frame moving with traffic every vehicle stands still, so one x-interval
+    # over all path states bounds the vehicles that can be touched.
+    speed = initial[:, 3]
+    if np.all(speed == speed[0]):
+        rel_x = paths[..., 0] - speed[0] * times
+        near = (initial[:, 0] > rel_x.min() - REACH) & (initial[:, 0] < rel_x.max() + REACH)
+        if not near.any():
+            return np.zeros(n_paths, dtype=bool)
+        initial = initial[near]
+    traffic = np.broadcast_to(initial, (n_paths, n_states, *initial.shape)).copy()
+    traffic[..., 0] += initial[:, 3] * times[..., None]  # (C, T+1, N, 4)
+    hit = overlaps(paths[:, :, None, :], traffic)
+    return hit.any(axis=(1, 2))

@@ -1,0 +1,69 @@
+"""The straight multi-lane highway and its lane geometry, batched over any shape.
+
+``y = 0`` is the right road edge and lanes are numbered from the right, 0 to
+``n_lanes - 1`` (REFERENCE section 2). The vehicle is off the road when its centre
+leaves ``[0, width]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner import vehicle
+
+
+@dataclass(frozen=True)
+class Road:
+    """A straight road of ``n_lanes`` lanes of ``lane_width`` metres each."""
+
+    n_lanes: int = 5
+    lane_width: float = 3.7
+
+    def __post_init__(self) -> None:
+        if self.n_lanes < 1:
+            raise ValueError(f"n_lanes must be >= 1, got {self.n_lanes}")
+        if not self.lane_width > 0:
+            raise ValueError(f"lane_width must be > 0, got {self.lane_width}")
+
+    @property
+    def width(self) -> float:
+        """Total road width, m."""
+        return self.n_lanes * self.lane_width
+
+    def lane_index(self, y: np.ndarray) -> np.ndarray:
+        """Lane containing lateral position ``y``; positions off the road map to the edge lane."""
+        lane = np.floor(np.asarray(y) / self.lane_width).astype(np.int64)
+        return np.clip(lane, 0, self.n_lanes - 1)
+
+    def lane_center(self, lane: np.ndarray) -> np.ndarray:
+        """Lateral position of the centre line of ``lane``."""
+        return (np.asarray(lane) + 0.5) * self.lane_width
+
+    def lane_offset(self, y: np.ndarray) -> np.ndarray:
+        """Signed offset of ``y`` from its lane's centre line (positive to the left)."""
+        return np.asarray(y) - self.lane_center(self.lane_index(y))
+
+    def line_distances(self, y: np.ndarray, heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distances from the body's left and right edges to its lane's left and right lines.
+
+        The body's lateral half-extent grows with heading, ``(L/2)|sin| + (W/2)|cos|``,
+        so a car turned across its lane reads closer to the lines. Negative means
+        the body already crosses that line.
+        """
+        y = np.asarray(y)
+        half = 0.5 * vehicle.LENGTH * np.abs(np.sin(heading)) + 0.5 * vehicle.WIDTH * np.abs(
+            np.cos(heading)
+        )
+        right_line = self.lane_index(y) * self.lane_width
+        left_line = right_line + self.lane_width
+        return left_line - (y + half), (y - half) - right_line
+
+    def off_road(self, y: np.ndarray) -> np.ndarray:
+        """True where the vehicle centre is outside ``[0, width]``."""
+        y = np.asarray(y)
+        return (y < 0.0) | (y > self.width)
+
+
+ROAD = Road()  #: the paper's 5 x 3.7 m highway

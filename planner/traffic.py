@@ -1,0 +1,102 @@
+"""Traffic scenes of appendix B.3: vehicles on lane centres at constant speed.
+
+Per lane, candidate slots every ``slot_spacing`` metres over ``window`` around the
+ego's start; each slot holds a vehicle with probability ``p_occupied``; each lane
+shifts its slots by its own random offset in ``offset_range`` (REFERENCE section 5).
+Vehicles in the ego's start lane too close to the ego are removed so that no
+episode starts in collision.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planner import vehicle
+from planner.road import ROAD, Road
+
+
+@dataclass(frozen=True)
+class TrafficConfig:
+    """How traffic is populated (defaults: the paper's appendix B.3)."""
+
+    slot_spacing: float = 25.0
+    window: tuple[float, float] = (-200.0, 200.0)
+    p_occupied: float = 0.4
+    offset_range: tuple[float, float] = (1.0, 25.0)
+    speed: float = 21.0
+    clear_behind: float = 10.0  #: start-lane vehicles with dx in (-clear_behind, clear_ahead) are removed
+    clear_ahead: float = 25.0
+
+    def __post_init__(self) -> None:
+        if not self.slot_spacing > 0:
+            raise ValueError(f"slot_spacing must be > 0, got {self.slot_spacing}")
+        if not self.window[0] < self.window[1]:
+            raise ValueError(f"window must be (low, high) with low < high, got {self.window}")
+        if not 0.0 <= self.p_occupied <= 1.0:
+            raise ValueError(f"p_occupied must be in [0, 1], got {self.p_occupied}")
+        if not self.offset_range[0] <= self.offset_range[1]:
+            raise ValueError(f"offset_range must be (low, high), got {self.offset_range}")
+        if not vehicle.MIN_SPEED <= self.speed <= vehicle.MAX_SPEED:
+            raise ValueError(f"speed must be in [0, 40] m/s, got {self.speed}")
+
+
+@dataclass(frozen=True)
+class TrafficScene:
+    """Vehicles driving straight at constant speed; ``initial`` is ``(N, 4)`` at step 0."""
+
+    initial: np.ndarray
+    dt: float = vehicle.DT
+    road: Road = field(default=ROAD)
+
+    def __post_init__(self) -> None:
+        initial = np.asarray(self.initial, dtype=float).reshape(-1, vehicle.STATE_DIM)
+        vehicle.check_finite("traffic vehicle states", initial)
+        if np.any(np.abs(initial[:, 2]) > 0.0):
+            raise ValueError("traffic vehicles must drive straight (heading 0)")
+        object.__setattr__(self, "initial", initial)
+
+    @classmethod
+    def empty(cls) -> "TrafficScene":
+        """A road with no other vehicle."""
+        return cls(np.zeros((0, vehicle.STATE_DIM)))
+
+    @property
+    def n_vehicles(self) -> int:
+        return len(self.initial)
+
+    def states_at(self, steps: np.ndarray | int) -> np.ndarray:
+        """Vehicle states at integer time step(s): shape ``(*steps.shape, N, 4)``."""
+        t = np.asarray(steps, dtype=float)[..., None] * self.dt
+        states = np.broadcast_to(self.initial, (*t.shape[:-1], *self.initial.shape)).copy()
+        states[..., 0] += self.initial[:, 3] * t
+        return states
+
+
+def generate_traffic(
+    rng: np.random.Generator | int,
+    ego_lane: int,
+    ego_x: float = 0.0,
+    config: TrafficConfig = TrafficConfig(),
+    road: Road = ROAD,
+) -> TrafficScene:
+    """Draw a traffic scene around an ego at ``(ego_x, centre of ego_lane)``."""
+    if not 0 <= ego_lane < road.n_lanes:
+        raise ValueError(f"ego_lane must be in [0, {road.n_lanes - 1}], got {ego_lane}")
+    rng = np.random.default_rng(rng)
+    low, high = config.window
+    slots = np.arange(low, high, config.slot_spacing)
+    vehicles = []
+    for lane in range(road.n_lanes):
+        offset = rng.uniform(*config.offset_range)
+        keep = rng.random(len(slots)) < config.p_occupied
+        dx = slots[keep] + offset
+        if lane == ego_lane:
+            dx = dx[(dx <= -config.clear_behind) | (dx >= config.clear_ahead)]
+        lane_states = np.zeros((len(dx), vehicle.STATE_DIM))
+        lane_states[:, 0] = ego_x + dx
+        lane_states[:, 1] = road.lane_center(lane)
+        lane_states[:, 3] = config.speed
+        vehicles.append(lane_states)
+    return TrafficScene(np.concatenate(vehicles), road=road)

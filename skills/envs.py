@@ -1,0 +1,133 @@
+"""Gymnasium front ends for the batched environment cores, and their registration.
+
+A *core* (``GridworldCore``, ``HighwayCore``) steps ``num_envs`` environments with
+numpy, no Python loop in ``step``. ``BatchVectorEnv`` is a native
+``gymnasium.vector.VectorEnv`` over a core with same-step autoreset (the final
+observation of an ended episode is in ``infos["final_obs"]``); ``SingleEnv`` is
+a ``gymnasium.Env`` over a core of one. Environment ``i`` of a vector env seeded
+with ``s`` is the single env seeded with ``s + i``. The environments are
+reward-free: the reward is always 0 and learners compute their own.
+
+    env = gymnasium.make("skillplan/Highway-v0", start_lane="random")
+    envs = gymnasium.make_vec("skillplan/HighwayTraffic-v0", num_envs=64)
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from planner import vehicle
+from skills.gridworld import GridworldConfig, GridworldCore
+from skills.highway import HighwayConfig, HighwayCore
+
+Core = GridworldCore | HighwayCore
+
+
+def _spaces(core: Core) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+    obs = gym.spaces.Box(core.obs_low, core.obs_high, dtype=np.float32)
+    act = gym.spaces.Box(-1.0, 1.0, shape=(vehicle.ACTION_DIM,), dtype=np.float32)
+    return obs, act
+
+
+def _check_actions(actions: Any, num_envs: int | None) -> np.ndarray:
+    actions = np.asarray(actions, dtype=float)
+    shape = (vehicle.ACTION_DIM,) if num_envs is None else (num_envs, vehicle.ACTION_DIM)
+    vehicle.check_shape("action", actions, shape)
+    vehicle.check_finite("action", actions)
+    return actions
+
+
+class BatchVectorEnv(VectorEnv):
+    """A native vector environment over a batched core, with same-step autoreset."""
+
+    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}
+
+    def __init__(self, core: Core) -> None:
+        self.core = core
+        self.num_envs = core.num_envs
+        self.single_observation_space, self.single_action_space = _spaces(core)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.layout = core.layout
+        self._rngs = [seeding.np_random()[0] for _ in range(self.num_envs)]
+
+    def reset(
+        self, *, seed: int | list[int] | None = None, options: dict | None = None
+    ) -> tuple[np.ndarray, dict]:
+        if seed is not None:
+            seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"got {len(seeds)} seeds for {self.num_envs} environments")
+            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+        self.core.reset(np.ones(self.num_envs, dtype=bool), self._rngs)
+        return self.core.observe(), self.core.info()
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        actions = _check_actions(actions, self.num_envs)
+        terminated, truncated = self.core.step(actions)
+        obs, infos = self.core.observe(), self.core.info()
+        done = terminated | truncated
+        if done.any():
+            infos["final_obs"] = obs.copy()
+            infos["_final_obs"] = done
+            self.core.reset(done, self._rngs)
+            obs = np.where(done[:, None], self.core.observe(), obs)
+        return obs, np.zeros(self.num_envs), terminated, truncated, infos
+
+
+class SingleEnv(gym.Env):
+    """One environment over a batched core of size one."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, core: Core) -> None:
+        if core.num_envs != 1:
+            raise ValueError("SingleEnv needs a core of one environment")
+        self.core = core
+        self.observation_space, self.action_space = _spaces(core)
+        self.layout = core.layout
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        self.core.reset(np.ones(1, dtype=bool), [self.np_random])
+        return self.core.observe()[0], _first(self.core.info())
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
+        action = _check_actions(action, None)
+        terminated, truncated = self.core.step(action[None])
+        return self.core.observe()[0], 0.0, bool(terminated[0]), bool(truncated[0]), _first(self.core.info())
+
+
+def _first(info: dict[str, np.ndarray]) -> dict[str, Any]:
+    return {k: v[0] for k, v in info.items()}
+
+
+def _factories(core_cls: type, config_cls: type, **fixed: Any) -> tuple[Callable, Callable]:
+    def make_single(**kwargs: Any) -> SingleEnv:
+        return SingleEnv(core_cls(1, config_cls(**fixed, **kwargs)))
+
+    def make_vector(num_envs: int = 1, **kwargs: Any) -> BatchVectorEnv:
+        return BatchVectorEnv(core_cls(num_envs, config_cls(**fixed, **kwargs)))
+
+    return make_single, make_vector
+
+
+make_gridworld, make_gridworld_vec = _factories(GridworldCore, GridworldConfig)
+make_highway, make_highway_vec = _factories(HighwayCore, HighwayConfig, traffic=False)
+make_highway_traffic, make_highway_traffic_vec = _factories(HighwayCore, HighwayConfig, traffic=True)
+
+ENV_IDS = {
+    "skillplan/Gridworld-v0": (make_gridworld, make_gridworld_vec),
+    "skillplan/Highway-v0": (make_highway, make_highway_vec),
+    "skillplan/HighwayTraffic-v0": (make_highway_traffic, make_highway_traffic_vec),
+}
+
+for _env_id, (_single, _vector) in ENV_IDS.items():
+    if _env_id not in gym.registry:
+        gym.register(id=_env_id, entry_point=_single, vector_entry_point=_vector, disable_env_checker=True)

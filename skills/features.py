@@ -1,0 +1,100 @@
+"""Named observation features, so that a discriminator subspace is chosen by name.
+
+Each environment describes its observation vector as a ``FeatureLayout``: ordered
+named blocks, each with a nominal offset and scale that networks use to bring
+inputs to about unit range. ``layout.select("speed,lane")`` returns the column
+indices of those features, in layout order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Feature:
+    """One named block of ``width`` observation columns."""
+
+    name: str
+    width: int = 1
+    offset: float | tuple[float, ...] = 0.0  #: networks see ``(value - offset) / scale``
+    scale: float | tuple[float, ...] = 1.0  #: one value, or one per column
+
+    def __post_init__(self) -> None:
+        if self.width < 1:
+            raise ValueError(f"feature {self.name!r} needs width >= 1, got {self.width}")
+        for what in ("offset", "scale"):
+            value = getattr(self, what)
+            if isinstance(value, (list, tuple)):
+                if len(value) != self.width:
+                    raise ValueError(f"feature {self.name!r}: {what} needs {self.width} values")
+                object.__setattr__(self, what, tuple(float(v) for v in value))
+        if np.any(np.asarray(self.scale) <= 0):
+            raise ValueError(f"feature {self.name!r}: scale must be > 0")
+
+
+class FeatureLayout:
+    """The ordered named blocks of one environment's observation vector."""
+
+    def __init__(self, features: list[Feature]) -> None:
+        names = [f.name for f in features]
+        if len(set(names)) != len(names):
+            raise ValueError(f"duplicate feature names in {names}")
+        self.features = tuple(features)
+        self._slices: dict[str, slice] = {}
+        start = 0
+        for f in features:
+            self._slices[f.name] = slice(start, start + f.width)
+            start += f.width
+        self.dim = start
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(f.name for f in self.features)
+
+    def columns(self, name: str) -> slice:
+        """The observation columns of feature ``name``."""
+        if name not in self._slices:
+            raise ValueError(f"unknown observation feature {name!r}; known: {', '.join(self.names)}")
+        return self._slices[name]
+
+    def select(self, spec: str | list[str] | tuple[str, ...]) -> np.ndarray:
+        """Column indices of the named features (``"speed,lane"``, ``["speed", "lane"]`` or ``"all"``)."""
+        names = parse_names(spec)
+        if names == ["all"]:
+            return np.arange(self.dim)
+        wanted = set(names)
+        for name in names:
+            self.columns(name)  # raises on an unknown name
+        cols = [np.arange(self.dim)[self._slices[n]] for n in self.names if n in wanted]
+        return np.concatenate(cols)
+
+    def normaliser(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per-column ``(offset, scale)`` arrays for network inputs."""
+        offset = np.concatenate([np.broadcast_to(f.offset, f.width) for f in self.features])
+        scale = np.concatenate([np.broadcast_to(f.scale, f.width) for f in self.features])
+        return offset.astype(np.float32), scale.astype(np.float32)
+
+    def to_dict(self) -> list[dict]:
+        return [asdict(f) for f in self.features]
+
+    @classmethod
+    def from_dict(cls, data: list[dict]) -> "FeatureLayout":
+        return cls([Feature(**d) for d in data])
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, FeatureLayout) and self.features == other.features
+
+    def __repr__(self) -> str:
+        return f"FeatureLayout({', '.join(f'{f.name}[{f.width}]' for f in self.features)})"
+
+
+def parse_names(spec: str | list[str] | tuple[str, ...]) -> list[str]:
+    """``"speed, lane"`` -> ``["speed", "lane"]``; lists pass through."""
+    names = [n.strip() for n in spec.split(",")] if isinstance(spec, str) else [str(n) for n in spec]
+    names = [n for n in names if n]
+    if not names:
+        raise ValueError("empty observation feature selection")
+    return names

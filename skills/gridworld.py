@@ -1,0 +1,55 @@
+"""The gridworld point mass of paper 5.2.1: ``s' = s + a`` in the box ``[-10, 10]^2``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from skills.features import Feature, FeatureLayout
+
+
+@dataclass(frozen=True)
+class GridworldConfig:
+    """Gridworld settings (defaults: the paper's)."""
+
+    half_size: float = 10.0  #: state box is ``[-half_size, half_size]^2``
+    max_steps: int = 40
+
+    def __post_init__(self) -> None:
+        if not self.half_size > 0:
+            raise ValueError(f"half_size must be > 0, got {self.half_size}")
+        if self.max_steps < 1:
+            raise ValueError(f"max_steps must be >= 1, got {self.max_steps}")
+
+
+class GridworldCore:
+    """``num_envs`` point masses stepped together; no autoreset (see ``skills.envs``)."""
+
+    def __init__(self, num_envs: int, config: GridworldConfig = GridworldConfig()) -> None:
+        self.num_envs = num_envs
+        self.config = config
+        scale = config.half_size
+        self.layout = FeatureLayout([Feature("x", scale=scale), Feature("y", scale=scale)])
+        self.obs_low = np.full(2, -scale, dtype=np.float32)
+        self.obs_high = np.full(2, scale, dtype=np.float32)
+        self.states = np.zeros((num_envs, 2))
+        self.steps = np.zeros(num_envs, dtype=np.int64)
+
+    def reset(self, mask: np.ndarray, rngs: list[np.random.Generator]) -> None:
+        """Put the masked environments back at the origin (the start is deterministic)."""
+        self.states[mask] = 0.0
+        self.steps[mask] = 0
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Advance all environments; return ``(terminated, truncated)``."""
+        h = self.config.half_size
+        self.states = np.clip(self.states + np.clip(actions, -1.0, 1.0), -h, h)
+        self.steps += 1
+        return np.zeros(self.num_envs, dtype=bool), self.steps >= self.config.max_steps
+
+    def observe(self) -> np.ndarray:
+        return self.states.astype(np.float32)
+
+    def info(self) -> dict[str, np.ndarray]:
+        return {"state": self.states.copy()}

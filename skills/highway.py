@@ -1,0 +1,186 @@
+"""The highway of paper 5.2.2, with or without the traffic of appendix B.3.
+
+The ego starts at ``x = 0`` on a lane centre, heading 0, at 21 m/s, and is moved by
+``planner.vehicle.step``. An episode ends when ``x`` passes ``goal_x``, the ego
+leaves the road, collides (traffic only), or after ``max_steps`` periods
+(truncation). Observations are the named features of REFERENCE section 4;
+``observe_ego`` is also what turns planner states into policy inputs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planner import collision, vehicle
+from planner.road import ROAD, Road
+from planner.traffic import TrafficConfig, generate_traffic
+from skills.features import Feature, FeatureLayout
+
+SENSING_RANGE = 50.0  #: neighbours farther than this are not seen
+#: neighbour slots: (name, lane delta, front?)
+NEIGHBOUR_SLOTS = (
+    ("front", 0, True),
+    ("rear", 0, False),
+    ("left_front", 1, True),
+    ("left_rear", 1, False),
+    ("right_front", -1, True),
+    ("right_rear", -1, False),
+)
+MAX_VEHICLES = 80  #: slots per lane (16) x 5 lanes: traffic arrays are padded to this
+
+EGO_FEATURES = [
+    Feature("y", offset=9.25, scale=9.25),
+    Feature("heading", scale=0.2),
+    Feature("speed", offset=21.0, scale=5.0),
+    Feature("lane_offset", scale=1.85),
+    Feature("dist_left_line", offset=0.85, scale=1.85),
+    Feature("dist_right_line", offset=0.85, scale=1.85),
+    Feature("lane", width=ROAD.n_lanes, offset=0.2, scale=0.4),
+]
+NEIGHBOUR_FEATURES = [
+    Feature(name, width=4, scale=(SENSING_RANGE, 7.4, 0.2, 5.0)) for name, _, _ in NEIGHBOUR_SLOTS
+]
+EGO_LAYOUT = FeatureLayout(EGO_FEATURES)
+TRAFFIC_LAYOUT = FeatureLayout(EGO_FEATURES + NEIGHBOUR_FEATURES)
+
+
+@dataclass(frozen=True)
+class HighwayConfig:
+    """Highway episode settings (defaults: REFERENCE section 2)."""
+
+    traffic: bool = False
+    start_lane: str | int = "middle"  #: "middle", "random", or a lane index
+    start_speed: float = 21.0
+    goal_x: float = 200.0
+    max_steps: int = 50
+    traffic_config: TrafficConfig = field(default_factory=TrafficConfig)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.start_lane, str):
+            if self.start_lane not in ("middle", "random"):
+                raise ValueError(f"start_lane must be 'middle', 'random' or a lane index, got {self.start_lane!r}")
+        elif not 0 <= int(self.start_lane) < ROAD.n_lanes:
+            raise ValueError(f"start_lane must be in [0, {ROAD.n_lanes - 1}], got {self.start_lane}")
+        if not vehicle.MIN_SPEED <= self.start_speed <= vehicle.MAX_SPEED:
+            raise ValueError(f"start_speed must be in [0, 40] m/s, got {self.start_speed}")
+        if self.max_steps < 1:
+            raise ValueError(f"max_steps must be >= 1, got {self.max_steps}")
+        if not self.goal_x > 0:
+            raise ValueError(f"goal_x must be > 0, got {self.goal_x}")
+
+
+def observe_ego(states: np.ndarray, road: Road = ROAD) -> np.ndarray:
+    """Ego features (``EGO_LAYOUT``) of ``(..., 4)`` vehicle states, as float32."""
+    y, heading, speed = states[..., 1], states[..., 2], states[..., 3]
+    lane = road.lane_index(y)
+    left, right = road.line_distances(y, heading)
+    obs = np.empty((*states.shape[:-1], EGO_LAYOUT.dim), dtype=np.float32)
+    obs[..., 0] = y
+    obs[..., 1] = heading
+    obs[..., 2] = speed
+    obs[..., 3] = road.lane_offset(y)
+    obs[..., 4] = left
+    obs[..., 5] = right
+    obs[..., 6:] = lane[..., None] == np.arange(road.n_lanes)
+    return obs
+
+
+def observe_neighbours(
+    ego: np.ndarray, others: np.ndarray, valid: np.ndarray, road: Road = ROAD
+) -> np.ndarray:
+    """The six neighbour slots of appendix B.1 for ``(E, 4)`` egos among ``(E, N, 4)`` vehicles.
+
+    Each slot is ``(dx, dy, heading, dv)`` of the nearest vehicle within
+    ``SENSING_RANGE`` in that lane and direction. An empty slot reads as a
+    placeholder vehicle at the sensing range in the slot's lane:
+    ``(+-50, lane_delta * lane_width, 0, 0)``.
+    """
+    ego_lane = road.lane_index(ego[:, 1])
+    other_lane = road.lane_index(others[..., 1])
+    dx = others[..., 0] - ego[:, None, 0]
+    out = np.empty((len(ego), len(NEIGHBOUR_SLOTS), 4), dtype=np.float32)
+    rows = np.arange(len(ego))
+    for k, (_, delta, front) in enumerate(NEIGHBOUR_SLOTS):
+        in_slot = valid & (other_lane == (ego_lane + delta)[:, None])
+        in_slot &= (dx >= 0) & (dx <= SENSING_RANGE) if front else (dx < 0) & (dx >= -SENSING_RANGE)
+        key = np.where(in_slot, np.abs(dx), np.inf)
+        nearest = np.argmin(key, axis=1)
+        found = np.isfinite(key[rows, nearest])
+        other = others[rows, nearest]
+        out[:, k, 0] = np.where(found, other[:, 0] - ego[:, 0], SENSING_RANGE if front else -SENSING_RANGE)
+        out[:, k, 1] = np.where(found, other[:, 1] - ego[:, 1], delta * road.lane_width)
+        out[:, k, 2] = np.where(found, other[:, 2], 0.0)
+        out[:, k, 3] = np.where(found, other[:, 3] - ego[:, 3], 0.0)
+    return out.reshape(len(ego), -1)
+
+
+class HighwayCore:
+    """``num_envs`` highway episodes stepped together; no autoreset (see ``skills.envs``)."""
+
+    def __init__(self, num_envs: int, config: HighwayConfig = HighwayConfig(), road: Road = ROAD) -> None:
+        self.num_envs = num_envs
+        self.config = config
+        self.road = road
+        self.layout = TRAFFIC_LAYOUT if config.traffic else EGO_LAYOUT
+        self.obs_low = np.full(self.layout.dim, -np.inf, dtype=np.float32)
+        self.obs_high = np.full(self.layout.dim, np.inf, dtype=np.float32)
+        self.states = np.zeros((num_envs, vehicle.STATE_DIM))
+        self.steps = np.zeros(num_envs, dtype=np.int64)
+        self.collided = np.zeros(num_envs, dtype=bool)
+        # Traffic, padded: vehicle states at step 0 and which rows are real.
+        self.traffic0 = np.zeros((num_envs, MAX_VEHICLES, vehicle.STATE_DIM))
+        self.traffic_valid = np.zeros((num_envs, MAX_VEHICLES), dtype=bool)
+
+    def _start_lane(self, rng: np.random.Generator) -> int:
+        if self.config.start_lane == "middle":
+            return self.road.n_lanes // 2
+        if self.config.start_lane == "random":
+            return int(rng.integers(self.road.n_lanes))
+        return int(self.config.start_lane)
+
+    def reset(self, mask: np.ndarray, rngs: list[np.random.Generator]) -> None:
+        """Start new episodes in the masked environments, drawing from their own generators."""
+        for i in np.flatnonzero(mask):
+            lane = self._start_lane(rngs[i])
+            self.states[i] = (0.0, self.road.lane_center(lane), 0.0, self.config.start_speed)
+            if self.config.traffic:
+                scene = generate_traffic(rngs[i], lane, config=self.config.traffic_config, road=self.road)
+                n = scene.n_vehicles
+                self.traffic0[i, :n] = scene.initial
+                self.traffic_valid[i] = np.arange(MAX_VEHICLES) < n
+        self.steps[mask] = 0
+        self.collided[mask] = False
+
+    def traffic_now(self) -> np.ndarray:
+        """Traffic states at each environment's current step, ``(E, MAX_VEHICLES, 4)``."""
+        now = self.traffic0.copy()
+        now[..., 0] += self.traffic0[..., 3] * (self.steps * vehicle.DT)[:, None]
+        return now
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Advance all environments; return ``(terminated, truncated)``."""
+        self.states = vehicle.step(self.states, actions)
+        self.steps += 1
+        terminated = self.road.off_road(self.states[:, 1]) | (self.states[:, 0] > self.config.goal_x)
+        if self.config.traffic:
+            hits = collision.overlaps(self.states[:, None, :], self.traffic_now()) & self.traffic_valid
+            self.collided = hits.any(axis=1)
+            terminated |= self.collided
+        return terminated, (self.steps >= self.config.max_steps) & ~terminated
+
+    def observe(self) -> np.ndarray:
+        ego = observe_ego(self.states, self.road)
+        if not self.config.traffic:
+            return ego
+        neighbours = observe_neighbours(self.states, self.traffic_now(), self.traffic_valid, self.road)
+        return np.concatenate([ego, neighbours], axis=1)
+
+    def info(self) -> dict[str, np.ndarray]:
+        return {
+            "state": self.states.copy(),
+            "lane": self.road.lane_index(self.states[:, 1]),
+            "off_road": self.road.off_road(self.states[:, 1]),
+            "collision": self.collided.copy(),
+        }
