@@ -62,8 +62,35 @@ def step(states: np.ndarray, actions: np.ndarray, dt: float = DT) -> np.ndarray:
 def rollout(states: np.ndarray, controls: np.ndarray, dt: float = DT) -> np.ndarray:
     """Simulate ``(B, 4)`` start states under ``(B, T, 2)`` controls; return ``(B, T + 1, 4)``.
 
-    Row 0 of each path is its start state.
+    Row 0 of each path is its start state. The result is ``step`` applied ``T``
+    times; when the speed never reaches a clamp (the usual case) the same
+    arithmetic runs over all time steps at once, with cumulative sums in place
+    of the loop, which is several times faster for open-loop primitives.
     """
+    states = np.asarray(states, dtype=float)
+    controls = np.asarray(controls, dtype=float)
+    u = np.clip(controls, -1.0, 1.0)
+    v0 = states[..., 3:4]
+    speeds = v0 + np.cumsum(MAX_ACCEL * u[..., 0] * dt, axis=-1)  # end of each period
+    inside = (speeds > MIN_SPEED) & (speeds < MAX_SPEED)
+    if not (np.all(inside) and np.all((v0 >= MIN_SPEED) & (v0 <= MAX_SPEED))):
+        return _rollout_stepwise(states, controls, dt)
+    start_speeds = np.concatenate([v0, speeds[..., :-1]], axis=-1)
+    arc = 0.5 * (start_speeds + speeds) * dt
+    turn = np.tan(MAX_STEER * u[..., 1]) / WHEELBASE * arc
+    heading = states[..., 2:3] + np.cumsum(turn, axis=-1)
+    mid_heading = heading - 0.5 * turn
+    chord = arc * np.sinc(turn / (2.0 * np.pi))
+    paths = np.empty((*controls.shape[:-2], controls.shape[-2] + 1, STATE_DIM))
+    paths[..., 0, :] = states
+    paths[..., 1:, 0] = states[..., 0:1] + np.cumsum(chord * np.cos(mid_heading), axis=-1)
+    paths[..., 1:, 1] = states[..., 1:2] + np.cumsum(chord * np.sin(mid_heading), axis=-1)
+    paths[..., 1:, 2] = heading
+    paths[..., 1:, 3] = speeds
+    return paths
+
+
+def _rollout_stepwise(states: np.ndarray, controls: np.ndarray, dt: float) -> np.ndarray:
     n_steps = controls.shape[-2]
     paths = np.empty((*controls.shape[:-2], n_steps + 1, STATE_DIM))
     paths[..., 0, :] = states

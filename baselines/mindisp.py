@@ -1,0 +1,363 @@
+"""Green & Kelly (2007) minimum-dispersion path sets, the classical baseline of paper 6.3.
+
+The recipe ("Toward Optimal Sampling in the Space of Paths"):
+
+1. Generate a large candidate set of feasible open-loop control sequences
+   (``T = 10`` periods of 0.2 s, normalised ``u in [-1, 1]^2``) and simulate each
+   with the shared vehicle model from one reference state (middle-lane centre,
+   heading 0, 21 m/s).
+2. Measure the distance between two paths pointwise at equal times.
+3. Choose ``n`` of them greedily (farthest-point insertion) so that the
+   *dispersion* - the largest distance from any candidate to its nearest chosen
+   path - is small.
+
+Path metric: at each time ``t = 1..T`` take the Euclidean distance between the
+two poses ``(x, y, HEADING_SCALE * theta)``, then average over time. The mean
+rather than the max: paths from one start diverge with time, so the max is
+almost always the end-point distance and would ignore the shape of the path on
+the way; the mean weighs the whole path, which is what collision checking sees.
+Heading is included (scaled by the wheelbase, so 0.05 rad counts as 0.2 m)
+because two paths ending at the same point with different headings lead to
+different futures, and the benchmark's goal test and heuristic use heading.
+Speed enters through the along-road position at equal times.
+
+The chosen sets are replayed open-loop (not adaptive) through
+``planner.primitives.OpenLoopPrimitives``. Greedy insertion is prefix-stable, so
+the 10-path set is the start of the 50-path set, which is the start of the 100.
+
+Build the shipped files with ``python -m baselines.mindisp build --n 10,50,100 --seed 0``;
+plot them with ``python -m baselines.mindisp plot``; print a set's end poses with
+``python -m baselines.mindisp show 10``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import zipfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from planner import vehicle
+from planner.primitives import OpenLoopPrimitives
+from planner.road import ROAD
+
+N_STEPS = 10  #: control periods per primitive (2 s at 5 Hz)
+HEADING_SCALE = vehicle.WHEELBASE  #: metres per radian of heading difference in the path metric
+FORMAT_VERSION = 1  #: version of the .npz layout written by ``save_path_set``
+DATA_DIR = Path(__file__).parent / "data"
+SHIPPED_N = (10, 50, 100)
+DEFAULT_SEED = 0
+#: The reference state: start of an episode, centre of the middle lane, heading 0, 21 m/s.
+REFERENCE_STATE = np.array([0.0, float(ROAD.lane_center(2)), 0.0, 21.0])
+
+
+@dataclass(frozen=True)
+class CandidateConfig:
+    """How the candidate control sequences are generated.
+
+    Three families: constant arcs (straight included) and lane-change S-curves on
+    grids of steering levels x ``accel_levels``, plus ``n_random`` seeded random
+    piecewise-linear profiles through ``steer_knots`` / ``accel_knots`` knots.
+    """
+
+    n_random: int = 4000
+    steer_knots: int = 4
+    accel_knots: int = 3
+    steer_levels: int = 21  #: steering values in linspace(-1, 1) for arcs and S-curve amplitudes
+    accel_levels: tuple[float, ...] = (-1.0, -0.5, 0.0, 0.5, 1.0)
+    s_curve_steps: tuple[int, ...] = (6, 8, 10)  #: durations (periods) of the S-curve manoeuvre
+
+    def __post_init__(self) -> None:
+        if self.n_random < 0:
+            raise ValueError(f"n_random must be >= 0, got {self.n_random}")
+        for name in ("steer_knots", "accel_knots"):
+            if not 2 <= getattr(self, name) <= N_STEPS:
+                raise ValueError(f"{name} must be in [2, {N_STEPS}], got {getattr(self, name)}")
+        if self.steer_levels < 2:
+            raise ValueError(f"steer_levels must be >= 2, got {self.steer_levels}")
+        if not self.accel_levels or any(abs(a) > 1.0 for a in self.accel_levels):
+            raise ValueError(f"accel_levels must be non-empty values in [-1, 1], got {self.accel_levels}")
+        if any(not 2 <= m <= N_STEPS for m in self.s_curve_steps):
+            raise ValueError(f"s_curve_steps must be in [2, {N_STEPS}], got {self.s_curve_steps}")
+
+
+# --- candidates ------------------------------------------------------------------
+
+
+def _knot_profiles(knots: np.ndarray) -> np.ndarray:
+    """Piecewise-linear ``(N, T)`` profiles through ``(N, K)`` knots spread evenly over the T periods."""
+    knot_times = np.linspace(0.0, N_STEPS - 1, knots.shape[1])
+    steps = np.arange(N_STEPS)
+    return np.stack([np.interp(steps, knot_times, row) for row in knots])
+
+
+def _with_accels(steer: np.ndarray, accels: tuple[float, ...]) -> np.ndarray:
+    """Pair every ``(S, T)`` steering profile with every constant acceleration: ``(S * A, T, 2)``."""
+    accel = np.repeat(np.asarray(accels, dtype=float), len(steer))
+    steer = np.tile(steer, (len(accels), 1))
+    return np.stack([np.broadcast_to(accel[:, None], steer.shape), steer], axis=-1)
+
+
+def candidate_controls(config: CandidateConfig, seed: int) -> np.ndarray:
+    """All candidate control sequences, ``(N, T, 2)`` in ``[-1, 1]``; row 0 is straight at constant speed."""
+    levels = np.linspace(-1.0, 1.0, config.steer_levels)
+    levels = levels[np.argsort(np.abs(levels), kind="stable")]  # 0 (straight) first when present
+
+    # Constant arcs: one steering value for the whole horizon.
+    arcs = np.repeat(levels[:, None], N_STEPS, axis=1)
+
+    # Lane-change S-curves over the first m periods, then straight: a smoothed
+    # bang-bang lobe left then right (antisymmetric, so the heading returns to
+    # 0 at constant speed).
+    s_curves = []
+    for m in config.s_curve_steps:
+        lobe = np.clip(2.0 * np.sin(2.0 * np.pi * (np.arange(m) + 0.5) / m), -1.0, 1.0)
+        shape = np.concatenate([lobe, np.zeros(N_STEPS - m)])
+        s_curves.append(levels[levels != 0.0][:, None] * shape)
+
+    # Zero acceleration first, so row 0 is straight at constant speed.
+    accels = tuple(sorted(config.accel_levels, key=abs))
+    grid = _with_accels(np.concatenate([arcs, *s_curves]), accels)
+
+    rng = np.random.default_rng(seed)
+    steer = _knot_profiles(rng.uniform(-1.0, 1.0, (config.n_random, config.steer_knots)))
+    accel = _knot_profiles(rng.uniform(-1.0, 1.0, (config.n_random, config.accel_knots)))
+    random = np.stack([accel, steer], axis=-1).reshape(config.n_random, N_STEPS, 2)
+    return np.concatenate([grid, random])
+
+
+def reference_paths(controls: np.ndarray) -> np.ndarray:
+    """Simulate ``(N, T, 2)`` controls from ``REFERENCE_STATE``: ``(N, T + 1, 4)``."""
+    starts = np.broadcast_to(REFERENCE_STATE, (len(controls), vehicle.STATE_DIM))
+    return vehicle.rollout(starts, controls)
+
+
+# --- metric and greedy selection ---------------------------------------------------
+
+
+def path_features(paths: np.ndarray) -> np.ndarray:
+    """Poses ``(x, y, HEADING_SCALE * theta)`` at times 1..T, ``(N, T, 3)``, for the path metric."""
+    return np.concatenate([paths[:, 1:, :2], HEADING_SCALE * paths[:, 1:, 2:3]], axis=-1)
+
+
+def distances_to(features: np.ndarray, index: int) -> np.ndarray:
+    """Path distance (mean over time of the pose distance, m) from path ``index`` to every path: ``(N,)``."""
+    return np.linalg.norm(features - features[index], axis=-1).mean(axis=-1)
+
+
+def dispersion(features: np.ndarray, chosen: np.ndarray) -> float:
+    """Largest distance from any candidate to its nearest chosen path, m."""
+    chosen = np.asarray(chosen)
+    if chosen.size == 0:
+        raise ValueError("dispersion needs at least one chosen path")
+    nearest = np.min([distances_to(features, int(i)) for i in chosen], axis=0)
+    return float(nearest.max())
+
+
+def greedy_select(features: np.ndarray, n: int, first: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Farthest-point insertion: ``n`` indices and the dispersion after each insertion.
+
+    Starts from candidate ``first`` (the straight path), then repeatedly adds the
+    candidate farthest from its nearest chosen path; a running nearest-distance
+    array makes each insertion one vectorised pass over the candidates. This is
+    the classical 2-approximation of the minimum-dispersion (k-centre) subset.
+    """
+    if not 1 <= n <= len(features):
+        raise ValueError(f"n must be in [1, {len(features)}] (the candidate count), got {n}")
+    chosen = np.empty(n, dtype=np.int64)
+    dispersions = np.empty(n)
+    chosen[0] = first
+    nearest = distances_to(features, first)
+    dispersions[0] = nearest.max()
+    for k in range(1, n):
+        chosen[k] = int(np.argmax(nearest))
+        nearest = np.minimum(nearest, distances_to(features, chosen[k]))
+        dispersions[k] = nearest.max()
+    return chosen, dispersions
+
+
+# --- building, saving and loading ---------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PathSet:
+    """A chosen set: its controls, the candidate indices, and how it was made."""
+
+    controls: np.ndarray  #: (n, T, 2)
+    indices: np.ndarray  #: (n,) candidate indices, in insertion order
+    dispersion: float  #: m, over the whole candidate set
+    seed: int
+    n_candidates: int
+    config: CandidateConfig
+
+    @property
+    def n(self) -> int:
+        return len(self.controls)
+
+
+def build_path_sets(ns: list[int], seed: int, config: CandidateConfig | None = None) -> dict[int, PathSet]:
+    """Greedy sets for every ``n`` in ``ns`` from one candidate set (prefixes of one greedy run)."""
+    config = config or CandidateConfig()
+    if not ns or min(ns) < 1:
+        raise ValueError(f"every n must be >= 1, got {ns}")
+    controls = candidate_controls(config, seed)
+    features = path_features(reference_paths(controls))
+    chosen, dispersions = greedy_select(features, max(ns))
+    return {
+        n: PathSet(controls[chosen[:n]], chosen[:n], float(dispersions[n - 1]), seed, len(controls), config)
+        for n in ns
+    }
+
+
+def shipped_path(n: int) -> Path:
+    """Where the shipped set of ``n`` primitives lives."""
+    return DATA_DIR / f"min_dispersion_{n}.npz"
+
+
+def save_path_set(path_set: PathSet, path: Path) -> None:
+    """Write ``path_set`` as a pickle-free .npz (metadata as plain numbers and a JSON string)."""
+    np.savez(
+        path,
+        format_version=np.int64(FORMAT_VERSION),
+        controls=path_set.controls,
+        indices=path_set.indices,
+        n=np.int64(path_set.n),
+        seed=np.int64(path_set.seed),
+        dispersion=np.float64(path_set.dispersion),
+        n_candidates=np.int64(path_set.n_candidates),
+        config=np.str_(json.dumps(asdict(path_set.config))),
+        metric=np.str_(f"mean over t=1..{N_STEPS} of |(dx, dy, {HEADING_SCALE:g} m/rad * dtheta)|"),
+    )
+
+
+def read_path_set(path: str | Path) -> PathSet:
+    """Read and validate a file written by ``save_path_set``; ``ValueError`` if missing or corrupt."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"min-dispersion file {str(path)!r} does not exist")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            version = int(data["format_version"])
+            if version != FORMAT_VERSION:
+                raise ValueError(f"format_version {version}, this code reads {FORMAT_VERSION}")
+            controls = np.array(data["controls"], dtype=float)
+            indices = np.array(data["indices"], dtype=np.int64)
+            n, seed, n_candidates = int(data["n"]), int(data["seed"]), int(data["n_candidates"])
+            config_dict = json.loads(str(data["config"]))
+            config_dict["accel_levels"] = tuple(config_dict["accel_levels"])
+            config_dict["s_curve_steps"] = tuple(config_dict["s_curve_steps"])
+            path_set = PathSet(controls, indices, float(data["dispersion"]), seed, n_candidates,
+                               CandidateConfig(**config_dict))
+    except (OSError, EOFError, KeyError, TypeError, ValueError, zipfile.BadZipFile) as error:
+        raise ValueError(f"min-dispersion file {str(path)!r} is corrupt or not a path set: {error}") from error
+    if controls.shape != (n, N_STEPS, vehicle.ACTION_DIM) or indices.shape != (n,):
+        raise ValueError(
+            f"min-dispersion file {str(path)!r} is corrupt: controls {controls.shape} and indices "
+            f"{indices.shape} do not match n={n}, T={N_STEPS}"
+        )
+    return path_set
+
+
+def load_min_dispersion(n_or_path: int | str | Path) -> OpenLoopPrimitives:
+    """The shipped set of ``n`` primitives (10, 50 or 100), or the set stored at a path.
+
+    Returns ``OpenLoopPrimitives`` named ``"min-dispersion-<n>"`` that replays the
+    stored controls from any start state.
+    """
+    if isinstance(n_or_path, (str, Path)):
+        path = Path(n_or_path)
+    else:
+        n = int(n_or_path)
+        if n < 1:
+            raise ValueError(f"n must be >= 1, got {n}")
+        path = shipped_path(n)
+        if not path.is_file():
+            raise ValueError(f"no shipped min-dispersion set with n={n}; shipped: {list(SHIPPED_N)} "
+                             f"(build others with `python -m baselines.mindisp build --n {n}`)")
+    path_set = read_path_set(path)
+    return OpenLoopPrimitives(f"min-dispersion-{path_set.n}", path_set.controls)
+
+
+# --- command line -------------------------------------------------------------------
+
+
+def _parse_ns(text: str) -> list[int]:
+    try:
+        ns = [int(part) for part in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--n must be comma-separated integers, got {text!r}") from None
+    if min(ns) < 1:
+        raise argparse.ArgumentTypeError(f"--n values must be >= 1, got {text!r}")
+    return ns
+
+
+def plot_path_sets(ns: list[int], out: Path) -> None:
+    """Plot each shipped set's paths from the reference state over the lane lines."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(ns), 1, figsize=(8, 2.6 * len(ns)), sharex=True, squeeze=False)
+    for ax, n in zip(axes[:, 0], ns):
+        path_set = read_path_set(shipped_path(n))
+        paths = reference_paths(path_set.controls)
+        for line in range(ROAD.n_lanes + 1):
+            edge = line in (0, ROAD.n_lanes)
+            ax.axhline(line * ROAD.lane_width, color="k", lw=1.2 if edge else 0.6, ls="-" if edge else "--")
+        ax.plot(paths[:, :, 0].T, paths[:, :, 1].T, lw=0.9)
+        ax.set_title(f"min-dispersion, n = {n} (dispersion {path_set.dispersion:.2f} m)")
+        ax.set_ylabel("y (m)")
+        ax.set_ylim(-0.5, ROAD.width + 0.5)
+    axes[-1, 0].set_xlabel("x (m)")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """``build`` the shipped sets, ``plot`` them, or ``show`` one set's end poses."""
+    parser = argparse.ArgumentParser(prog="python -m baselines.mindisp", description=__doc__.splitlines()[0])
+    commands = parser.add_subparsers(dest="command", required=True)
+    build = commands.add_parser("build", help="build min-dispersion sets and write them as .npz")
+    build.add_argument("--n", type=_parse_ns, default=list(SHIPPED_N), help="set sizes, e.g. 10,50,100")
+    build.add_argument("--seed", type=int, default=DEFAULT_SEED)
+    build.add_argument("--out", type=Path, default=DATA_DIR, help="output folder (default: the shipped data)")
+    plot = commands.add_parser("plot", help="plot the shipped sets")
+    plot.add_argument("--n", type=_parse_ns, default=list(SHIPPED_N))
+    plot.add_argument("--out", type=Path, default=Path("docs/mindisp.png"))
+    show = commands.add_parser("show", help="print each path's end pose relative to the start lane")
+    show.add_argument("n", type=int)
+    args = parser.parse_args(argv)
+
+    if args.command == "build":
+        args.out.mkdir(parents=True, exist_ok=True)
+        for n, path_set in build_path_sets(args.n, args.seed).items():
+            out = args.out / shipped_path(n).name
+            save_path_set(path_set, out)
+            print(f"n={n:4d}  dispersion {path_set.dispersion:.3f} m  "
+                  f"({path_set.n_candidates} candidates, seed {args.seed}) -> {out}")
+    elif args.command == "plot":
+        plot_path_sets(args.n, args.out)
+        print(f"wrote {args.out}")
+    else:
+        paths = reference_paths(read_path_set(shipped_path(args.n)).controls)
+        print(f"{'path':>4}  {'dy (m)':>7}  {'dy / lane':>9}  {'heading (rad)':>13}  {'v (m/s)':>7}")
+        for i, end in enumerate(paths[:, -1]):
+            dy = end[1] - REFERENCE_STATE[1]
+            print(f"{i:4d}  {dy:7.2f}  {dy / ROAD.lane_width:9.2f}  {end[2]:13.3f}  {end[3]:7.2f}")
+
+
+def build_main() -> None:
+    """Console-script entry ``mindisp-build``: the ``build`` command."""
+    import sys
+
+    main(["build", *sys.argv[1:]])
+
+
+if __name__ == "__main__":
+    main()

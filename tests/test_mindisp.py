@@ -1,0 +1,150 @@
+"""Green & Kelly minimum-dispersion path sets (issue 5)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from baselines import mindisp
+from planner import vehicle
+from planner.primitives import OpenLoopPrimitives, PrimitiveSet, checked_rollout
+from planner.road import ROAD
+
+
+@pytest.fixture(scope="module")
+def candidates() -> tuple[np.ndarray, np.ndarray]:
+    """Default candidate controls and their path features."""
+    controls = mindisp.candidate_controls(mindisp.CandidateConfig(), mindisp.DEFAULT_SEED)
+    return controls, mindisp.path_features(mindisp.reference_paths(controls))
+
+
+def test_candidate_set_is_large_and_holds_lane_changes(candidates):
+    controls, _ = candidates
+    assert controls.shape[1:] == (mindisp.N_STEPS, 2) and len(controls) > 4000
+    assert np.all(controls[0] == 0.0)  # the straight, constant-speed path is the greedy start
+    ends = mindisp.reference_paths(controls)[:, -1]
+    dy = ends[:, 1] - mindisp.REFERENCE_STATE[1]
+    for side in (-1, 1):  # paths that finish a lane change: goal test of REFERENCE section 8
+        done = (np.abs(dy - side * ROAD.lane_width) <= 0.5) & (np.abs(ends[:, 2]) <= 0.05)
+        assert done.sum() >= 10
+
+
+def test_dispersion_decreases_with_n(candidates):
+    _, features = candidates
+    _, dispersions = mindisp.greedy_select(features, 100)
+    assert np.all(np.diff(dispersions) <= 0.0)
+    shipped = [mindisp.read_path_set(mindisp.shipped_path(n)).dispersion for n in (10, 50, 100)]
+    assert shipped[0] > shipped[1] > shipped[2] > 0.0
+    assert shipped == pytest.approx([dispersions[9], dispersions[49], dispersions[99]])
+    # The running value is the true dispersion of the chosen prefix.
+    chosen, _ = mindisp.greedy_select(features, 10)
+    assert mindisp.dispersion(features, chosen) == pytest.approx(shipped[0])
+
+
+@pytest.mark.parametrize("n", [10, 50])
+def test_greedy_beats_median_of_random_subsets(candidates, n):
+    _, features = candidates
+    _, dispersions = mindisp.greedy_select(features, n)
+    rng = np.random.default_rng(1)
+    random = [mindisp.dispersion(features, rng.choice(len(features), n, replace=False)) for _ in range(21)]
+    assert dispersions[-1] < np.median(random)
+
+
+def test_shipped_files_equal_rebuild(tmp_path):
+    mindisp.main(["build", "--n", "10,50,100", "--seed", str(mindisp.DEFAULT_SEED), "--out", str(tmp_path)])
+    for n in mindisp.SHIPPED_N:
+        shipped = mindisp.read_path_set(mindisp.shipped_path(n))
+        rebuilt = mindisp.read_path_set(tmp_path / mindisp.shipped_path(n).name)
+        assert shipped.n == n and shipped.seed == mindisp.DEFAULT_SEED
+        np.testing.assert_array_equal(rebuilt.indices, shipped.indices)
+        np.testing.assert_allclose(rebuilt.controls, shipped.controls, rtol=0, atol=1e-12)
+        assert rebuilt.dispersion == pytest.approx(shipped.dispersion, rel=1e-12)
+        assert (rebuilt.config, rebuilt.n_candidates) == (shipped.config, shipped.n_candidates)
+
+
+def test_all_paths_respect_vehicle_limits(candidates):
+    controls, _ = candidates
+    paths = mindisp.reference_paths(controls)
+    assert np.all(np.abs(controls) <= 1.0)
+    speed = paths[..., 3]
+    assert np.all((speed >= vehicle.MIN_SPEED) & (speed <= vehicle.MAX_SPEED))
+    assert np.all(np.abs(np.diff(speed, axis=1)) <= vehicle.MAX_ACCEL * vehicle.DT + 1e-12)
+    # Yaw rate: a period turns at most max curvature x the distance covered.
+    max_turn = np.tan(vehicle.MAX_STEER) / vehicle.WHEELBASE * np.maximum(speed[:, 1:], speed[:, :-1]) * vehicle.DT
+    assert np.all(np.abs(np.diff(paths[..., 2], axis=1)) <= max_turn + 1e-12)
+
+
+def test_loaded_set_implements_the_primitive_interface():
+    primitives = mindisp.load_min_dispersion(10)
+    assert isinstance(primitives, OpenLoopPrimitives) and isinstance(primitives, PrimitiveSet)
+    assert (primitives.name, primitives.n_primitives, primitives.n_steps) == ("min-dispersion-10", 10, 10)
+    assert primitives.adaptive is False
+    starts = np.repeat(mindisp.REFERENCE_STATE[None], 10, axis=0)
+    paths = checked_rollout(primitives, starts, np.arange(10))
+    np.testing.assert_allclose(paths, mindisp.reference_paths(primitives.controls))
+    assert mindisp.load_min_dispersion(mindisp.shipped_path(50)).name == "min-dispersion-50"
+
+
+def test_replay_from_shifted_start_is_rigid_transform():
+    primitives = mindisp.load_min_dispersion(100)
+    reference = mindisp.reference_paths(primitives.controls)
+    x0, y0, theta0 = 37.0, 2.5, 0.3
+    starts = np.tile([x0, y0, theta0, mindisp.REFERENCE_STATE[3]], (100, 1))
+    shifted = primitives.rollout(starts, np.arange(100))
+    local = reference[..., :2] - reference[:, :1, :2]
+    rotation = np.array([[np.cos(theta0), -np.sin(theta0)], [np.sin(theta0), np.cos(theta0)]])
+    np.testing.assert_allclose(shifted[..., :2], local @ rotation.T + [x0, y0], atol=1e-9)
+    np.testing.assert_allclose(shifted[..., 2], reference[..., 2] + theta0, atol=1e-12)
+    np.testing.assert_allclose(shifted[..., 3], reference[..., 3], atol=1e-12)
+
+
+def test_bad_n_is_refused(candidates):
+    _, features = candidates
+    with pytest.raises(ValueError, match="n must be >= 1"):
+        mindisp.load_min_dispersion(0)
+    with pytest.raises(ValueError, match=r"no shipped min-dispersion set with n=7; shipped: \[10, 50, 100\]"):
+        mindisp.load_min_dispersion(7)
+    with pytest.raises(ValueError, match=r"candidate count"):
+        mindisp.greedy_select(features, len(features) + 1)
+    with pytest.raises(ValueError, match="every n must be >= 1"):
+        mindisp.build_path_sets([0, 10], seed=0)
+    with pytest.raises(ValueError, match="n_random"):
+        mindisp.CandidateConfig(n_random=-1)
+    with pytest.raises(ValueError, match="steer_knots"):
+        mindisp.CandidateConfig(steer_knots=1)
+    with pytest.raises(SystemExit):
+        mindisp.main(["build", "--n", "0,10"])
+
+
+def test_missing_or_corrupt_file_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="does not exist"):
+        mindisp.load_min_dispersion(tmp_path / "nope.npz")
+    garbage = tmp_path / "garbage.npz"
+    garbage.write_bytes(b"not a zip file at all")
+    with pytest.raises(ValueError, match="corrupt"):
+        mindisp.load_min_dispersion(garbage)
+    truncated = tmp_path / "truncated.npz"
+    truncated.write_bytes(mindisp.shipped_path(10).read_bytes()[:2000])
+    with pytest.raises(ValueError, match="corrupt"):
+        mindisp.load_min_dispersion(truncated)
+    pickled = tmp_path / "pickled.npz"
+    np.savez(pickled, format_version=np.int64(1), controls=np.array([{"evil": 1}], dtype=object))
+    with pytest.raises(ValueError, match="corrupt"):
+        mindisp.load_min_dispersion(pickled)
+    missing = tmp_path / "missing.npz"
+    np.savez(missing, format_version=np.int64(1), controls=np.zeros((10, 10, 2)))
+    with pytest.raises(ValueError, match="corrupt"):
+        mindisp.load_min_dispersion(missing)
+
+
+def test_mismatched_shape_or_version_is_refused(tmp_path):
+    with np.load(mindisp.shipped_path(10), allow_pickle=False) as data:
+        fields = dict(data)
+    wrong_n = tmp_path / "wrong_n.npz"
+    np.savez(wrong_n, **{**fields, "n": np.int64(11)})
+    with pytest.raises(ValueError, match="do not match n=11"):
+        mindisp.read_path_set(wrong_n)
+    wrong_version = tmp_path / "wrong_version.npz"
+    np.savez(wrong_version, **{**fields, "format_version": np.int64(99)})
+    with pytest.raises(ValueError, match="format_version 99"):
+        mindisp.read_path_set(wrong_version)
