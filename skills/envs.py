@@ -77,7 +77,7 @@ class BatchVectorEnv(VectorEnv):
             infos["final_obs"] = obs.copy()
             infos["_final_obs"] = done
             self.core.reset(done, self._rngs)
-            obs = np.where(done[:, None], self.core.observe(), obs)
+            obs[done] = self.core.observe(done)
         return obs, np.zeros(self.num_envs), terminated, truncated, infos
 
 

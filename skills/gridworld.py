@@ -48,8 +48,10 @@ class GridworldCore:
         self.steps += 1
         return np.zeros(self.num_envs, dtype=bool), self.steps >= self.config.max_steps
 
-    def observe(self) -> np.ndarray:
-        return self.states.astype(np.float32)
+    def observe(self, mask: np.ndarray | None = None) -> np.ndarray:
+        """Observations of all environments, or of the ``mask``-ed ones only (after a partial reset)."""
+        states = self.states if mask is None else self.states[mask]
+        return states.astype(np.float32)
 
     def info(self) -> dict[str, np.ndarray]:
         return {"state": self.states.copy()}

@@ -28,6 +28,8 @@ NEIGHBOUR_SLOTS = (
     ("right_front", -1, True),
     ("right_rear", -1, False),
 )
+_SLOT_DELTA = np.array([delta for _, delta, _ in NEIGHBOUR_SLOTS])
+_SLOT_FRONT = np.array([front for _, _, front in NEIGHBOUR_SLOTS])
 MAX_VEHICLES = 80  #: slots per lane (16) x 5 lanes: traffic arrays are padded to this
 
 EGO_FEATURES = [
@@ -73,6 +75,7 @@ class HighwayConfig:
 
 def observe_ego(states: np.ndarray, road: Road = ROAD) -> np.ndarray:
     """Ego features (``EGO_LAYOUT``) of ``(..., 4)`` vehicle states, as float32."""
+    vehicle.check_finite("vehicle states to observe", states)
     y, heading, speed = states[..., 1], states[..., 2], states[..., 3]
     lane = road.lane_index(y)
     left, right = road.line_distances(y, heading)
@@ -97,23 +100,22 @@ def observe_neighbours(
     placeholder vehicle at the sensing range in the slot's lane:
     ``(+-50, lane_delta * lane_width, 0, 0)``.
     """
-    ego_lane = road.lane_index(ego[:, 1])
-    other_lane = road.lane_index(others[..., 1])
+    # All six slots at once as (6, E, N) masks: one argmin instead of one per slot.
     dx = others[..., 0] - ego[:, None, 0]
-    out = np.empty((len(ego), len(NEIGHBOUR_SLOTS), 4), dtype=np.float32)
-    rows = np.arange(len(ego))
-    for k, (_, delta, front) in enumerate(NEIGHBOUR_SLOTS):
-        in_slot = valid & (other_lane == (ego_lane + delta)[:, None])
-        in_slot &= (dx >= 0) & (dx <= SENSING_RANGE) if front else (dx < 0) & (dx >= -SENSING_RANGE)
-        key = np.where(in_slot, np.abs(dx), np.inf)
-        nearest = np.argmin(key, axis=1)
-        found = np.isfinite(key[rows, nearest])
-        other = others[rows, nearest]
-        out[:, k, 0] = np.where(found, other[:, 0] - ego[:, 0], SENSING_RANGE if front else -SENSING_RANGE)
-        out[:, k, 1] = np.where(found, other[:, 1] - ego[:, 1], delta * road.lane_width)
-        out[:, k, 2] = np.where(found, other[:, 2], 0.0)
-        out[:, k, 3] = np.where(found, other[:, 3] - ego[:, 3], 0.0)
-    return out.reshape(len(ego), -1)
+    lane_delta = road.lane_index(others[..., 1]) - road.lane_index(ego[:, 1])[:, None]
+    visible = valid & (np.abs(dx) <= SENSING_RANGE)
+    in_slot = visible & ((dx >= 0) == _SLOT_FRONT[:, None, None]) & (lane_delta == _SLOT_DELTA[:, None, None])
+    key = np.where(in_slot, np.abs(dx), np.inf)
+    nearest = key.argmin(axis=2)  # (6, E)
+    found = np.take_along_axis(key, nearest[..., None], axis=2) < np.inf  # (6, E, 1)
+    picked = others[np.arange(len(ego)), nearest]  # (6, E, 4)
+    relative = picked - ego
+    relative[..., 2] = picked[..., 2]  # the neighbour's own heading, not the difference
+    placeholder = np.zeros((len(NEIGHBOUR_SLOTS), 1, 4))
+    placeholder[:, 0, 0] = np.where(_SLOT_FRONT, SENSING_RANGE, -SENSING_RANGE)
+    placeholder[:, 0, 1] = _SLOT_DELTA * road.lane_width
+    out = np.where(found, relative, placeholder).astype(np.float32)
+    return out.transpose(1, 0, 2).reshape(len(ego), -1)
 
 
 class HighwayCore:
@@ -165,16 +167,24 @@ class HighwayCore:
         self.steps += 1
         terminated = self.road.off_road(self.states[:, 1]) | (self.states[:, 0] > self.config.goal_x)
         if self.config.traffic:
-            hits = collision.overlaps(self.states[:, None, :], self.traffic_now()) & self.traffic_valid
-            self.collided = hits.any(axis=1)
+            # Broad phase: only vehicles whose centre is within reach on both axes can touch.
+            traffic = self.traffic_now()
+            near = np.abs(traffic[..., :2] - self.states[:, None, :2]) <= collision.REACH
+            env, other = np.nonzero(self.traffic_valid & near.all(axis=2))
+            hit = collision.overlaps(self.states[env], traffic[env, other])
+            self.collided = np.bincount(env[hit], minlength=self.num_envs) > 0
             terminated |= self.collided
         return terminated, (self.steps >= self.config.max_steps) & ~terminated
 
-    def observe(self) -> np.ndarray:
-        ego = observe_ego(self.states, self.road)
+    def observe(self, mask: np.ndarray | None = None) -> np.ndarray:
+        """Observations of all environments, or of the ``mask``-ed ones only (after a partial reset)."""
+        rows = slice(None) if mask is None else mask
+        ego = observe_ego(self.states[rows], self.road)
         if not self.config.traffic:
             return ego
-        neighbours = observe_neighbours(self.states, self.traffic_now(), self.traffic_valid, self.road)
+        neighbours = observe_neighbours(
+            self.states[rows], self.traffic_now()[rows], self.traffic_valid[rows], self.road
+        )
         return np.concatenate([ego, neighbours], axis=1)
 
     def info(self) -> dict[str, np.ndarray]:

@@ -26,8 +26,12 @@ class GaussianPrior:
     """Base class: subclasses give ``mean_std(obs) -> (mean, std)``, both ``(B, 2)``."""
 
     name = "gaussian"
+    features: tuple[str, ...] = ()  #: observation features the prior reads
 
     def __init__(self, layout: FeatureLayout) -> None:
+        missing = [n for n in self.features if n not in layout.names]
+        if missing:
+            raise ValueError(f"prior {self.name!r} needs observation feature(s) {', '.join(missing)}, not in {layout!r}")
         self.layout = layout
 
     def mean_std(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -61,6 +65,7 @@ class DiagonalPrior(GaussianPrior):
     """Algorithm 2: push toward the corner of the current quadrant (mean ``0.5 sign``, std 0.2)."""
 
     name = "diagonal"
+    features = ("x", "y")
 
     def __init__(self, layout: FeatureLayout, speed: float = 0.5, std: float = 0.2) -> None:
         super().__init__(layout)
@@ -79,6 +84,7 @@ class RowPrior(GaussianPrior):
     """
 
     name = "row"
+    features = ("y",)
 
     def __init__(self, layout: FeatureLayout, band: tuple[float, float] = (-3.0, 3.0)) -> None:
         super().__init__(layout)
@@ -133,6 +139,7 @@ class LaneKeepingPrior(GaussianPrior):
     """Appendix B.2: steering ``N(pure pursuit, 0.1)``, acceleration ``N(0, 1)``."""
 
     name = "lane_keeping"
+    features = ("y", "heading", "speed")
 
     def __init__(self, layout: FeatureLayout, config: PurePursuitConfig = PurePursuitConfig()) -> None:
         super().__init__(layout)

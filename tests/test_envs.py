@@ -1,0 +1,204 @@
+"""The Gymnasium environments: registration, check_env, episodes, vector == single, bad input."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import shapely
+from gymnasium.utils.env_checker import check_env
+
+from planner.road import ROAD
+from skills.envs import ENV_IDS, BatchVectorEnv, SingleEnv
+from skills.highway import NEIGHBOUR_SLOTS, SENSING_RANGE, observe_ego, observe_neighbours
+
+IDS = sorted(ENV_IDS)
+OBS_DIM = {"skillplan/Gridworld-v0": 2, "skillplan/Highway-v0": 11, "skillplan/HighwayTraffic-v0": 35}
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_make_and_make_vec_build_our_envs(env_id):
+    env = gym.make(env_id)
+    assert isinstance(env.unwrapped, SingleEnv)
+    assert env.observation_space.shape == (OBS_DIM[env_id],) and env.action_space.shape == (2,)
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (OBS_DIM[env_id],) and obs.dtype == np.float32 and "state" in info
+    envs = gym.make_vec(env_id, num_envs=3)
+    assert isinstance(envs, BatchVectorEnv)
+    assert envs.observation_space.shape == (3, OBS_DIM[env_id]) and envs.action_space.shape == (3, 2)
+    obs, _ = envs.reset(seed=0)
+    assert obs.shape == (3, OBS_DIM[env_id])
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_check_env_passes(env_id):
+    check_env(gym.make(env_id).unwrapped, skip_render_check=True)
+
+
+def test_highway_start_observation():
+    obs, info = gym.make("skillplan/Highway-v0").reset(seed=0)
+    np.testing.assert_allclose(obs, [9.25, 0.0, 21.0, 0.0, 0.85, 0.85, 0, 0, 1, 0, 0], atol=1e-6)
+    np.testing.assert_allclose(info["state"], [0.0, 9.25, 0.0, 21.0])
+    assert info["lane"] == 2
+    lanes = {int(gym.make("skillplan/Highway-v0", start_lane="random").reset(seed=s)[1]["lane"]) for s in range(40)}
+    assert lanes == set(range(5))
+    assert gym.make("skillplan/Highway-v0", start_lane=0).reset(seed=0)[1]["lane"] == 0
+
+
+def run_episode(env, action):
+    env.reset(seed=0)
+    for t in range(1, 200):
+        _, _, terminated, truncated, info = env.step(np.asarray(action, dtype=np.float32))
+        if terminated or truncated:
+            return t, terminated, info
+
+
+def test_episode_ends():
+    # Straight at 21 m/s: x passes 200 m on step 48 (terminated).
+    t, terminated, info = run_episode(gym.make("skillplan/Highway-v0"), [0.0, 0.0])
+    assert (t, terminated) == (48, True) and info["state"][0] > 200.0
+    # Braking: 160 m after 10 s, truncated at step 50.
+    t, terminated, info = run_episode(gym.make("skillplan/Highway-v0"), [-1.0, 0.0])
+    assert (t, terminated) == (50, False) and info["state"][0] == pytest.approx(160.0)
+    # Full left steering leaves the road (terminated).
+    t, terminated, info = run_episode(gym.make("skillplan/Highway-v0"), [0.0, 1.0])
+    assert terminated and info["off_road"] and t < 48
+    # The gridworld truncates after 40 steps, pinned in the corner.
+    t, terminated, info = run_episode(gym.make("skillplan/Gridworld-v0"), [1.0, 1.0])
+    assert (t, terminated) == (40, False)
+    np.testing.assert_array_equal(info["state"], [10.0, 10.0])
+
+
+@pytest.mark.parametrize(
+    "env_id, kwargs",
+    [
+        ("skillplan/Gridworld-v0", {}),
+        ("skillplan/Highway-v0", {"start_lane": "random"}),
+        ("skillplan/HighwayTraffic-v0", {"start_lane": "random"}),
+    ],
+)
+def test_vector_env_i_matches_single_env_seeded_s_plus_i(env_id, kwargs):
+    n, seed, n_steps = 4, 11, 130  # long enough for several autoresets per environment
+    envs = gym.make_vec(env_id, num_envs=n, **kwargs)
+    singles = [gym.make(env_id, **kwargs) for _ in range(n)]
+    obs, _ = envs.reset(seed=seed)
+    for i, env in enumerate(singles):
+        np.testing.assert_allclose(obs[i], env.reset(seed=seed + i)[0], rtol=1e-6, atol=1e-6)
+    rng = np.random.default_rng(0)
+    scale = np.array([1.0, 0.3]) if "Highway" in env_id else 1.0  # highway: some episodes reach x = 200
+    ends = 0
+    for _ in range(n_steps):
+        actions = (rng.uniform(-1, 1, (n, 2)) * scale).astype(np.float32)
+        obs, _, terminated, truncated, infos = envs.step(actions)
+        for i, env in enumerate(singles):
+            single_obs, _, single_term, single_trunc, single_info = env.step(actions[i])
+            assert (terminated[i], truncated[i]) == (single_term, single_trunc)
+            np.testing.assert_allclose(infos["state"][i], single_info["state"], rtol=1e-12, atol=1e-12)
+            if single_term or single_trunc:  # vector autoresets in the same step
+                ends += 1
+                assert infos["_final_obs"][i]
+                np.testing.assert_allclose(infos["final_obs"][i], single_obs, rtol=1e-6, atol=1e-6)
+                single_obs, _ = env.reset()
+            np.testing.assert_allclose(obs[i], single_obs, rtol=1e-6, atol=1e-6)
+    assert ends >= 2 * n
+
+
+def brute_force_neighbours(ego, others, valid):
+    out = []
+    for k, (_, delta, front) in enumerate(NEIGHBOUR_SLOTS):
+        best = None
+        for j in np.flatnonzero(valid):
+            dx = others[j, 0] - ego[0]
+            in_lane = ROAD.lane_index(others[j, 1]) == ROAD.lane_index(ego[1]) + delta
+            ahead = 0 <= dx <= SENSING_RANGE if front else -SENSING_RANGE <= dx < 0
+            if in_lane and ahead and (best is None or abs(dx) < abs(others[best, 0] - ego[0])):
+                best = j
+        if best is None:
+            out += [SENSING_RANGE if front else -SENSING_RANGE, delta * ROAD.lane_width, 0.0, 0.0]
+        else:
+            other = others[best]
+            out += [other[0] - ego[0], other[1] - ego[1], other[2], other[3] - ego[3]]
+    return np.array(out)
+
+
+def test_neighbour_observation_matches_a_brute_force_search():
+    envs = gym.make_vec("skillplan/HighwayTraffic-v0", num_envs=16, start_lane="random")
+    envs.reset(seed=3)
+    core, rng = envs.core, np.random.default_rng(3)
+    found = 0
+    for _ in range(5):
+        ego = core.states.copy()
+        ego[:, 0] += rng.uniform(-60, 60, len(ego))
+        ego[:, 1] = rng.uniform(-1, 19.5, len(ego))  # off the road too: edge lanes see placeholders
+        ego[:, 3] = rng.uniform(15, 27, len(ego))
+        others = core.traffic_now()
+        got = observe_neighbours(ego, others, core.traffic_valid)
+        for e in range(len(ego)):
+            truth = brute_force_neighbours(ego[e], others[e], core.traffic_valid[e])
+            np.testing.assert_allclose(got[e], truth, rtol=1e-5, atol=1e-4)
+            found += np.sum(np.abs(truth[0::4]) < SENSING_RANGE)
+        envs.step(rng.uniform(-1, 1, (16, 2)))
+    assert found > 100  # most slots were filled by a real vehicle
+
+
+def test_collision_flag_matches_shapely():
+    envs = gym.make_vec("skillplan/HighwayTraffic-v0", num_envs=64, start_lane="random")
+    envs.reset(seed=5)
+    core, rng = envs.core, np.random.default_rng(5)
+    hits = 0
+    for _ in range(5):
+        traffic = core.traffic_now()
+        # Put each ego next to one of its own traffic vehicles, jittered: about half collide.
+        pick = np.array([rng.choice(np.flatnonzero(v)) for v in core.traffic_valid])
+        start = traffic[np.arange(64), pick] + np.column_stack(
+            [rng.uniform(-7, 7, 64), rng.uniform(-3, 3, 64), rng.normal(0, 0.3, 64), np.zeros(64)]
+        )
+        # At traffic speed with zero action the ego keeps (nearly, when turned) its place in traffic.
+        core.states = start
+        terminated, _ = core.step(np.zeros((64, 2)))
+        truth = []
+        now = core.traffic_now()
+        for e in range(64):
+            others = now[e][core.traffic_valid[e]]
+            ego = shapely.box(-2.2, -1.1, 2.2, 1.1)
+            ego = shapely.affinity.translate(shapely.affinity.rotate(ego, core.states[e, 2], use_radians=True), *core.states[e, :2])
+            boxes = [shapely.box(o[0] - 2.2, o[1] - 1.1, o[0] + 2.2, o[1] + 1.1) for o in others]
+            truth.append(any(ego.intersects(b) for b in boxes))
+        np.testing.assert_array_equal(core.collided, truth)
+        assert np.all(terminated[core.collided])
+        hits += sum(truth)
+        core.reset(np.ones(64, dtype=bool), envs._rngs)
+    assert 0.2 * 320 < hits < 0.8 * 320
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_bad_actions_raise_value_error_naming_them(env_id):
+    env, envs = gym.make(env_id), gym.make_vec(env_id, num_envs=3)
+    env.reset(seed=0)
+    envs.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action must have shape \(2\), got \(3,\)"):
+        env.step(np.zeros(3))
+    with pytest.raises(ValueError, match=r"action must have shape \(3, 2\), got \(2, 2\)"):
+        envs.step(np.zeros((2, 2)))
+    with pytest.raises(ValueError, match=r"action must have shape \(3, 2\), got \(2,\)"):
+        envs.step(np.zeros(2))
+    for bad in (np.nan, np.inf, -np.inf):
+        with pytest.raises(ValueError, match="action contains NaN or infinite values"):
+            env.step(np.array([0.0, bad]))
+        with pytest.raises(ValueError, match="action contains NaN or infinite values"):
+            envs.step(np.array([[0.0, 0.0], [bad, 0.0], [0.0, 0.0]]))
+
+
+def test_bad_settings_raise_value_error_naming_them():
+    with pytest.raises(ValueError, match="start_lane"):
+        gym.make("skillplan/Highway-v0", start_lane="top")
+    with pytest.raises(ValueError, match="start_lane"):
+        gym.make_vec("skillplan/HighwayTraffic-v0", num_envs=2, start_lane=7)
+    with pytest.raises(ValueError, match="max_steps"):
+        gym.make("skillplan/Gridworld-v0", max_steps=0)
+    with pytest.raises(ValueError, match="seeds for 3 environments"):
+        gym.make_vec("skillplan/Gridworld-v0", num_envs=3).reset(seed=[1, 2])
+
+
+def test_nan_states_raise_value_error_when_observed():
+    states = np.array([[0.0, 9.25, 0.0, 21.0], [0.0, np.nan, 0.0, 21.0]])
+    with pytest.raises(ValueError, match="vehicle states to observe contains NaN"):
+        observe_ego(states)

@@ -1,0 +1,124 @@
+"""Traffic scenes of appendix B.3: statistics over many seeds, and their motion."""
+
+import numpy as np
+import pytest
+
+from planner import collision
+from planner.road import ROAD
+from planner.traffic import TrafficConfig, TrafficScene, generate_traffic
+
+N_SCENES = 1000
+SLOTS = np.arange(-200.0, 200.0, 25.0)  # 16 candidate slots per lane
+
+
+def scenes():
+    for seed in range(N_SCENES):
+        lane = seed % ROAD.n_lanes
+        yield lane, generate_traffic(seed, lane)
+
+
+def by_lane(scene):
+    lanes = ROAD.lane_index(scene.initial[:, 1])
+    return [np.sort(scene.initial[lanes == k, 0]) for k in range(ROAD.n_lanes)]
+
+
+def test_vehicles_sit_on_lane_centres_heading_0_at_21_mps():
+    for _, scene in scenes():
+        np.testing.assert_allclose(ROAD.lane_offset(scene.initial[:, 1]), 0.0, atol=1e-12)
+        assert np.all(scene.initial[:, 2] == 0.0) and np.all(scene.initial[:, 3] == 21.0)
+
+
+def test_spacing_is_a_multiple_of_25_m_and_offsets_are_in_1_25():
+    offsets = []
+    for _, scene in scenes():
+        for x in by_lane(scene):
+            if len(x) == 0:
+                continue
+            offset = (x - SLOTS[0]) % 25.0  # position within its slot
+            np.testing.assert_allclose(offset, offset[0], atol=1e-9)
+            gaps = np.diff(x) / 25.0
+            np.testing.assert_allclose(gaps, np.round(gaps), atol=1e-9)
+            assert np.all(gaps >= 1 - 1e-9)
+            offsets.append(offset[0])
+    offsets = np.array(offsets)
+    assert offsets.min() >= 1.0 - 1e-9 and offsets.max() < 25.0
+    # Uniform on [1, 25]: mean 13, and both ends are reached.
+    assert offsets.mean() == pytest.approx(13.0, abs=0.3)
+    assert offsets.min() < 1.2 and offsets.max() > 24.8
+
+
+def test_fraction_of_occupied_slots_is_0_4():
+    """Each slot holds a vehicle with p = 0.4; the ego lane's cleared slots are not counted."""
+    occupied = candidates = 0
+    for ego_lane, scene in scenes():
+        for lane, x in enumerate(by_lane(scene)):
+            if len(x) == 0:  # offset unknown; happens with p = 0.6**16 per lane
+                continue
+            dx = SLOTS + (x[0] - SLOTS[0]) % 25.0
+            if lane == ego_lane:
+                dx = dx[(dx <= -10.0) | (dx >= 25.0)]
+            assert np.all(np.isin(np.round(x, 9), np.round(dx, 9)))
+            occupied += len(x)
+            candidates += len(dx)
+    fraction = occupied / candidates
+    assert fraction == pytest.approx(0.4, abs=0.03)
+    assert fraction == pytest.approx(0.4, abs=0.01)  # 6 standard errors over ~80 000 slots
+
+
+def test_nobody_overlaps_the_ego_at_start():
+    for ego_lane, scene in scenes():
+        ego = np.array([0.0, ROAD.lane_center(ego_lane), 0.0, 21.0])
+        assert not collision.overlaps(ego, scene.initial).any()
+        same_lane = ROAD.lane_index(scene.initial[:, 1]) == ego_lane
+        dx = scene.initial[same_lane, 0]
+        assert not np.any((dx > -10.0) & (dx < 25.0))
+
+
+def test_ego_x_shifts_the_scene_and_the_seed_fixes_it():
+    a, b = generate_traffic(7, 2), generate_traffic(7, 2, ego_x=100.0)
+    np.testing.assert_allclose(b.initial[:, 0], a.initial[:, 0] + 100.0)
+    np.testing.assert_array_equal(generate_traffic(7, 2).initial, a.initial)
+    assert not np.array_equal(generate_traffic(8, 2).initial, a.initial)
+
+
+def test_states_at_moves_every_vehicle_at_21_mps():
+    scene = generate_traffic(3, 1)
+    np.testing.assert_array_equal(scene.states_at(0), scene.initial)
+    later = scene.states_at(10)  # 2 s
+    np.testing.assert_allclose(later[:, 0], scene.initial[:, 0] + 42.0)
+    np.testing.assert_array_equal(later[:, 1:], scene.initial[:, 1:])
+    steps = np.array([[0, 1], [5, 50]])
+    batch = scene.states_at(steps)
+    assert batch.shape == (2, 2, scene.n_vehicles, 4)
+    np.testing.assert_allclose(batch[1, 1, :, 0], scene.initial[:, 0] + 21.0 * 0.2 * 50)
+
+
+def test_empty_scene():
+    scene = TrafficScene.empty()
+    assert scene.n_vehicles == 0 and scene.states_at(np.arange(3)).shape == (3, 0, 4)
+
+
+def test_bad_states_raise_value_error():
+    with pytest.raises(ValueError, match="traffic vehicle states.*NaN"):
+        TrafficScene(np.array([[0.0, np.nan, 0.0, 21.0]]))
+    with pytest.raises(ValueError, match="traffic vehicle states.*NaN or infinite"):
+        TrafficScene(np.array([[np.inf, 1.85, 0.0, 21.0]]))
+    with pytest.raises(ValueError, match="heading 0"):
+        TrafficScene(np.array([[0.0, 1.85, 0.1, 21.0]]))
+    with pytest.raises(ValueError, match="ego_lane"):
+        generate_traffic(0, 5)
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"slot_spacing": 0.0}, "slot_spacing"),
+        ({"window": (10.0, -10.0)}, "window"),
+        ({"p_occupied": 1.5}, "p_occupied"),
+        ({"offset_range": (25.0, 1.0)}, "offset_range"),
+        ({"speed": 50.0}, "speed"),
+    ],
+)
+def test_bad_traffic_config_names_the_field(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        TrafficConfig(**kwargs)

@@ -1,0 +1,88 @@
+"""The bicycle model against its closed form (REFERENCE section 3)."""
+
+import numpy as np
+import pytest
+
+from planner import vehicle
+
+
+def straight(speed: float, n: int = 1) -> np.ndarray:
+    return np.tile([0.0, 9.25, 0.0, speed], (n, 1))
+
+
+def test_straight_line_at_21_mps_passes_200_m_after_48_steps():
+    paths = vehicle.rollout(straight(21.0), np.zeros((1, 60, 2)))
+    x = paths[0, :, 0]
+    np.testing.assert_allclose(x, 4.2 * np.arange(61), atol=1e-9)  # 21 m/s * 0.2 s per step
+    assert np.argmax(x > 200.0) == 48
+    np.testing.assert_allclose(paths[0, :, 1:], [[9.25, 0.0, 21.0]] * 61, atol=1e-12)
+
+
+@pytest.mark.parametrize("steer", [1.0, -1.0, 0.5, -0.25])
+def test_constant_steering_turns_at_yaw_rate_on_a_circle(steer):
+    speed, n = 21.0, 40
+    paths = vehicle.rollout(straight(speed), np.tile([0.0, steer], (1, n, 1)))[0]
+    delta = vehicle.MAX_STEER * steer
+    yaw_rate = speed / vehicle.WHEELBASE * np.tan(delta)
+    np.testing.assert_allclose(paths[:, 2], yaw_rate * vehicle.DT * np.arange(n + 1), atol=1e-12)
+    assert vehicle.yaw_rate(speed, steer) == pytest.approx(yaw_rate)
+    # Circle of radius L / tan(delta) centred to the side the car turns to.
+    radius = vehicle.WHEELBASE / np.tan(delta)
+    centre = np.array([0.0, 9.25 + radius])
+    np.testing.assert_allclose(np.hypot(*(paths[:, :2] - centre).T), abs(radius), rtol=1e-9)
+    # Arc length per step is v dt: consecutive chords subtend yaw_rate * dt.
+    chord = 2 * abs(radius) * np.sin(abs(yaw_rate) * vehicle.DT / 2)
+    np.testing.assert_allclose(np.hypot(*np.diff(paths[:, :2], axis=0).T), chord, rtol=1e-9)
+
+
+def test_full_steering_yaw_rate_is_about_0_275_rad_per_s_at_21_mps():
+    assert vehicle.yaw_rate(21.0, 1.0) == pytest.approx(0.275, abs=0.001)
+
+
+def test_constant_acceleration_follows_v0_t_plus_half_a_t_squared():
+    paths = vehicle.rollout(straight(20.0), np.tile([0.5, 0.0], (1, 10, 1)))[0]
+    t = vehicle.DT * np.arange(11)
+    np.testing.assert_allclose(paths[:, 3], 20.0 + 0.5 * t, atol=1e-12)
+    np.testing.assert_allclose(paths[:, 0], 20.0 * t + 0.25 * t**2, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "v0, accel, v1, distance",
+    [
+        (39.9, 1.0, 40.0, 39.9 * 0.1 + 0.5 * 0.1**2 + 40.0 * 0.1),  # reaches 40 m/s after 0.1 s
+        (40.0, 1.0, 40.0, 8.0),
+        (0.1, -1.0, 0.0, 0.1 * 0.1 - 0.5 * 0.1**2),  # stops after 0.1 s, then stands
+        (0.0, -1.0, 0.0, 0.0),
+    ],
+)
+def test_speed_clamps_to_0_and_40_with_the_distance_travelled(v0, accel, v1, distance):
+    out = vehicle.step(straight(v0), np.array([[accel, 0.0]]))[0]
+    assert out[3] == pytest.approx(v1, abs=1e-12)
+    assert out[0] == pytest.approx(distance, abs=1e-12)
+
+
+def test_actions_saturate_at_plus_minus_one():
+    states = straight(21.0, 2)
+    np.testing.assert_array_equal(
+        vehicle.step(states, np.array([[5.0, -3.0], [-2.0, 7.0]])),
+        vehicle.step(states, np.array([[1.0, -1.0], [-1.0, 1.0]])),
+    )
+
+
+def test_step_is_batched_row_by_row():
+    rng = np.random.default_rng(0)
+    states = np.column_stack([rng.uniform(0, 100, 32), rng.uniform(0, 18.5, 32), rng.normal(0, 0.2, 32), rng.uniform(0, 40, 32)])
+    actions = rng.uniform(-1, 1, (32, 2))
+    batched = vehicle.step(states, actions)
+    for b in range(32):
+        np.testing.assert_array_equal(batched[b], vehicle.step(states[b : b + 1], actions[b : b + 1])[0])
+    assert vehicle.rollout(states[:, None].repeat(3, 1), np.zeros((32, 3, 5, 2))).shape == (32, 3, 6, 4)
+
+
+def test_check_finite_and_shape_name_the_bad_input():
+    with pytest.raises(ValueError, match="start states.*NaN"):
+        vehicle.check_finite("start states", np.array([[0.0, np.nan, 0.0, 21.0]]))
+    with pytest.raises(ValueError, match="controls.*NaN or infinite"):
+        vehicle.check_finite("controls", np.array([np.inf]))
+    with pytest.raises(ValueError, match=r"action must have shape \(N, 2\), got \(3, 3\)"):
+        vehicle.check_shape("action", np.zeros((3, 3)), (None, 2))
