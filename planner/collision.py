@@ -43,6 +43,24 @@ def overlaps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return ~separated
 
 
+def overlaps_straight(a: np.ndarray, b_xy: np.ndarray) -> np.ndarray:
+    """``overlaps(a, b)`` for footprints ``b`` at heading 0, given only their ``(..., 2)`` centres.
+
+    Traffic always drives straight, so two of the four separating axes are the
+    road's axes; this needs half the arithmetic of the general test.
+    """
+    dx = b_xy[..., 0] - a[..., 0]
+    dy = b_xy[..., 1] - a[..., 1]
+    c, s = np.cos(a[..., 2]), np.sin(a[..., 2])
+    abs_c, abs_s = np.abs(c), np.abs(s)
+    reach_x = HALF_LENGTH + HALF_LENGTH * abs_c + HALF_WIDTH * abs_s  # on the road axis, also a's heading axis
+    reach_y = HALF_WIDTH + HALF_LENGTH * abs_s + HALF_WIDTH * abs_c
+    separated = (np.abs(dx) > reach_x) | (np.abs(dy) > reach_y)
+    separated |= np.abs(dx * c + dy * s) > reach_x
+    separated |= np.abs(dy * c - dx * s) > reach_y
+    return ~separated
+
+
 def path_collides(paths: np.ndarray, start_step: int | np.ndarray, scene: TrafficScene) -> np.ndarray:
     """True for each ``(C, T + 1, 4)`` path whose any state overlaps traffic at its time.
 
@@ -64,7 +82,7 @@ def path_collides(paths: np.ndarray, start_step: int | np.ndarray, scene: Traffi
         if not near.any():
             return np.zeros(n_paths, dtype=bool)
         initial = initial[near]
-    traffic = np.broadcast_to(initial, (n_paths, n_states, *initial.shape)).copy()
-    traffic[..., 0] += initial[:, 3] * times[..., None]  # (C, T+1, N, 4)
-    hit = overlaps(paths[:, :, None, :], traffic)
-    return hit.any(axis=(1, 2))
+    centres = np.empty((n_paths, n_states, len(initial), 2))  # traffic centres at each path time
+    centres[..., 0] = initial[:, 0] + times[..., None] * initial[:, 3]
+    centres[..., 1] = initial[:, 1]
+    return overlaps_straight(paths[:, :, None, :], centres).any(axis=(1, 2))

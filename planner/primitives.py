@@ -45,7 +45,7 @@ def checked_rollout(primitives: PrimitiveSet, states: np.ndarray, indices: np.nd
         )
     if not np.all(np.isfinite(paths)):
         raise ValueError(f"primitive set {primitives.name!r} returned NaN or infinite states")
-    if not np.allclose(paths[:, 0], states):
+    if not np.abs(paths[:, 0] - states).max(initial=0.0) <= 1e-9:
         raise ValueError(f"primitive set {primitives.name!r} returned paths that do not start at the given states")
     return paths
 

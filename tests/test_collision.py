@@ -121,3 +121,14 @@ def test_path_collides_with_no_traffic_or_far_traffic_is_false():
     assert collision.path_collides(paths, 0, TrafficScene(np.array([[20.0, 9.25, 0.0, 10.0]])))[0]
     # 30 m ahead the 25.6 m gap does not close in 2 s.
     assert not collision.path_collides(paths, 0, TrafficScene(np.array([[30.0, 9.25, 0.0, 10.0]])))[0]
+
+
+def test_straight_specialisation_matches_general_test():
+    rng = np.random.default_rng(7)
+    a = np.column_stack([rng.uniform(-6, 6, 20000), rng.uniform(-4, 4, 20000),
+                         rng.uniform(-np.pi, np.pi, 20000), np.zeros(20000)])
+    b = np.zeros((20000, 4))
+    b[:, :2] = rng.uniform(-3, 3, (20000, 2))
+    expected = collision.overlaps(a, b)
+    assert 0.2 < expected.mean() < 0.8  # both outcomes well represented
+    np.testing.assert_array_equal(collision.overlaps_straight(a, b[:, :2]), expected)

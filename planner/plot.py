@@ -1,0 +1,71 @@
+"""Plot one plan over its traffic, coloured by primitive (like the paper's Figure 9).
+
+Traffic and ego footprints are drawn at a few time steps along the plan, one
+colour per time (traffic filled, ego outlined in the same colour), each time only
+the traffic within ``window`` metres of the ego, so a reader can see where the
+vehicles are when the ego passes them without the snapshots piling up.
+"""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.patches import Polygon  # noqa: E402
+
+from planner import vehicle  # noqa: E402
+from planner.scenario import Scenario  # noqa: E402
+from planner.search import PlanResult  # noqa: E402
+
+
+def footprint(state: np.ndarray) -> np.ndarray:
+    """The four corners ``(4, 2)`` of the body at ``state`` ``(x, y, theta, v)``."""
+    x, y, theta = state[0], state[1], state[2]
+    half = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]]) * [0.5 * vehicle.LENGTH, 0.5 * vehicle.WIDTH]
+    rotation = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    return half @ rotation.T + [x, y]
+
+
+def plot_plan(
+    scenario: Scenario, result: PlanResult, ax: Axes | None = None, n_snapshots: int = 5, window: float = 30.0
+) -> Axes:
+    """Draw lane lines, traffic and ego at ``n_snapshots`` times, and the path coloured by primitive."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(12, 3.2), layout="constrained")
+    road = scenario.road
+    path = result.path
+    x_low, x_high = path[:, 0].min() - 30.0, path[:, 0].max() + 30.0
+
+    for k in range(road.n_lanes + 1):  # road edges solid, lane lines dashed
+        style = "-" if k in (0, road.n_lanes) else "--"
+        ax.plot([x_low, x_high], [k * road.lane_width] * 2, style, color="0.4", lw=1)
+    ax.axhspan(scenario.goal_y - road.lane_width / 2, scenario.goal_y + road.lane_width / 2, color="gold", alpha=0.12)
+
+    snapshot_steps = np.unique(np.linspace(0, len(path) - 1, n_snapshots).round().astype(int))
+    times = plt.get_cmap("copper")
+    for i, step in enumerate(snapshot_steps):
+        colour = times(i / max(len(snapshot_steps) - 1, 1))
+        for state in scenario.traffic.states_at(step):
+            if abs(state[0] - path[step, 0]) < window:
+                ax.add_patch(Polygon(footprint(state), closed=True, color=colour, alpha=0.5, lw=0))
+        ax.add_patch(Polygon(footprint(path[step]), closed=True, fill=False, edgecolor=colour, lw=1.5))
+        ax.annotate(f"t={step * vehicle.DT:.1f}s", path[step, :2] + [0.0, 2.0], fontsize=7, color=colour, ha="center")
+
+    colours = plt.get_cmap("tab10")
+    for k, (index, segment) in enumerate(zip(result.primitives, result.segments())):
+        label = f"primitive {index}" if index not in result.primitives[:k] else None
+        ax.plot(segment[:, 0], segment[:, 1], color=colours(int(index) % 10), lw=2.5, label=label)
+    ax.plot(*path[0, :2], "ko", ms=4)
+
+    outcome = "reached the goal lane" if result.success else f"failed ({result.reason})"
+    ax.set_title(f"lane {scenario.start_lane} -> {scenario.goal_lane}: {outcome}, {result.n_samples} samples")
+    ax.set_xlim(x_low, x_high)
+    ax.set_ylim(-1.0, road.width + 1.0)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    if len(result.primitives):
+        ax.legend(loc="upper right", fontsize=7, ncol=min(len(set(result.primitives.tolist())), 5))
+    return ax

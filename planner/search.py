@@ -1,0 +1,299 @@
+"""Heuristic-guided RRT over motion primitives (paper 6.3, appendix B.5).
+
+The tree holds states with their time step. Each iteration picks an expandable
+node - the one of lowest heuristic with probability ``1 - epsilon``, a uniformly
+random one otherwise - and forward-simulates untried primitives from it through
+``planner.primitives.checked_rollout``: one at a time, or all its untried ones in
+one batched call. A child is kept only if none of its states collides with the
+traffic at the matching time step or leaves the road. The search stops as soon
+as any simulated state passes the goal test (the segment is cut there), when the
+sample budget is spent, or when no node is left to expand.
+
+A sample is one forward simulation of one primitive, so an all-at-once
+expansion of ``k`` primitives counts ``k`` samples. A node is expandable while
+it has untried primitives and one more primitive still ends within the horizon.
+
+The tree lives in preallocated numpy arrays (at most ``budget + 1`` nodes), with
+a heap for the best node and a swap-remove list for the random pick. The
+planner's own cost is then mostly the fixed price of the numpy calls of one
+batched collision check: about 10 us per sample for sets of 10 primitives and
+2.5-3.5 us for 50-100 (``python -m planner.bench``).
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner import collision, vehicle
+from planner.primitives import PrimitiveSet, checked_rollout
+from planner.scenario import Scenario
+
+EXPANSIONS = ("all", "one")
+#: Why a search failed: samples spent; every node fully tried and none was cut by
+#: the horizon (traffic walls the way); every node fully tried or at the horizon.
+FAILURE_REASONS = ("budget", "tree_exhausted", "horizon")
+
+
+@dataclass(frozen=True)
+class PlanConfig:
+    """Search settings; identical for every primitive set in a benchmark.
+
+    ``budget`` is in samples (primitive simulations) and ``horizon`` in time steps
+    of ``vehicle.DT``: 50 steps = 10 s = the environment's episode length, five
+    2 s primitives deep. ``epsilon`` is the chance of expanding a uniformly random
+    expandable node instead of the one of lowest heuristic. ``expand`` is
+    ``"all"`` (all untried primitives of a node in one batched rollout) or
+    ``"one"`` (one random untried primitive per iteration). ``seed`` drives the
+    random node picks and the primitive order of ``"one"``.
+
+    Defaults were picked by measurement (``python -m planner.bench --controls
+    baselines/data/min_dispersion_{10,100}.npz --scenarios 100``, with
+    ``--epsilon``, ``--budget``, ``--horizon`` varied): ``"all"`` is 6-25x faster
+    in wall time than ``"one"`` (0.26 s against 1.61 s and 0.11 s against 2.83 s
+    per 100 scenarios) at similar samples per solved scenario for n = 10 (91
+    against 94) and 1.7x more for n = 100 (269 against 158); with ``"all"``,
+    greedy ``epsilon = 0`` needs fewer samples than 0.1 (91 / 269 against
+    130 / 289) at the same success, since the horizon makes the tree finite and
+    exploration only reorders it; with ``"all"`` a budget of 5000 solves no more
+    scenarios than 2000, and a horizon of 60 steps instead of 50 one more in 100 (n = 10).
+    """
+
+    budget: int = 2000
+    horizon: int = 50
+    epsilon: float = 0.0
+    expand: str = "all"
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.budget, (int, np.integer)) and self.budget >= 1):
+            raise ValueError(f"budget must be an integer >= 1, got {self.budget!r}")
+        if not (isinstance(self.horizon, (int, np.integer)) and self.horizon >= 1):
+            raise ValueError(f"horizon must be an integer >= 1 (time steps), got {self.horizon!r}")
+        if not 0.0 <= self.epsilon <= 1.0:
+            raise ValueError(f"epsilon must be in [0, 1], got {self.epsilon!r}")
+        if self.expand not in EXPANSIONS:
+            raise ValueError(f"expand must be one of {EXPANSIONS}, got {self.expand!r}")
+        if not isinstance(self.seed, (int, np.integer)):
+            raise ValueError(f"seed must be an integer, got {self.seed!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class PlanResult:
+    """The outcome of one search.
+
+    ``path[j]`` is the ego state at time step ``j``; segment ``k`` was driven by
+    primitive ``primitives[k]`` and spans ``path[bounds[k] : bounds[k + 1] + 1]``.
+    On failure the path leads to the tree node of lowest heuristic. Times are
+    seconds (``time.perf_counter``): primitive generation (``checked_rollout``),
+    collision and road checks, and everything else (search bookkeeping).
+    """
+
+    success: bool
+    reason: str | None  #: None on success, else one of FAILURE_REASONS
+    path: np.ndarray
+    primitives: np.ndarray
+    bounds: np.ndarray
+    n_samples: int
+    n_nodes: int
+    t_primitives: float
+    t_collision: float
+    t_search: float
+
+    @property
+    def planner_time(self) -> float:
+        """Time the planner itself spent: collision checking plus search bookkeeping."""
+        return self.t_collision + self.t_search
+
+    def segments(self) -> list[np.ndarray]:
+        """The path split into its primitive segments, each ``(T_k + 1, 4)``."""
+        return [self.path[a : b + 1] for a, b in zip(self.bounds[:-1], self.bounds[1:])]
+
+
+def check_primitive_set(primitives: PrimitiveSet) -> None:
+    """Refuse an object that does not declare the primitive interface, naming it."""
+    name = getattr(primitives, "name", repr(primitives))
+    if not isinstance(primitives, PrimitiveSet):
+        raise ValueError(
+            f"primitive set {name!r} lacks the PrimitiveSet interface "
+            "(name, n_primitives, n_steps, adaptive, rollout)"
+        )
+    for attr in ("n_primitives", "n_steps"):
+        value = getattr(primitives, attr)
+        if not (isinstance(value, (int, np.integer)) and value >= 1):
+            raise ValueError(f"primitive set {name!r} declares {attr}={value!r}, expected an integer >= 1")
+
+
+def _invalid(paths: np.ndarray, start_step: int, scenario: Scenario) -> np.ndarray:
+    """True for each ``(C, T + 1, 4)`` path that collides with traffic or leaves the road."""
+    off_road = scenario.road.off_road(paths[:, 1:, 1]).any(axis=1)
+    return off_road | collision.path_collides(paths, start_step, scenario.traffic)
+
+
+def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = PlanConfig()) -> PlanResult:
+    """Search a collision-free path of primitives from ``scenario.start`` to its goal lane."""
+    check_primitive_set(primitives)
+    n_prims, n_steps = int(primitives.n_primitives), int(primitives.n_steps)
+    if config.horizon < n_steps:
+        raise ValueError(
+            f"horizon={config.horizon} steps is shorter than one primitive of {primitives.name!r} ({n_steps} steps)"
+        )
+    t_start = time.perf_counter()
+    t_primitives = t_collision = 0.0
+    rng = np.random.default_rng(config.seed)
+    budget = config.budget
+    per_expansion = 1 if config.expand == "one" else n_prims
+    all_indices = np.arange(n_prims)
+
+    # The tree, preallocated: each expansion adds at most as many nodes as samples.
+    capacity = budget + 1
+    states = np.empty((capacity, vehicle.STATE_DIM))
+    steps = np.empty(capacity, dtype=np.int64)
+    parent = np.empty(capacity, dtype=np.int64)
+    primitive = np.empty(capacity, dtype=np.int64)
+    heuristic = np.empty(capacity)
+    segment = np.empty((capacity, n_steps + 1, vehicle.STATE_DIM))  # the path into each node
+    order = np.empty((capacity, n_prims), dtype=np.int64)  # random primitive order, drawn lazily
+    n_tried = np.zeros(capacity, dtype=np.int64)
+    is_open = np.zeros(capacity, dtype=bool)
+    open_pos = np.empty(capacity, dtype=np.int64)
+
+    states[0], steps[0], parent[0] = scenario.start, 0, -1
+    heuristic[0] = scenario.heuristic(scenario.start)
+    n_nodes = 1
+    heap: list[tuple[float, int]] = [(float(heuristic[0]), 0)]
+    open_nodes = [0]  # expandable nodes, for the uniform random pick
+    is_open[0], open_pos[0] = True, 0
+    hit_horizon = False
+    n_samples = 0
+    goal_node, goal_tail = 0, None  # the node the path ends at, and a cut last segment
+    reason: str | None = None if scenario.is_goal(scenario.start) else "budget"
+
+    while reason is not None and n_samples < budget:
+        if not open_nodes:
+            reason = "horizon" if hit_horizon else "tree_exhausted"
+            break
+        if config.epsilon > 0.0 and rng.random() < config.epsilon:
+            node = open_nodes[int(rng.integers(len(open_nodes)))]
+        else:
+            while not is_open[heap[0][1]]:
+                heapq.heappop(heap)
+            node = heap[0][1]
+
+        # Untried primitives of this node, in a random order unless all run at once.
+        tried = int(n_tried[node])
+        k = min(per_expansion, n_prims - tried, budget - n_samples)
+        if k == n_prims:
+            indices = all_indices
+        else:
+            if tried == 0:
+                order[node] = rng.permutation(n_prims)
+            indices = order[node, tried : tried + k]
+        n_tried[node] = tried + k
+        if tried + k == n_prims:  # fully tried: swap-remove from the open list
+            is_open[node] = False
+            last = open_nodes.pop()
+            if last != node:
+                open_nodes[open_pos[node]] = last
+                open_pos[last] = open_pos[node]
+
+        t0 = time.perf_counter()
+        paths = checked_rollout(primitives, states[node : node + 1].repeat(k, axis=0), indices)
+        t1 = time.perf_counter()
+        invalid = _invalid(paths, int(steps[node]), scenario)
+        t_collision += time.perf_counter() - t1
+        t_primitives += t1 - t0
+        n_samples += k
+
+        goal = scenario.is_goal(paths[:, 1:])
+        if goal.any():
+            t1 = time.perf_counter()
+            found = _first_valid_goal(paths, goal, invalid, int(steps[node]), scenario)
+            t_collision += time.perf_counter() - t1
+            if found is not None:
+                row, cut = found
+                goal_node, goal_tail, reason = node, (int(indices[row]), cut), None
+                break
+
+        valid = ~invalid
+        n_new = int(np.count_nonzero(valid))
+        if n_new:
+            new = slice(n_nodes, n_nodes + n_new)
+            child_paths = paths if n_new == k else paths[valid]
+            segment[new] = child_paths
+            states[new] = child_paths[:, -1]
+            steps[new] = steps[node] + n_steps
+            parent[new] = node
+            primitive[new] = indices if n_new == k else indices[valid]
+            h = scenario.heuristic(child_paths[:, -1])
+            heuristic[new] = h
+            if steps[node] + 2 * n_steps <= config.horizon:
+                for child, h_child in zip(range(n_nodes, n_nodes + n_new), h.tolist()):
+                    heapq.heappush(heap, (h_child, child))
+                    open_pos[child] = len(open_nodes)
+                    open_nodes.append(child)
+                is_open[new] = True
+            else:
+                hit_horizon = True
+            n_nodes += n_new
+
+    if reason is not None:  # failure: report the way to the node closest to the goal
+        goal_node = int(np.argmin(heuristic[:n_nodes]))
+    path, prims, bounds = _trace(goal_node, goal_tail, segment, parent, primitive, scenario.start)
+    t_total = time.perf_counter() - t_start
+    return PlanResult(
+        success=reason is None,
+        reason=reason,
+        path=path,
+        primitives=prims,
+        bounds=bounds,
+        n_samples=n_samples,
+        n_nodes=n_nodes,
+        t_primitives=t_primitives,
+        t_collision=t_collision,
+        t_search=t_total - t_primitives - t_collision,
+    )
+
+
+def _first_valid_goal(
+    paths: np.ndarray, goal: np.ndarray, invalid: np.ndarray, start_step: int, scenario: Scenario
+) -> tuple[int, np.ndarray] | None:
+    """The earliest goal-reaching path, cut at its first goal state, whose cut part is valid.
+
+    A path that collides only after reaching the goal still counts: its cut part
+    is checked on its own. Returns ``(row in paths, cut path)`` or None.
+    """
+    n_states = goal.shape[1]
+    first = np.where(goal.any(axis=1), goal.argmax(axis=1), n_states)
+    for row in np.argsort(first, kind="stable"):
+        if first[row] == n_states:
+            break
+        cut = paths[row : row + 1, : first[row] + 2]
+        if not invalid[row] or not _invalid(cut, start_step, scenario)[0]:
+            return int(row), cut[0]
+    return None
+
+
+def _trace(
+    node: int,
+    tail: tuple[int, np.ndarray] | None,
+    segment: np.ndarray,
+    parent: np.ndarray,
+    primitive: np.ndarray,
+    start: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The path from the root to ``node`` (then along a cut ``tail``): states, primitives, bounds."""
+    chain = []
+    while node > 0:
+        chain.append(node)
+        node = int(parent[node])
+    pieces = [(int(primitive[n]), segment[n]) for n in reversed(chain)]
+    if tail is not None:
+        pieces.append(tail)
+    path = [start[None]] + [piece[1:] for _, piece in pieces]
+    bounds = np.cumsum([0] + [len(piece) - 1 for _, piece in pieces])
+    prims = np.array([index for index, _ in pieces], dtype=np.int64)
+    return np.concatenate(path), prims, bounds

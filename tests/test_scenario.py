@@ -1,0 +1,89 @@
+"""Scenarios: validation, seeded generation, goal test at its boundaries, heuristic values."""
+
+import numpy as np
+import pytest
+
+from planner.road import ROAD
+from planner.scenario import GOAL_HEADING_TOL, GOAL_LATERAL_TOL, Scenario
+from planner.traffic import TrafficScene
+
+GOAL_Y = ROAD.lane_center(3)  # 12.95 m
+
+
+def empty(goal_lane: int = 3, start_y: float = ROAD.lane_center(1)) -> Scenario:
+    return Scenario(TrafficScene.empty(), np.array([0.0, start_y, 0.0, 21.0]), goal_lane)
+
+
+@pytest.mark.parametrize(
+    "start, goal_lane, message",
+    [
+        ([0.0, np.nan, 0.0, 21.0], 1, "NaN"),
+        ([0.0, 5.0, 0.0], 1, "shape"),
+        ([0.0, 5.0, 0.0, 21.0], 5, "goal_lane"),
+        ([0.0, 5.0, 0.0, 21.0], -1, "goal_lane"),
+        ([0.0, -0.1, 0.0, 21.0], 1, "off the road"),
+        ([0.0, 18.6, 0.0, 21.0], 1, "off the road"),
+    ],
+)
+def test_bad_scenarios_are_refused(start, goal_lane, message):
+    with pytest.raises(ValueError, match=message):
+        Scenario(TrafficScene.empty(), np.array(start), goal_lane)
+
+
+def test_start_in_collision_is_refused():
+    with pytest.raises(ValueError, match="collides"):
+        Scenario.from_vehicles([[3.0, 1.85, 0.0, 21.0]], [0.0, 1.85, 0.0, 21.0], goal_lane=2)
+
+
+def test_from_seed_is_deterministic_and_follows_the_task():
+    lanes = []
+    for seed in range(200):
+        a, b = Scenario.from_seed(seed), Scenario.from_seed(seed)
+        np.testing.assert_array_equal(a.traffic.initial, b.traffic.initial)
+        assert (a.start_lane, a.goal_lane) == (b.start_lane, b.goal_lane)
+        assert a.goal_lane != a.start_lane
+        np.testing.assert_array_equal(a.start, [0.0, ROAD.lane_center(a.start_lane), 0.0, 21.0])
+        lanes.append((a.start_lane, a.goal_lane))
+    starts, goals = np.array(lanes).T
+    # Every start lane and every goal lane turns up (200 draws of 5 lanes).
+    assert set(starts) == set(goals) == set(range(5))
+    assert not np.array_equal(Scenario.from_seed(0).traffic.initial, Scenario.from_seed(1).traffic.initial)
+
+
+def test_from_seed_accepts_a_seed_sequence_like_tuple():
+    a, b = Scenario.from_seed((7, 3)), Scenario.from_seed((7, 4))
+    assert not np.array_equal(a.traffic.initial, b.traffic.initial)
+    np.testing.assert_array_equal(a.traffic.initial, Scenario.from_seed((7, 3)).traffic.initial)
+
+
+def test_goal_test_at_its_boundaries():
+    scenario = empty(goal_lane=3)
+    eps = 1e-9
+    states = np.array(
+        [
+            [0.0, GOAL_Y, 0.0, 21.0],  # centre
+            [0.0, GOAL_Y + GOAL_LATERAL_TOL, GOAL_HEADING_TOL, 21.0],  # both at the boundary: inclusive
+            [0.0, GOAL_Y - GOAL_LATERAL_TOL, -GOAL_HEADING_TOL, 21.0],
+            [0.0, GOAL_Y + GOAL_LATERAL_TOL + eps, 0.0, 21.0],  # just outside laterally
+            [0.0, GOAL_Y - GOAL_LATERAL_TOL - eps, 0.0, 21.0],
+            [0.0, GOAL_Y, GOAL_HEADING_TOL + eps, 21.0],  # just outside in heading
+            [0.0, GOAL_Y, -GOAL_HEADING_TOL - eps, 21.0],
+        ]
+    )
+    np.testing.assert_array_equal(scenario.is_goal(states), [True, True, True, False, False, False, False])
+    # Batched over any leading shape.
+    assert scenario.is_goal(states.reshape(7, 1, 4)).shape == (7, 1)
+
+
+def test_heuristic_at_hand_computed_points():
+    scenario = empty(goal_lane=3)
+    states = np.array(
+        [
+            [0.0, GOAL_Y, 0.0, 21.0],
+            [0.0, GOAL_Y - 1.5, 0.0, 21.0],  # 1.5 m / 0.5 m = 3
+            [0.0, GOAL_Y, -0.2, 21.0],  # 0.2 rad / 0.05 rad = 4
+            [5.0, GOAL_Y + 1.5, 0.2, 30.0],  # hypot(3, 4) = 5, x and speed ignored
+            [0.0, GOAL_Y + 0.5, 0.05, 21.0],  # the goal boundary corner: sqrt(2)
+        ]
+    )
+    np.testing.assert_allclose(scenario.heuristic(states), [0.0, 3.0, 4.0, 5.0, np.sqrt(2.0)])

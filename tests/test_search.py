@@ -1,0 +1,204 @@
+"""The heuristic RRT: reaches goals, fails with a reason, never returns a colliding path."""
+
+import numpy as np
+import pytest
+from shapely import affinity
+from shapely.geometry import box
+
+from planner import vehicle
+from planner.bench import keep_left_right, lane_change_primitives
+from planner.plot import plot_plan
+from planner.primitives import OpenLoopPrimitives
+from planner.road import ROAD
+from planner.scenario import Scenario
+from planner.search import FAILURE_REASONS, PlanConfig, plan
+
+
+def start_state(lane: int) -> list[float]:
+    return [0.0, float(ROAD.lane_center(lane)), 0.0, 21.0]
+
+
+def lane_wall(lane: int, speed: float = 21.0, x_range=(-300.0, 600.0)) -> np.ndarray:
+    """Bumper-to-bumper vehicles along a whole lane."""
+    x = np.arange(*x_range, 5.0)
+    return np.stack([x, np.full_like(x, ROAD.lane_center(lane)), np.zeros_like(x), np.full_like(x, speed)], axis=1)
+
+
+class Counting:
+    """Wraps a primitive set and counts the primitives it simulates."""
+
+    def __init__(self, inner):
+        self.inner, self.simulated, self.calls = inner, 0, 0
+        self.name, self.n_primitives, self.n_steps = inner.name, inner.n_primitives, inner.n_steps
+        self.adaptive = inner.adaptive
+
+    def rollout(self, states, indices):
+        self.simulated += len(indices)
+        self.calls += 1
+        return self.inner.rollout(states, indices)
+
+
+class Faulty(OpenLoopPrimitives):
+    """A lane-change set whose output is broken in one chosen way."""
+
+    def __init__(self, fault: str):
+        super().__init__(f"faulty-{fault}", keep_left_right().controls)
+        self.fault = fault
+
+    def rollout(self, states, indices):
+        paths = super().rollout(states, indices)
+        if self.fault == "shape":
+            return paths[..., :3]
+        if self.fault == "nan":
+            paths[:, 4, 1] = np.nan
+            return paths
+        return paths[:, :7]  # "duration": 6 steps instead of the declared 10
+
+
+def shapely_footprint(state: np.ndarray):
+    """Independent footprint: the 4 x 2 m body inflated by 10 %, rotated and moved."""
+    body = box(-2.2, -1.1, 2.2, 1.1)
+    return affinity.translate(affinity.rotate(body, state[2], origin=(0, 0), use_radians=True), state[0], state[1])
+
+
+@pytest.mark.parametrize("start_lane", range(5))
+def test_empty_road_reaches_every_goal_lane(start_lane):
+    primitives = keep_left_right()
+    for goal_lane in set(range(5)) - {start_lane}:
+        scenario = Scenario.from_vehicles(np.zeros((0, 4)), start_state(start_lane), goal_lane)
+        result = plan(scenario, primitives)
+        assert result.success and result.reason is None, (start_lane, goal_lane, result.reason)
+        assert scenario.is_goal(result.path[-1])
+        assert not scenario.is_goal(result.path[:-1]).any()  # cut at the first goal state
+        assert len(result.primitives) == abs(goal_lane - start_lane)  # one lane per primitive
+        assert (0.0 <= result.path[:, 1]).all() and (result.path[:, 1] <= ROAD.width).all()
+
+
+def test_walled_goal_lane_fails_with_the_horizon_reason():
+    vehicles = np.concatenate([lane_wall(3), lane_wall(4)])
+    scenario = Scenario.from_vehicles(vehicles, start_state(1), goal_lane=3)
+    result = plan(scenario, keep_left_right())
+    assert not result.success and result.reason in FAILURE_REASONS
+    assert result.reason == "horizon"  # every branch ran into the horizon or the wall
+    assert result.n_samples < PlanConfig().budget
+    # The failure path leads to the best node found: as close to lane 3 as the wall allows.
+    assert abs(result.path[-1, 1] - ROAD.lane_center(2)) < 0.5
+
+
+def test_boxed_in_start_exhausts_the_tree():
+    slow_ahead = [[12.0, ROAD.lane_center(2), 0.0, 15.0]]
+    vehicles = np.concatenate([lane_wall(1), lane_wall(3), slow_ahead])
+    scenario = Scenario.from_vehicles(vehicles, start_state(2), goal_lane=4)
+    result = plan(scenario, keep_left_right())
+    assert (result.success, result.reason, result.n_samples, result.n_nodes) == (False, "tree_exhausted", 3, 1)
+    assert result.path.shape == (1, 4) and len(result.primitives) == 0
+
+
+def test_budget_failure_spends_exactly_the_budget():
+    scenario = Scenario.from_vehicles(np.zeros((0, 4)), start_state(0), goal_lane=4)
+    for expand in ("all", "one"):
+        result = plan(scenario, keep_left_right(), PlanConfig(budget=5, expand=expand))
+        assert (result.success, result.reason, result.n_samples) == (False, "budget", 5)
+
+
+def test_start_at_the_goal_needs_no_sample():
+    scenario = Scenario.from_vehicles(np.zeros((0, 4)), [0.0, ROAD.lane_center(2) + 0.3, 0.0, 21.0], 2)
+    result = plan(scenario, keep_left_right())
+    assert (result.success, result.n_samples, len(result.path)) == (True, 0, 1)
+
+
+def test_returned_paths_never_collide_nor_leave_the_road():
+    """Checked independently with shapely polygons at every time step, over many random scenes."""
+    primitives = lane_change_primitives(np.linspace(-1.0, 1.0, 9))
+    checked = 0
+    for seed in range(40):
+        scenario = Scenario.from_seed(seed)
+        result = plan(scenario, primitives, PlanConfig(seed=seed))
+        path = result.path
+        assert result.bounds[-1] == len(path) - 1
+        # The path is what its primitives produce, segment after segment.
+        for index, a, b in zip(result.primitives, result.bounds[:-1], result.bounds[1:]):
+            replay = primitives.rollout(path[a][None], np.array([index]))[0, : b - a + 1]
+            np.testing.assert_allclose(path[a : b + 1], replay, atol=1e-9)
+        assert ((0.0 <= path[:, 1]) & (path[:, 1] <= ROAD.width)).all()
+        for step, state in enumerate(path):
+            ego = shapely_footprint(state)
+            for other in scenario.traffic.states_at(step):
+                assert not ego.intersects(shapely_footprint(other)), (seed, step)
+        checked += result.success
+    assert checked >= 20  # most of the scenes were solved, so real paths were checked
+
+
+@pytest.mark.parametrize("expand", ["all", "one"])
+def test_sample_count_equals_primitive_simulations(expand):
+    for seed in range(10):
+        counting = Counting(lane_change_primitives(np.linspace(-1.0, 1.0, 7)))
+        result = plan(Scenario.from_seed(seed), counting, PlanConfig(budget=300, expand=expand))
+        assert result.n_samples == counting.simulated > 0
+        if expand == "one":
+            assert counting.calls == counting.simulated
+        assert result.n_samples <= 300
+
+
+def test_same_seed_same_plan():
+    primitives = lane_change_primitives(np.linspace(-1.0, 1.0, 9))
+    differs = False
+    for seed in range(10):
+        scenario = Scenario.from_seed(seed)
+        config = PlanConfig(epsilon=0.5, expand="one", seed=3)
+        a, b = plan(scenario, primitives, config), plan(scenario, primitives, config)
+        np.testing.assert_array_equal(a.path, b.path)
+        np.testing.assert_array_equal(a.primitives, b.primitives)
+        assert (a.success, a.reason, a.n_samples, a.n_nodes) == (b.success, b.reason, b.n_samples, b.n_nodes)
+        c = plan(scenario, primitives, PlanConfig(epsilon=0.5, expand="one", seed=4))
+        differs |= c.n_samples != a.n_samples
+    assert differs  # the seed does drive the search
+
+
+@pytest.mark.parametrize("fault, message", [("shape", "shape"), ("nan", "NaN"), ("duration", "n_steps=10")])
+def test_faulty_primitive_sets_are_refused_by_name(fault, message):
+    scenario = Scenario.from_vehicles(np.zeros((0, 4)), start_state(0), goal_lane=2)
+    with pytest.raises(ValueError, match=f"faulty-{fault}.*{message}"):
+        plan(scenario, Faulty(fault))
+
+
+def test_objects_without_the_interface_and_short_horizons_are_refused():
+    scenario = Scenario.from_vehicles(np.zeros((0, 4)), start_state(0), goal_lane=2)
+    with pytest.raises(ValueError, match="PrimitiveSet interface"):
+        plan(scenario, object())
+    with pytest.raises(ValueError, match="horizon=5 .*keep-left-right"):
+        plan(scenario, keep_left_right(), PlanConfig(horizon=5))
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("budget", 0),
+        ("budget", 1.5),
+        ("horizon", 0),
+        ("epsilon", -0.1),
+        ("epsilon", 1.5),
+        ("expand", "some"),
+        ("seed", "x"),
+    ],
+)
+def test_bad_config_fields_are_named(field, value):
+    with pytest.raises(ValueError, match=field):
+        PlanConfig(**{field: value})
+
+
+def test_time_accounting_is_complete_and_positive():
+    result = plan(Scenario.from_seed(1), lane_change_primitives(np.linspace(-1.0, 1.0, 9)))
+    assert result.t_primitives > 0 and result.t_collision > 0 and result.t_search > 0
+    assert result.planner_time == pytest.approx(result.t_collision + result.t_search)
+
+
+def test_plot_draws_one_line_per_segment():
+    scenario = Scenario.from_seed(3)
+    result = plan(scenario, keep_left_right())
+    assert result.success
+    ax = plot_plan(scenario, result)
+    lane_lines = ROAD.n_lanes + 1
+    assert len(ax.lines) == lane_lines + len(result.primitives) + 1  # + the start marker
+    assert len(ax.patches) > 2 * vehicle.STATE_DIM  # traffic and ego footprints
+    assert "reached the goal lane" in ax.get_title()
