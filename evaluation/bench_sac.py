@@ -1,0 +1,132 @@
+"""Gradient updates per second: this SAC + DIAYN discriminator vs Stable-Baselines3 SAC.
+
+Both learners get the same problem: a 22-wide input (the highway observation
+plus a one-hot of 10 skills), 2 actions, 2 x 300 tanh networks, batch 256, fp32,
+a replay buffer prefilled with 10 000 transitions, the same torch thread count.
+Ours runs ``DIAYN.update`` (discriminator step + SAC step with the pseudo-reward);
+SB3 runs ``SAC.train(gradient_steps=n)`` (its update alone, no discriminator).
+The two are timed alternately, ``--repeats`` times, and medians are compared.
+
+``--loop`` times whole training loops instead, one gradient update per
+environment step on the highway: SB3's ``learn`` (``train_freq=1``,
+``gradient_steps=1``) on the single highway env versus ``DIAYN.iterate`` on its
+vector env (``updates_per_iteration == steps_per_iteration``), so collection,
+action selection and bookkeeping count too.
+
+    python -m evaluation.bench_sac --updates 200 --repeats 5 --threads 1
+    python -m evaluation.bench_sac --loop --updates 500 --repeats 3 --threads 1
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import replace
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from skills.diayn import DIAYN
+from skills.presets import get_preset
+
+HIDDEN = (300, 300)
+BATCH = 256
+PREFILL = 10_000
+
+
+def make_ours(seed: int = 0) -> DIAYN:
+    preset = get_preset("highway_prior")
+    diayn = DIAYN(preset.make_env(), preset.diayn, preset.sac, seed=seed)
+    assert preset.sac.hidden == HIDDEN and preset.sac.batch_size == BATCH
+    diayn.collect(PREFILL)  # random actions (before learning_starts)
+    return diayn
+
+
+class _Dummy(gym.Env):
+    """Only supplies spaces to SB3; never stepped."""
+
+    def __init__(self, obs_dim: int) -> None:
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+
+
+def make_sb3(obs_dim: int, seed: int = 0, env: gym.Env | None = None):
+    from stable_baselines3 import SAC as SB3SAC
+    from stable_baselines3.common.logger import configure
+
+    model = SB3SAC(
+        "MlpPolicy", env or _Dummy(obs_dim), learning_rate=5e-4, buffer_size=PREFILL, batch_size=BATCH, tau=0.005,
+        gamma=0.99, learning_starts=0, ent_coef="auto", target_entropy=-2.0, seed=seed, device="cpu",
+        policy_kwargs={"net_arch": list(HIDDEN), "activation_fn": torch.nn.Tanh},
+    )
+    rng = np.random.default_rng(seed)
+    for _ in range(PREFILL // 100):
+        n = 100
+        model.replay_buffer.extend(
+            rng.normal(size=(n, 1, obs_dim)).astype(np.float32), rng.normal(size=(n, 1, obs_dim)).astype(np.float32),
+            rng.uniform(-1, 1, (n, 1, 2)).astype(np.float32), rng.normal(size=(n, 1)).astype(np.float32),
+            np.zeros((n, 1)), [[{}] for _ in range(n)],
+        )
+    model.set_logger(configure(folder=None, format_strings=[]))  # what learn() would set up
+    return model
+
+
+def loop_runners(updates: int) -> dict:
+    """Whole training loops at one update per environment step (see the module docstring)."""
+    preset = get_preset("highway_prior")
+    cfg = replace(preset.diayn, steps_per_iteration=updates, updates_per_iteration=updates, learning_starts=0)
+    ours = DIAYN(preset.make_env(), cfg, preset.sac, seed=0)
+    ours.collect(PREFILL)
+    env = gym.make("skillplan/Highway-v0")
+    sb3 = make_sb3(env.observation_space.shape[0], env=env)
+    sb3.learning_starts = 0
+    return {
+        "skillplan DIAYN.iterate (+ discriminator)": lambda n: ours.iterate(),
+        "Stable-Baselines3 SAC.learn": lambda n: sb3.learn(total_timesteps=n, reset_num_timesteps=False),
+    }
+
+
+def time_updates(run, n: int) -> float:
+    start = time.perf_counter()
+    run(n)
+    return (time.perf_counter() - start) / n
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--updates", type=int, default=200, help="gradient updates per timed repeat")
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--threads", type=int, default=1, help="torch threads for both learners")
+    parser.add_argument("--loop", action="store_true", help="time whole training loops, 1 update per env step")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(args.threads)
+
+    if args.loop:
+        runners = loop_runners(args.updates)
+    else:
+        ours = make_ours()
+        sb3 = make_sb3(ours.sac.in_dim)
+        runners = {
+            "skillplan SAC + DIAYN discriminator": ours.update,
+            "Stable-Baselines3 SAC (no discriminator)": lambda n: sb3.train(gradient_steps=n, batch_size=BATCH),
+        }
+    for run in runners.values():  # warm up
+        run(args.updates if args.loop else 20)
+    times: dict[str, list[float]] = {name: [] for name in runners}
+    for _ in range(args.repeats):
+        for name, run in runners.items():
+            times[name].append(time_updates(run, args.updates))
+    mode = "training loop, 1 update per env step" if args.loop else "updates only"
+    print(f"{mode}; torch {torch.__version__}, {args.threads} thread(s), 2 x {HIDDEN[0]} tanh, batch {BATCH}, fp32; "
+          f"median of {args.repeats} x {args.updates} updates")
+    medians = {name: float(np.median(t)) for name, t in times.items()}
+    for name, t in medians.items():
+        print(f"  {name:42s} {t * 1e3:7.2f} ms/update  {1 / t:7.1f} updates/s  (all: "
+              + ", ".join(f"{x * 1e3:.2f}" for x in times[name]) + ")")
+    ours_t, sb3_t = medians.values()
+    print(f"  ratio (updates/s, ours / SB3): {sb3_t / ours_t:.2f}x")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,90 @@
+"""``plan-bench``: the lane-change benchmark of paper 6.3, printed as Tables 1-2.
+
+    plan-bench --skills diayn_prior.pt --episodes 1000
+    plan-bench --skills diayn --skills diayn_prior --min-dispersion 10,50,100 --workers 2 --json out.json
+
+With no primitive option it runs the shipped skill sets against min-dispersion n = 10.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+from evaluation.primitive_sets import PrimitiveSpec, parse_min_dispersion
+from evaluation.runner import BenchmarkResult, run_benchmark
+from evaluation.tables import format_tables
+from planner.search import PlanConfig
+
+DEFAULT_SKILLS = ("diayn", "diayn_prior")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="plan-bench", description=__doc__.splitlines()[0])
+    parser.add_argument("--skills", action="append", default=[], metavar="PATH_OR_NAME",
+                        help="skill checkpoint file or shipped name (repeatable)")
+    parser.add_argument("--min-dispersion", metavar="N[,N...]", help="min-dispersion set sizes, e.g. 10,50,100")
+    parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--seed", type=int, default=0, help="run seed; episode i uses a seed derived from (seed, i)")
+    parser.add_argument("--workers", type=int, default=1, help="processes (results do not depend on it)")
+    parser.add_argument("--budget", type=int, default=PlanConfig.budget, help="search budget in samples")
+    parser.add_argument("--horizon", type=int, default=PlanConfig.horizon, help="search horizon in 0.2 s steps")
+    parser.add_argument("--json", type=Path, metavar="PATH", help="write the results as JSON")
+    parser.add_argument("--csv", type=Path, metavar="PATH", help="write one row per episode and primitive set")
+    parser.add_argument("--markdown", type=Path, metavar="PATH", help="write the tables as markdown")
+    parser.add_argument("--plots", type=Path, metavar="DIR", help="write figures (success/samples bars, example plan)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    return parser
+
+
+def primitive_specs(args: argparse.Namespace) -> list[PrimitiveSpec]:
+    """The primitive sets named on the command line, or the default comparison."""
+    specs = [PrimitiveSpec("skills", s) for s in args.skills]
+    if args.min_dispersion:
+        specs += parse_min_dispersion(args.min_dispersion)
+    if not specs:
+        specs = [PrimitiveSpec("min-dispersion", "10")] + [PrimitiveSpec("skills", s) for s in DEFAULT_SKILLS]
+    return specs
+
+
+def write_outputs(result: BenchmarkResult, tables: str, args: argparse.Namespace,
+                  specs: list[PrimitiveSpec], config: PlanConfig) -> None:
+    if args.json:
+        args.json.write_text(json.dumps(result.to_json(), indent=2) + "\n")
+    if args.markdown:
+        args.markdown.write_text(tables + "\n")
+    if args.csv:
+        with args.csv.open("w", newline="") as f:
+            rows = [{"primitive_set": name, **r} for name, records in result.episodes.items() for r in records]
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+    if args.plots:
+        from evaluation.figures import save_figures
+
+        for path in save_figures(result, args.plots, specs, config):
+            print(f"wrote {path}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        if args.episodes < 1:
+            raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+        config = PlanConfig(budget=args.budget, horizon=args.horizon)
+        specs = primitive_specs(args)
+        result = run_benchmark(specs, args.episodes, args.seed, config, args.workers, progress=not args.quiet)
+    except (ValueError, FileNotFoundError) as err:
+        print(f"plan-bench: error: {err}", file=sys.stderr)
+        return 2
+    tables = format_tables(result.results, result.config)
+    print(tables)
+    write_outputs(result, tables, args, specs, config)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,61 @@
+"""Naming and loading the primitive sets a benchmark compares.
+
+A ``PrimitiveSpec`` is a small picklable description (a skill file or a shipped
+skill name, or a min-dispersion size) that each worker process turns into a
+primitive set once, so no network weights travel between processes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from planner.primitives import PrimitiveSet
+
+KINDS = ("skills", "min-dispersion")
+
+
+@dataclass(frozen=True)
+class PrimitiveSpec:
+    """``kind="skills"`` with a path or shipped name, or ``kind="min-dispersion"`` with a size."""
+
+    kind: str
+    value: str
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"unknown primitive kind {self.kind!r}; known: {', '.join(KINDS)}")
+
+    @property
+    def shipped_name(self) -> str | None:
+        """The shipped checkpoint's name (``diayn_prior``) when this names one, else None."""
+        if self.kind != "skills":
+            return None
+        from skills.shipped import shipped_skill_names
+
+        stem = Path(self.value).name.removesuffix(".pt")
+        return stem if stem in shipped_skill_names() and not Path(self.value).is_file() else None
+
+    def load(self) -> PrimitiveSet:
+        """Build the primitive set (raises ValueError with one clear line on bad input)."""
+        if self.kind == "min-dispersion":
+            from baselines.mindisp import load_min_dispersion
+
+            try:
+                n = int(self.value)
+            except ValueError:
+                raise ValueError(f"min-dispersion size must be an integer, got {self.value!r}") from None
+            return load_min_dispersion(n)
+        from skills.adapter import SkillPrimitives
+        from skills.checkpoint import load_skills
+        from skills.shipped import resolve_skill_file
+
+        return SkillPrimitives(load_skills(resolve_skill_file(self.value)))
+
+
+def parse_min_dispersion(text: str) -> list[PrimitiveSpec]:
+    """``"10,50,100"`` -> three min-dispersion specs."""
+    sizes = [s.strip() for s in text.split(",") if s.strip()]
+    if not sizes:
+        raise ValueError("--min-dispersion needs at least one size, e.g. 10,50,100")
+    return [PrimitiveSpec("min-dispersion", s) for s in sizes]

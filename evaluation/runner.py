@@ -1,0 +1,143 @@
+"""The benchmark runner: every primitive set plans on the same seeded scenarios.
+
+``run_benchmark`` is the library entry point; ``plan-bench`` prints what it
+returns. Episodes are split over a process pool in a fixed order, so results
+(all but the timings) are identical for any number of workers.
+"""
+
+from __future__ import annotations
+
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from tqdm import tqdm
+
+from evaluation.primitive_sets import PrimitiveSpec
+from evaluation.scenarios import episode_seed, make_scenario
+from evaluation.stats import wilson_interval
+from planner import vehicle
+from planner.primitives import PrimitiveSet
+from planner.search import PlanConfig, plan
+
+TIMING_FIELDS = ("t_primitives", "t_collision", "t_search", "us_per_sample", "us_per_sample_total", "wall_s")
+
+
+@dataclass
+class BenchmarkResult:
+    """What one benchmark run produced: shared settings, one summary and episode list per set."""
+
+    config: dict
+    results: list[dict] = field(default_factory=list)
+    episodes: dict[str, list[dict]] = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        """The JSON document of REFERENCE section 9 (episodes are written to CSV instead)."""
+        return {"config": self.config, "results": self.results}
+
+
+def run_episode(primitives: PrimitiveSet, run_seed: int, episode: int, config: PlanConfig) -> dict:
+    """Plan on scenario ``episode`` of run ``run_seed``; return its per-episode record."""
+    scenario = make_scenario(run_seed, episode)
+    # The search's own randomness is drawn per episode too, from the episode's seed.
+    result = plan(scenario, primitives, replace(config, seed=episode_seed(run_seed, episode) % 2**31))
+    return {
+        "episode": episode,
+        "scenario_seed": episode_seed(run_seed, episode),
+        "start_lane": scenario.start_lane,
+        "goal_lane": scenario.goal_lane,
+        "success": result.success,
+        "reason": result.reason or "",
+        "samples": result.n_samples,
+        "t_primitives": result.t_primitives,
+        "t_collision": result.t_collision,
+        "t_search": result.t_search,
+    }
+
+
+# One primitive set per worker process, loaded once by the pool's initializer.
+_worker_set: PrimitiveSet | None = None
+
+
+def _init_worker(spec: PrimitiveSpec) -> None:
+    global _worker_set
+    import torch
+
+    torch.set_num_threads(1)
+    _worker_set = spec.load()
+
+
+def _run_chunk(args: tuple[list[int], int, PlanConfig]) -> list[dict]:
+    episodes, run_seed, config = args
+    assert _worker_set is not None
+    return [run_episode(_worker_set, run_seed, i, config) for i in episodes]
+
+
+def summarise(name: str, spec: PrimitiveSpec, n_primitives: int, records: list[dict], wall_s: float) -> dict:
+    """The result record of one primitive set (REFERENCE section 9, plus intervals and planner time)."""
+    successes = sum(r["success"] for r in records)
+    samples = np.array([r["samples"] for r in records])
+    solved = samples[[r["success"] for r in records]]
+    total_samples = max(int(samples.sum()), 1)
+    t_prim = sum(r["t_primitives"] for r in records)
+    t_all = t_prim + sum(r["t_collision"] + r["t_search"] for r in records)
+    low, high = wilson_interval(successes, len(records))
+    return {
+        "name": name,
+        "kind": spec.kind,
+        "n_primitives": n_primitives,
+        "episodes": len(records),
+        "successes": successes,
+        "success_rate": successes / len(records),
+        "success_ci95": [low, high],
+        "avg_samples": float(solved.mean()) if len(solved) else None,
+        "us_per_sample": 1e6 * t_prim / total_samples,
+        "us_per_sample_total": 1e6 * t_all / total_samples,
+        "wall_s": wall_s,
+        "source": spec.value,
+        "shipped_name": spec.shipped_name,
+    }
+
+
+def run_benchmark(
+    primitive_sets: list[PrimitiveSpec],
+    episodes: int,
+    seed: int = 0,
+    config: PlanConfig = PlanConfig(),
+    workers: int = 1,
+    progress: bool = False,
+) -> BenchmarkResult:
+    """Plan ``episodes`` scenarios of run ``seed`` with every primitive set; return the records."""
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    if not primitive_sets:
+        raise ValueError("no primitive set to benchmark")
+    settings = {"episodes": episodes, "seed": seed, "budget": config.budget, "horizon_steps": config.horizon,
+                "epsilon": config.epsilon, "expand": config.expand, "dt": vehicle.DT}
+    out = BenchmarkResult(config=settings)
+    # Load every set up front, so that a bad file fails before any long run starts.
+    loaded = [spec.load() for spec in primitive_sets]
+    for spec, primitives in zip(primitive_sets, loaded):
+        bar = tqdm(total=episodes, desc=primitives.name, disable=not progress, unit="ep", leave=True)
+        start = time.perf_counter()
+        if workers == 1:
+            records = []
+            for i in range(episodes):
+                records.append(run_episode(primitives, seed, i, config))
+                bar.update()
+        else:
+            chunk = max(1, min(25, episodes // (4 * workers)))
+            jobs = [(list(range(a, min(a + chunk, episodes))), seed, config) for a in range(0, episodes, chunk)]
+            records = []
+            with ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(spec,)) as pool:
+                for part in pool.map(_run_chunk, jobs):
+                    records.extend(part)
+                    bar.update(len(part))
+        bar.close()
+        wall = time.perf_counter() - start
+        out.results.append(summarise(primitives.name, spec, primitives.n_primitives, records, wall))
+        out.episodes[primitives.name] = records
+    return out

@@ -1,0 +1,23 @@
+"""Benchmark scenarios: episode ``i`` of a run derives its own seed from the run seed and ``i``.
+
+So every primitive set meets exactly the same traffic, start lane and goal lane,
+whatever order or process the episodes run in (REFERENCE section 8).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planner.scenario import Scenario
+
+
+def episode_seed(run_seed: int, episode: int) -> int:
+    """The seed of ``episode`` in a run seeded ``run_seed`` (independent streams per episode)."""
+    if episode < 0:
+        raise ValueError(f"episode index must be >= 0, got {episode}")
+    return int(np.random.SeedSequence([run_seed, episode]).generate_state(1, dtype=np.uint64)[0])
+
+
+def make_scenario(run_seed: int, episode: int) -> Scenario:
+    """The lane-change scenario of ``episode`` in run ``run_seed``."""
+    return Scenario.from_seed(episode_seed(run_seed, episode))

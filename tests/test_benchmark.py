@@ -1,0 +1,105 @@
+"""plan-bench: scenario derivation, worker-independence, JSON schema, CLI errors."""
+
+import json
+import subprocess
+import sys
+
+import jsonschema
+import numpy as np
+import pytest
+
+from evaluation.cli import main
+from evaluation.primitive_sets import PrimitiveSpec
+from evaluation.runner import TIMING_FIELDS, run_benchmark
+from evaluation.scenarios import episode_seed, make_scenario
+from evaluation.schema import RESULT_SCHEMA
+from evaluation.stats import wilson_interval
+
+MD10 = PrimitiveSpec("min-dispersion", "10")
+MD50 = PrimitiveSpec("min-dispersion", "50")
+
+
+def _without_timings(doc: dict) -> dict:
+    return {**doc, "results": [{k: v for k, v in r.items() if k not in TIMING_FIELDS} for r in doc["results"]]}
+
+
+def test_episode_seeds_are_distinct_and_reproducible():
+    seeds = [episode_seed(0, i) for i in range(500)]
+    assert len(set(seeds)) == 500
+    assert seeds == [episode_seed(0, i) for i in range(500)]
+    assert episode_seed(1, 0) != episode_seed(0, 0)
+    a, b = make_scenario(3, 7), make_scenario(3, 7)
+    np.testing.assert_array_equal(a.traffic.initial, b.traffic.initial)
+    assert (a.start_lane, a.goal_lane) == (b.start_lane, b.goal_lane) and a.start_lane != a.goal_lane
+
+
+def test_goal_lanes_cover_all_other_lanes():
+    pairs = {(make_scenario(0, i).start_lane, make_scenario(0, i).goal_lane) for i in range(400)}
+    assert pairs == {(s, g) for s in range(5) for g in range(5) if s != g}
+
+
+def test_json_identical_for_one_and_two_workers(tmp_path):
+    docs = []
+    for workers in (1, 2):
+        out = tmp_path / f"w{workers}.json"
+        assert main(["--min-dispersion", "10,50", "--episodes", "40", "--seed", "5", "--workers", str(workers),
+                     "--quiet", "--json", str(out)]) == 0
+        docs.append(json.loads(out.read_text()))
+    assert _without_timings(docs[0]) == _without_timings(docs[1])
+    jsonschema.validate(docs[0], RESULT_SCHEMA)
+    assert docs[0]["results"][0]["episodes"] == 40
+
+
+def test_primitive_sets_meet_identical_scenarios():
+    result = run_benchmark([MD10, MD50], episodes=30, seed=2)
+    first, second = result.episodes.values()
+    keys = ("episode", "scenario_seed", "start_lane", "goal_lane")
+    assert [tuple(r[k] for k in keys) for r in first] == [tuple(r[k] for k in keys) for r in second]
+    # and the two sets really plan differently on them
+    assert [r["samples"] for r in first] != [r["samples"] for r in second]
+
+
+def test_summary_counts_match_episode_records():
+    result = run_benchmark([MD10], episodes=50, seed=1)
+    summary, records = result.results[0], result.episodes["min-dispersion-10"]
+    solved = [r["samples"] for r in records if r["success"]]
+    assert summary["successes"] == len(solved)
+    assert summary["avg_samples"] == pytest.approx(np.mean(solved))
+    assert all(r["reason"] == "" for r in records if r["success"])
+    assert all(r["reason"] in ("budget", "tree_exhausted", "horizon") for r in records if not r["success"])
+
+
+def test_wilson_interval_known_values():
+    low, high = wilson_interval(86, 100)  # by hand: centre 0.8467, half-width 0.0681
+    assert low == pytest.approx(0.7786, abs=1e-4) and high == pytest.approx(0.9147, abs=1e-4)
+    assert wilson_interval(0, 10)[0] == pytest.approx(0.0) and wilson_interval(10, 10)[1] == pytest.approx(1.0)
+    assert wilson_interval(10, 10)[0] == pytest.approx(0.7225, abs=1e-4)  # n / (n + z^2)
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--skills", "/nonexistent/skills.pt"], "no skill file"),
+        (["--skills", "no_such_shipped_name"], "no skill file"),
+        (["--episodes", "0"], "--episodes must be >= 1"),
+        (["--budget", "-5", "--min-dispersion", "10"], "budget"),
+        (["--min-dispersion", "7"], "min-dispersion"),
+    ],
+)
+def test_bad_input_exits_with_one_clear_line(args, message):
+    proc = subprocess.run([sys.executable, "-m", "evaluation.cli", "--quiet", *args],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode != 0
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("plan-bench: error:") and message in lines[0]
+    assert "Traceback" not in proc.stderr
+
+
+def test_corrupt_skill_file_is_refused_in_one_line(tmp_path):
+    bad = tmp_path / "broken.pt"
+    bad.write_bytes(b"not a checkpoint at all")
+    proc = subprocess.run([sys.executable, "-m", "evaluation.cli", "--quiet", "--skills", str(bad)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode != 0 and len(proc.stderr.strip().splitlines()) == 1
+    assert str(bad) in proc.stderr and "Traceback" not in proc.stderr
