@@ -1,6 +1,6 @@
 """Gradient updates per second: this SAC + DIAYN discriminator vs Stable-Baselines3 SAC.
 
-Both learners get the same problem: a 22-wide input (the highway observation
+Both learners get the same problem: a 21-wide input (the 11-column highway observation
 plus a one-hot of 10 skills), 2 actions, 2 x 300 tanh networks, batch 256, fp32,
 a replay buffer prefilled with 10 000 transitions, the same torch thread count.
 Ours runs ``DIAYN.update`` (discriminator step + SAC step with the pseudo-reward);
@@ -118,7 +118,8 @@ def main(argv: list[str] | None = None) -> None:
         for name, run in runners.items():
             times[name].append(time_updates(run, args.updates))
     mode = "training loop, 1 update per env step" if args.loop else "updates only"
-    print(f"{mode}; torch {torch.__version__}, {args.threads} thread(s), 2 x {HIDDEN[0]} tanh, batch {BATCH}, fp32; "
+    mode += ", both fp32"
+    print(f"{mode}; torch {torch.__version__}, {args.threads} thread(s), 2 x {HIDDEN[0]} tanh, batch {BATCH}; "
           f"median of {args.repeats} x {args.updates} updates")
     medians = {name: float(np.median(t)) for name, t in times.items()}
     for name, t in medians.items():

@@ -50,7 +50,8 @@ class PrimitiveSpec:
         from skills.checkpoint import load_skills
         from skills.shipped import resolve_skill_file
 
-        return SkillPrimitives(load_skills(resolve_skill_file(self.value)))
+        path = resolve_skill_file(self.value)
+        return SkillPrimitives(load_skills(path), name=path.stem)
 
 
 def parse_min_dispersion(text: str) -> list[PrimitiveSpec]:

@@ -1,0 +1,115 @@
+"""Learned highway skills as planner primitives (``planner.primitives.PrimitiveSet``).
+
+``SkillPrimitives(load_skills("skills.pt"))`` runs skill ``indices[b]`` from
+planner state ``states[b]`` for ``n_steps`` control periods: at every period the
+deterministic policy acts on ``skills.highway.observe_ego`` of the current
+states and ``planner.vehicle.step`` moves them. All ``B`` rows share one forward
+pass per period. This is the planner's hot path (about ten rows per call), so
+inference is plain numpy with the observation normaliser and the one-hot skill
+folded into the first layer: ``x @ W1`` becomes ``obs @ W1' + bias[skill]``.
+
+Skills trained with traffic observe neighbour vehicles, which the primitive
+interface (ego states only) does not provide; they are refused with a
+``ValueError`` rather than fed made-up neighbours.
+
+``python -m skills.adapter SKILLS.pt`` prints microseconds per primitive sample.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from planner import vehicle
+from skills.checkpoint import SkillSet, load_skills
+from skills.highway import EGO_LAYOUT, observe_ego
+
+HIGHWAY_ENV = "skillplan/Highway-v0"
+
+
+class SkillPrimitives:
+    """A highway ``SkillSet`` as an adaptive primitive set of ``n_skills`` primitives."""
+
+    adaptive = True
+
+    def __init__(self, skills: SkillSet, n_steps: int = 10, name: str | None = None) -> None:
+        if skills.env_id != HIGHWAY_ENV or skills.layout != EGO_LAYOUT:
+            raise ValueError(
+                f"{skills.source}: skills trained in {skills.env_id!r} (observation {skills.layout}) cannot be "
+                f"planner primitives: the planner gives ego states only, so only {HIGHWAY_ENV!r} skills "
+                "(ego observation, no traffic) are supported"
+            )
+        if n_steps < 1:
+            raise ValueError(f"n_steps must be >= 1, got {n_steps}")
+        self.skills = skills
+        self.name = name or f"diayn:{skills.preset}"
+        self.n_primitives = skills.n_skills
+        self.n_steps = n_steps
+        (w1, b1), *middle, (w_out, b_out) = skills.layers
+        dim = skills.layout.dim
+        # (obs - offset) / scale @ W1[:dim] + W1[dim + k] + b1  ==  obs @ W1' + bias[k]
+        w_obs = w1[:dim] / skills.obs_scale[:, None]
+        self._w1 = np.ascontiguousarray(w_obs, dtype=np.float32)
+        self._skill_bias = (b1 + w1[dim:] - (skills.obs_offset @ w_obs)).astype(np.float32)  # (n_skills, h)
+        self._middle = middle
+        act = skills.act_dim
+        self._w_out = np.ascontiguousarray(w_out[:, :act])  # the mean half only
+        self._b_out = b_out[:act].copy()
+
+    def actions(self, states: np.ndarray, indices: np.ndarray) -> np.ndarray:
+        """Deterministic actions ``(B, 2)`` of skills ``indices`` at planner states ``(B, 4)``."""
+        h = observe_ego(states) @ self._w1
+        h += self._skill_bias[indices]
+        np.tanh(h, out=h)
+        for w, b in self._middle:
+            h = h @ w
+            h += b
+            np.tanh(h, out=h)
+        return np.tanh(h @ self._w_out + self._b_out)
+
+    def rollout(self, states: np.ndarray, indices: np.ndarray) -> np.ndarray:
+        """Simulate skill ``indices[b]`` from ``states[b]``: ``(B, 4), (B,) -> (B, n_steps + 1, 4)``."""
+        states = np.asarray(states, dtype=float)
+        indices = np.asarray(indices)
+        if states.ndim != 2 or states.shape[1] != vehicle.STATE_DIM or indices.shape != (len(states),):
+            raise ValueError(f"rollout needs states (B, 4) and indices (B,), got {states.shape} and {indices.shape}")
+        if len(indices) and (indices.min() < 0 or indices.max() >= self.n_primitives):
+            raise ValueError(f"primitive indices must be in [0, {self.n_primitives - 1}], got {indices.min()}..{indices.max()}")
+        paths = np.empty((len(states), self.n_steps + 1, vehicle.STATE_DIM))
+        paths[:, 0] = states
+        for t in range(self.n_steps):
+            paths[:, t + 1] = vehicle.step(paths[:, t], self.actions(paths[:, t], indices))
+        return paths
+
+    def __repr__(self) -> str:
+        return f"SkillPrimitives({self.name!r}, n_primitives={self.n_primitives}, n_steps={self.n_steps})"
+
+
+def us_per_sample(primitives: SkillPrimitives, batch: int, repeats: int = 7, calls: int = 300) -> float:
+    """Median microseconds per primitive sample (one rollout row) at batch size ``batch``."""
+    rng = np.random.default_rng(0)
+    states = np.column_stack([np.zeros(batch), rng.uniform(1, 17, batch), np.zeros(batch), np.full(batch, 21.0)])
+    indices = rng.integers(primitives.n_primitives, size=batch)
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(calls):
+            primitives.rollout(states, indices)
+        times.append((time.perf_counter() - start) / (calls * batch) * 1e6)
+    return float(np.median(times))
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="time learned skills as planner primitives")
+    parser.add_argument("skills", help="skill file (.pt)")
+    args = parser.parse_args(argv)
+    primitives = SkillPrimitives(load_skills(args.skills))
+    for batch in (1, 10, 100):
+        print(f"{primitives.name}: B={batch:4d}  {us_per_sample(primitives, batch):8.1f} us per primitive sample "
+              f"({primitives.n_steps} steps each, median of 7)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,257 @@
+"""Skill files and training checkpoints: safe to open, clear when wrong.
+
+Two kinds of file, both written atomically (a temporary file, then
+``os.replace``) and both read with ``torch.load(weights_only=True)``, which
+refuses any pickled object that is not a tensor or a plain Python value, so
+opening a file never runs code from it:
+
+* a **skill file** (``skills.pt``, format ``skillplan-skills``): the policy
+  weights and the metadata needed to run them (REFERENCE section 9).
+  ``load_skills(path)`` returns a ``SkillSet`` that acts with numpy and rolls
+  out batches in its environment.
+* a **training checkpoint** (format ``skillplan-train``): the whole DIAYN state,
+  for ``skill-train --resume``.
+
+Anything wrong with a file - missing, truncated, corrupted, foreign (an
+arbitrary torch file, a Stable-Baselines3 zip), another format or version, code
+hidden in a pickle - raises ``CheckpointError`` naming the file and the problem.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import torch
+
+from planner.vehicle import ACTION_DIM
+from skills.envs import ENV_IDS, BatchVectorEnv
+from skills.features import FeatureLayout
+
+if TYPE_CHECKING:
+    from skills.diayn import DIAYN
+    from skills.presets import Preset
+
+SKILLS_FORMAT = "skillplan-skills"
+TRAIN_FORMAT = "skillplan-train"
+VERSION = 1
+
+#: metadata fields of a skill file and their types
+_SKILL_FIELDS: dict[str, type | tuple[type, ...]] = {
+    "env_id": str, "env_kwargs": dict, "layout": list, "features": str, "n_skills": int,
+    "prior": (str, type(None)), "beta": float, "steps": int, "seed": int, "preset": str,
+    "log_std_bounds": list, "policy": list, "obs_offset": torch.Tensor, "obs_scale": torch.Tensor,
+}
+
+
+class CheckpointError(ValueError):
+    """A skill file or training checkpoint that cannot be used; the message names the file."""
+
+
+def save_atomic(obj: dict, path: str | os.PathLike) -> None:
+    """``torch.save`` to a temporary file beside ``path``, then move it into place."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def load_checked(path: str | os.PathLike, expected_format: str) -> dict:
+    """Open ``path`` safely and check its format name and version; return the dict."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no such file")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many types here; all mean "not a usable file"
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        if "weights_only" in str(exc) or "Unsupported" in str(exc):
+            problem = "refused: it holds objects other than tensors and plain values (possibly code)"
+        else:
+            problem = "not a readable torch file (truncated, corrupted or another format)"
+        raise CheckpointError(f"{path}: {problem} [{type(exc).__name__}: {first[:200]}]") from None
+    if not isinstance(data, dict) or "format" not in data:
+        raise CheckpointError(f"{path}: not a skillplan file (a torch file without a 'format' entry)")
+    if data["format"] != expected_format:
+        raise CheckpointError(f"{path}: format is {data['format']!r}, expected {expected_format!r}")
+    if data.get("version") != VERSION:
+        raise CheckpointError(f"{path}: {expected_format} version {data.get('version')!r}, this code reads version {VERSION}")
+    return data
+
+
+class SkillSet:
+    """A learned skill repertoire: a policy over (observation, skill) and its metadata.
+
+    Inference is numpy float32 (the planner calls it with a few rows at a time,
+    where numpy beats torch's per-call overhead).
+    """
+
+    def __init__(self, meta: dict[str, Any], source: str = "<memory>") -> None:
+        self.source = source
+        self.meta = meta
+        self.env_id: str = meta["env_id"]
+        self.env_kwargs: dict = dict(meta["env_kwargs"])
+        self.layout = FeatureLayout.from_dict(meta["layout"])
+        self.features: str = meta["features"]
+        self.n_skills: int = meta["n_skills"]
+        self.prior: str | None = meta["prior"]
+        self.beta: float = meta["beta"]
+        self.steps: int = meta["steps"]
+        self.seed: int = meta["seed"]
+        self.preset: str = meta["preset"]
+        self.log_std_min, self.log_std_max = (float(v) for v in meta["log_std_bounds"])
+        self.obs_offset = meta["obs_offset"].numpy().astype(np.float32)
+        self.obs_scale = meta["obs_scale"].numpy().astype(np.float32)
+        self.layers = [(w.numpy().astype(np.float32).T.copy(), b.numpy().astype(np.float32)) for w, b in meta["policy"]]
+        self.act_dim = self.layers[-1][1].shape[0] // 2
+        self._check()
+
+    def _check(self) -> None:
+        def bad(problem: str) -> CheckpointError:
+            return CheckpointError(f"{self.source}: {problem}")
+
+        if self.env_id not in ENV_IDS:
+            raise bad(f"unknown environment {self.env_id!r}")
+        if self.n_skills < 2:
+            raise bad(f"n_skills must be >= 2, got {self.n_skills}")
+        if self.obs_offset.shape != (self.layout.dim,) or self.obs_scale.shape != (self.layout.dim,):
+            raise bad(f"normaliser shapes {self.obs_offset.shape}, {self.obs_scale.shape} do not match the layout ({self.layout.dim})")
+        width = self.layout.dim + self.n_skills
+        for i, (w, b) in enumerate(self.layers):
+            if w.ndim != 2 or w.shape[0] != width or b.shape != (w.shape[1],):
+                raise bad(f"policy layer {i} has shape {w.shape} / {b.shape}, expected input width {width}")
+            width = w.shape[1]
+        if width != 2 * ACTION_DIM:
+            raise bad(f"policy output width {width}, expected {2 * ACTION_DIM} (mean and log std of {ACTION_DIM} actions)")
+        if not all(np.all(np.isfinite(w)) and np.all(np.isfinite(b)) for w, b in self.layers):
+            raise bad("policy weights contain NaN or infinite values")
+
+    # -- acting -------------------------------------------------------------------------------------
+    def policy_input(self, obs: np.ndarray, skills: np.ndarray) -> np.ndarray:
+        x = np.empty((len(obs), self.layout.dim + self.n_skills), dtype=np.float32)
+        x[:, : self.layout.dim] = (obs - self.obs_offset) / self.obs_scale
+        x[:, self.layout.dim :] = 0.0
+        x[np.arange(len(obs)), self.layout.dim + skills] = 1.0
+        return x
+
+    def forward(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pre-squash mean and log std of the policy for ``(B, in)`` inputs."""
+        last = len(self.layers) - 1
+        for i, (w, b) in enumerate(self.layers):
+            x = x @ w + b
+            if i < last:
+                np.tanh(x, out=x)
+        mean, log_std = x[:, : self.act_dim], x[:, self.act_dim :]
+        return mean, np.clip(log_std, self.log_std_min, self.log_std_max)
+
+    def act(
+        self, obs: np.ndarray, skill: int | np.ndarray, deterministic: bool = True,
+        rng: np.random.Generator | None = None,
+    ) -> np.ndarray:
+        """Normalised actions ``(B, 2)`` for observations ``(B, obs_dim)`` (or one ``(obs_dim,)``)."""
+        obs = np.asarray(obs, dtype=np.float32)
+        single = obs.ndim == 1
+        obs = np.atleast_2d(obs)
+        if obs.shape[1] != self.layout.dim:
+            raise ValueError(f"observations must have {self.layout.dim} columns ({self.layout}), got {obs.shape}")
+        skills = np.broadcast_to(np.asarray(skill, dtype=np.int64), (len(obs),))
+        if np.any((skills < 0) | (skills >= self.n_skills)):
+            raise ValueError(f"skill indices must be in [0, {self.n_skills - 1}], got {np.unique(skills).tolist()}")
+        mean, log_std = self.forward(self.policy_input(obs, skills))
+        if not deterministic:
+            rng = rng if rng is not None else np.random.default_rng()
+            mean = mean + np.exp(log_std) * rng.standard_normal(mean.shape).astype(np.float32)
+        actions = np.tanh(mean)
+        return actions[0] if single else actions
+
+    # -- rolling out --------------------------------------------------------------------------------
+    def make_env(self, num_envs: int) -> BatchVectorEnv:
+        """A vector environment with the settings the skills were trained in."""
+        return ENV_IDS[self.env_id][1](num_envs, **self.env_kwargs)
+
+    def rollout(self, n_per_skill: int = 1, deterministic: bool = True, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """Run every skill ``n_per_skill`` times for one episode each, all in one vector env.
+
+        Returns ``states (n_skills, n_per_skill, T + 1, state_dim)``, holding the
+        last state after an episode ends, and ``lengths (n_skills, n_per_skill)``.
+        """
+        n = self.n_skills * n_per_skill
+        env = self.make_env(n)
+        rng = np.random.default_rng(seed)
+        skills = np.repeat(np.arange(self.n_skills), n_per_skill)
+        obs, info = env.reset(seed=seed)
+        states, alive = [info["state"]], np.ones(n, dtype=bool)
+        lengths = np.zeros(n, dtype=np.int64)
+        max_steps = env.core.config.max_steps
+        for _ in range(max_steps):
+            obs, _, terminated, truncated, info = env.step(self.act(obs, skills, deterministic, rng))
+            # info["state"] is taken before the same-step autoreset, so ended rows show their last state.
+            states.append(np.where(alive[:, None], info["state"], states[-1]))
+            lengths += alive
+            alive &= ~(terminated | truncated)
+        out = np.stack(states, axis=1)
+        return out.reshape(self.n_skills, n_per_skill, *out.shape[1:]), lengths.reshape(self.n_skills, n_per_skill)
+
+    def to_dict(self) -> dict:
+        return {"format": SKILLS_FORMAT, "version": VERSION, **self.meta}
+
+    def __repr__(self) -> str:
+        return (f"SkillSet({self.preset!r}, env={self.env_id!r}, n_skills={self.n_skills}, "
+                f"features={self.features!r}, prior={self.prior!r}, steps={self.steps})")
+
+
+def skill_meta(
+    policy_state: list[tuple[torch.Tensor, torch.Tensor]], *, env_id: str, env_kwargs: dict, layout: FeatureLayout,
+    obs_offset: np.ndarray, obs_scale: np.ndarray, features: str, n_skills: int, prior: str | None, beta: float,
+    steps: int, seed: int, preset: str, log_std_bounds: tuple[float, float],
+) -> dict:
+    """The metadata dict of a skill file, built from plain values (see ``_SKILL_FIELDS``)."""
+    return {
+        "env_id": env_id, "env_kwargs": dict(env_kwargs), "layout": layout.to_dict(), "features": features,
+        "n_skills": int(n_skills), "prior": prior, "beta": float(beta), "steps": int(steps), "seed": int(seed),
+        "preset": preset, "log_std_bounds": [float(v) for v in log_std_bounds],
+        "policy": [[w.detach().clone().float(), b.detach().clone().float()] for w, b in policy_state],
+        "obs_offset": torch.as_tensor(obs_offset, dtype=torch.float32), "obs_scale": torch.as_tensor(obs_scale, dtype=torch.float32),
+    }
+
+
+def save_skills(skills: SkillSet, path: str | os.PathLike) -> None:
+    save_atomic(skills.to_dict(), path)
+
+
+def load_skills(path: str | os.PathLike) -> SkillSet:
+    """Open a skill file; ``CheckpointError`` names the file and the problem if it is unusable."""
+    data = load_checked(path, SKILLS_FORMAT)
+    for name, kind in _SKILL_FIELDS.items():
+        if name not in data:
+            raise CheckpointError(f"{path}: missing field {name!r}")
+        if not isinstance(data[name], kind) or (kind is float and isinstance(data[name], bool)):
+            raise CheckpointError(f"{path}: field {name!r} has type {type(data[name]).__name__}")
+    try:
+        layers = [(w, b) for w, b in data["policy"]]
+        if not all(isinstance(t, torch.Tensor) for pair in layers for t in pair):
+            raise TypeError("policy layers must be tensors")
+        meta = {k: data[k] for k in _SKILL_FIELDS}
+        meta["policy"] = layers
+        return SkillSet(meta, source=str(path))
+    except CheckpointError:
+        raise
+    except Exception as exc:
+        raise CheckpointError(f"{path}: malformed skill file ({type(exc).__name__}: {exc})") from None
+
+
+def skills_from_training(diayn: "DIAYN", preset: "Preset", seed: int) -> SkillSet:
+    """The ``SkillSet`` of a DIAYN run's current policy (what ``skill-train`` exports)."""
+    actor = diayn.sac.actor
+    linears = [m for m in actor.net if isinstance(m, torch.nn.Linear)]
+    meta = skill_meta(
+        [(m.weight, m.bias) for m in linears], env_id=preset.env_id, env_kwargs=preset.env_kwargs,
+        layout=diayn.env.layout, obs_offset=diayn.obs_offset.numpy(), obs_scale=diayn.obs_scale.numpy(),
+        features=diayn.config.features, n_skills=diayn.config.n_skills, prior=diayn.config.prior,
+        beta=diayn.config.beta, steps=diayn.total_steps, seed=seed, preset=preset.name,
+        log_std_bounds=(actor.log_std_min, actor.log_std_max),
+    )
+    return SkillSet(meta, source=f"<training run of {preset.name!r}>")

@@ -1,0 +1,264 @@
+"""DIAYN with an optional prior (paper Algorithm 1) on a native vector environment.
+
+Each environment of the vector env runs one skill per episode, drawn uniformly
+from ``n_skills`` when its episode starts. An iteration collects
+``steps_per_iteration`` environment steps into the replay buffer, then runs
+``updates_per_iteration`` gradient steps. Each gradient step draws one batch,
+trains the discriminator on it and gives SAC the pseudo-reward computed with
+that same discriminator forward pass (before its step)::
+
+    r = reward_scale * (log D(c | s') - log p(c) + beta * log pi_prior(a | s))
+
+``log pi_prior`` does not change during training, so it is stored with the
+transition at collection time (of the executed, squashed action); the
+discriminator term is always computed fresh. Networks see observations
+normalised with the layout's fixed ``normaliser()``; the discriminator sees the
+named subspace ``features`` of the next observation.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, fields
+
+import numpy as np
+import torch
+from torch import nn
+
+from skills.envs import BatchVectorEnv
+from skills.features import parse_names
+from skills.priors import PRIORS, make_prior
+from skills.sac import SAC, ReplayBuffer, SACConfig, mlp
+
+
+@dataclass(frozen=True)
+class DIAYNConfig:
+    """DIAYN settings; the schedule fields follow Algorithm 1's loop."""
+
+    n_skills: int = 10
+    features: str = "all"  #: discriminator subspace, by feature name ("speed,lane") or "all"
+    prior: str | None = None  #: None, "diagonal", "row" or "lane_keeping"
+    beta: float = 0.05  #: weight of log pi_prior in the pseudo-reward
+    #: Multiplies the whole pseudo-reward. The authors use 1 / (50 ln 10) ~ 0.0087;
+    #: with the automatic temperature the scale mostly rescales alpha, and 1.0 keeps
+    #: the logged rewards readable as nats, so 1.0 is the default here.
+    reward_scale: float = 1.0
+    disc_hidden: tuple[int, ...] = (300, 300)  #: discriminator widths (tanh)
+    disc_lr: float = 5e-4
+    num_envs: int = 10  #: environments stepped together
+    steps_per_iteration: int = 1000  #: environment steps (all envs together) per iteration
+    updates_per_iteration: int = 1000  #: gradient steps per iteration
+    learning_starts: int = 2000  #: environment steps of uniform random actions before learning
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "disc_hidden", tuple(int(h) for h in self.disc_hidden))
+        object.__setattr__(self, "features", ",".join(parse_names(self.features)))
+        if self.n_skills < 2:
+            raise ValueError(f"n_skills must be >= 2, got {self.n_skills}")
+        if self.prior is not None and self.prior not in PRIORS:
+            raise ValueError(f"prior must be None or one of {', '.join(PRIORS)}, got {self.prior!r}")
+        if not self.beta >= 0:
+            raise ValueError(f"beta must be >= 0, got {self.beta}")
+        for name in ("reward_scale", "disc_lr", "num_envs", "steps_per_iteration"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.updates_per_iteration < 0 or self.learning_starts < 0:
+            raise ValueError("updates_per_iteration and learning_starts must be >= 0")
+        if self.steps_per_iteration % self.num_envs:
+            raise ValueError(
+                f"steps_per_iteration ({self.steps_per_iteration}) must be a multiple of num_envs ({self.num_envs})"
+            )
+        if not self.disc_hidden or min(self.disc_hidden) < 1:
+            raise ValueError(f"disc_hidden must be a non-empty tuple of positive widths, got {self.disc_hidden}")
+
+    def to_dict(self) -> dict:
+        return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v) for f in fields(self)}
+
+
+def pseudo_reward(
+    disc_log_probs: torch.Tensor, skills: torch.Tensor, prior_log_prob: torch.Tensor, n_skills: int, beta: float
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The two terms of Algorithm 1's reward: ``log D(c|s') - log p(c)`` and ``beta log pi_prior``.
+
+    ``disc_log_probs`` is ``(B, n_skills)`` log-softmax output, ``skills`` ``(B,)``
+    integers, ``prior_log_prob`` ``(B,)``; ``p(c)`` is uniform.
+    """
+    log_d = disc_log_probs.gather(1, skills[:, None]).squeeze(1)
+    return log_d + math.log(n_skills), beta * prior_log_prob
+
+
+class DIAYN:
+    """Skill discovery on ``env`` (a ``skills.envs.BatchVectorEnv``)."""
+
+    def __init__(self, env: BatchVectorEnv, config: DIAYNConfig, sac_config: SACConfig, seed: int = 0) -> None:
+        if env.num_envs != config.num_envs:
+            raise ValueError(f"env has {env.num_envs} environments but config.num_envs is {config.num_envs}")
+        self.env, self.config, self.seed = env, config, seed
+        torch.manual_seed(seed)
+        self.rng = np.random.default_rng(seed)
+        layout = env.layout
+        offset, scale = layout.normaliser()
+        self.obs_offset, self.obs_scale = torch.from_numpy(offset), torch.from_numpy(scale)
+        self.disc_columns = torch.from_numpy(layout.select(config.features))
+        self.prior = make_prior(config.prior, layout) if config.prior else None
+        self.obs_dim, self.act_dim = layout.dim, env.single_action_space.shape[0]
+        in_dim = self.obs_dim + config.n_skills
+        self.sac = SAC(in_dim, self.act_dim, sac_config)
+        self.discriminator = mlp([len(self.disc_columns), *config.disc_hidden, config.n_skills])
+        self.disc_optimizer = torch.optim.Adam(self.discriminator.parameters(), lr=config.disc_lr, foreach=True)
+        self.buffer = ReplayBuffer(
+            sac_config.buffer_size,
+            {"obs": in_dim, "action": self.act_dim, "next_obs": in_dim, "disc": len(self.disc_columns),
+             "done": 1, "prior_log_prob": 1, "skill": 1},
+        )
+        self.total_steps = 0  #: environment steps collected
+        self.total_updates = 0
+        self.iteration = 0
+        self.reset_envs()
+
+    # -- collection ---------------------------------------------------------------------------------
+    def reset_envs(self) -> None:
+        """Start fresh episodes everywhere (seeded from the seed and the step count) with new skills."""
+        self.obs, _ = self.env.reset(seed=self.seed * 1_000_003 + self.total_steps)
+        self.skills = self.rng.integers(self.config.n_skills, size=self.env.num_envs)
+        self._returns = np.zeros(self.env.num_envs)
+        self._lengths = np.zeros(self.env.num_envs, dtype=np.int64)
+
+    def normalise(self, obs: np.ndarray | torch.Tensor) -> torch.Tensor:
+        return (torch.as_tensor(obs, dtype=torch.float32) - self.obs_offset) / self.obs_scale
+
+    def policy_input(self, obs: np.ndarray, skills: np.ndarray) -> torch.Tensor:
+        """Normalised observation followed by the one-hot skill, ``(B, obs_dim + n_skills)``."""
+        one_hot = nn.functional.one_hot(torch.as_tensor(skills), self.config.n_skills).float()
+        return torch.cat([self.normalise(obs), one_hot], dim=1)
+
+    def disc_log_probs(self, disc_input: torch.Tensor) -> torch.Tensor:
+        return torch.log_softmax(self.discriminator(disc_input), dim=-1)
+
+    @torch.no_grad()
+    def collect(self, n_steps: int) -> dict[str, float]:
+        """Step the vector env for ``n_steps`` environment steps in all; store the transitions."""
+        n_envs, cfg = self.env.num_envs, self.config
+        finished_returns, finished_lengths = [], []
+        for _ in range(n_steps // n_envs):
+            x = self.policy_input(self.obs, self.skills)
+            if self.total_steps < cfg.learning_starts:
+                actions = self.rng.uniform(-1.0, 1.0, (n_envs, self.act_dim)).astype(np.float32)
+            else:
+                actions = self.sac.actor.act(x, deterministic=False).numpy()
+            prior_lp = self.prior.log_prob(self.obs, actions) if self.prior else np.zeros(n_envs)
+            next_obs, _, terminated, truncated, infos = self.env.step(actions)
+            done = terminated | truncated
+            final_obs = np.where(done[:, None], infos["final_obs"], next_obs) if done.any() else next_obs
+            disc_input = self.normalise(final_obs)[:, self.disc_columns]
+            skills_t = torch.as_tensor(self.skills)
+            self.buffer.add(
+                obs=x, action=torch.as_tensor(actions), next_obs=self.policy_input(final_obs, self.skills),
+                disc=disc_input, done=torch.as_tensor(terminated), prior_log_prob=torch.as_tensor(prior_lp),
+                skill=skills_t,
+            )
+            # Episode return of the pseudo-reward, with the discriminator of this moment (for the curves).
+            r_disc, r_prior = pseudo_reward(
+                self.disc_log_probs(disc_input), skills_t, torch.as_tensor(prior_lp, dtype=torch.float32),
+                cfg.n_skills, cfg.beta,
+            )
+            self._returns += (cfg.reward_scale * (r_disc + r_prior)).numpy()
+            self._lengths += 1
+            self.total_steps += n_envs
+            if done.any():
+                finished_returns.extend(self._returns[done])
+                finished_lengths.extend(self._lengths[done])
+                self._returns[done], self._lengths[done] = 0.0, 0
+                self.skills = np.where(done, self.rng.integers(cfg.n_skills, size=n_envs), self.skills)
+            self.obs = next_obs
+        out = {"episodes": float(len(finished_returns))}
+        if finished_returns:
+            out["episode_return"] = float(np.mean(finished_returns))
+            out["episode_length"] = float(np.mean(finished_lengths))
+        return out
+
+    # -- learning -----------------------------------------------------------------------------------
+    def update_losses(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """Discriminator loss + SAC loss of one batch, with the pseudo-reward from the same forward pass."""
+        cfg = self.config
+        skills = batch["skill"].squeeze(1).long()
+        log_probs = self.disc_log_probs(batch["disc"])
+        disc_loss = nn.functional.nll_loss(log_probs, skills)
+        r_disc, r_prior = pseudo_reward(log_probs.detach(), skills, batch["prior_log_prob"].squeeze(1), cfg.n_skills, cfg.beta)
+        reward = cfg.reward_scale * (r_disc + r_prior)
+        sac_loss, metrics = self.sac.losses(batch, reward)
+        metrics.update(
+            disc_loss=disc_loss.detach(),
+            disc_accuracy=(log_probs.detach().argmax(1) == skills).float().mean(),
+            reward=reward.mean(),
+            reward_disc=r_disc.mean(),
+            reward_prior=r_prior.mean(),
+        )
+        return sac_loss + disc_loss, metrics
+
+    def update(self, n_updates: int) -> dict[str, float]:
+        """``n_updates`` gradient steps of discriminator and SAC; mean metrics."""
+        sums: dict[str, torch.Tensor] = {}
+        for _ in range(n_updates):
+            loss, metrics = self.update_losses(self.buffer.sample(self.sac.config.batch_size))
+            self.disc_optimizer.zero_grad(set_to_none=True)
+            self.sac.step(loss)
+            self.disc_optimizer.step()
+            for k, v in metrics.items():
+                sums[k] = sums.get(k, 0.0) + v
+        self.total_updates += n_updates
+        return {k: float(v) / n_updates for k, v in sums.items()}
+
+    def iterate(self) -> dict[str, float]:
+        """One iteration of Algorithm 1: collect, then update (once past ``learning_starts``)."""
+        cfg = self.config
+        start, updates_before = time.perf_counter(), self.total_updates
+        metrics = self.collect(cfg.steps_per_iteration)
+        collected = time.perf_counter()
+        if self.total_steps >= cfg.learning_starts and cfg.updates_per_iteration:
+            metrics.update(self.update(cfg.updates_per_iteration))
+        done = time.perf_counter()
+        self.iteration += 1
+        metrics.update(
+            iteration=self.iteration,
+            steps=self.total_steps,
+            updates=self.total_updates,
+            env_steps_per_s=cfg.steps_per_iteration / max(collected - start, 1e-9),
+            updates_per_s=(self.total_updates - updates_before) / max(done - collected, 1e-9),
+            wall_s=done - start,
+        )
+        return metrics
+
+    # -- state --------------------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        """Everything needed to continue training (plain tensors and Python values only).
+
+        The replay buffer is saved whole (its filled rows). Episodes in flight are
+        not: ``load_state_dict`` starts fresh episodes, seeded from the step count.
+        """
+        return {
+            "sac": self.sac.state_dict(),
+            "sac_optimizer": self.sac.optimizer.state_dict(),
+            "discriminator": self.discriminator.state_dict(),
+            "disc_optimizer": self.disc_optimizer.state_dict(),
+            "buffer": self.buffer.state_dict(),
+            "numpy_rng": self.rng.bit_generator.state,
+            "torch_rng": torch.get_rng_state(),
+            "total_steps": self.total_steps,
+            "total_updates": self.total_updates,
+            "iteration": self.iteration,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.sac.load_state_dict(state["sac"])
+        self.sac.optimizer.load_state_dict(state["sac_optimizer"])
+        self.discriminator.load_state_dict(state["discriminator"])
+        self.disc_optimizer.load_state_dict(state["disc_optimizer"])
+        self.buffer.load_state_dict(state["buffer"])
+        self.total_steps = int(state["total_steps"])
+        self.total_updates = int(state["total_updates"])
+        self.iteration = int(state["iteration"])
+        self.rng.bit_generator.state = state["numpy_rng"]
+        torch.set_rng_state(state["torch_rng"])
+        self.reset_envs()

@@ -1,0 +1,101 @@
+"""Named training runs reproducing the paper's skill repertoires (Figures 1-8).
+
+A preset is an environment (Gymnasium id and settings), a DIAYN and a SAC
+configuration and a training length in environment steps. ``get_preset(name)``
+returns one; ``PRESETS`` lists them all.
+
+Measured convergence (seed 0, 1 thread on a shared 2-core machine): on
+``highway_prior`` the episode return plateaus (~75-80) by about 100k steps and
+the discriminator accuracy reaches 0.58 at 65k, 0.72 at 150k; the Figure 7
+behaviour (straight in-lane skills plus some one- and two-lane changes) is
+already visible at 70k. ``gridworld_diagonal`` reaches accuracy 0.81 at 16k and
+0.93 at 40k, with the skills fanned out toward the corners. Highway presets
+keep the authors' 150k steps (150 x 1000) with 250 updates per 1000 steps, so
+one runs in ~12 minutes on one contended core; gridworld presets use 40k.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+from skills.diayn import DIAYNConfig
+from skills.envs import ENV_IDS, BatchVectorEnv
+from skills.sac import SACConfig
+
+GRIDWORLD, HIGHWAY, TRAFFIC = "skillplan/Gridworld-v0", "skillplan/Highway-v0", "skillplan/HighwayTraffic-v0"
+
+
+@dataclass(frozen=True)
+class Preset:
+    """One training run: where, what, how long."""
+
+    name: str
+    env_id: str
+    diayn: DIAYNConfig
+    sac: SACConfig
+    steps: int  #: training length, environment steps
+    env_kwargs: dict = field(default_factory=dict)  #: settings passed to the env factory
+    note: str = ""  #: what the run reproduces and how its length was chosen
+
+    def __post_init__(self) -> None:
+        if self.env_id not in ENV_IDS:
+            raise ValueError(f"env_id must be one of {', '.join(ENV_IDS)}, got {self.env_id!r}")
+        if self.steps < 1:
+            raise ValueError(f"steps must be >= 1, got {self.steps}")
+
+    def make_env(self, num_envs: int | None = None) -> BatchVectorEnv:
+        """The preset's vector environment (``num_envs`` defaults to the DIAYN config's)."""
+        return ENV_IDS[self.env_id][1](num_envs or self.diayn.num_envs, **self.env_kwargs)
+
+
+_GRID_SAC = SACConfig(gamma=0.95)
+_DRIVE_SAC = SACConfig(gamma=0.99)
+_GRID_DIAYN = DIAYNConfig(features="all", num_envs=10, steps_per_iteration=400, updates_per_iteration=200)
+# Highway episodes last about 48 steps; 10 envs x 100 steps per iteration.
+_DRIVE_DIAYN = DIAYNConfig(num_envs=10, steps_per_iteration=1000, updates_per_iteration=250)
+
+
+def _presets() -> dict[str, Preset]:
+    grid = [
+        Preset("gridworld", GRIDWORLD, _GRID_DIAYN, _GRID_SAC, 40_000,
+               note="Figure 1: DIAYN, each skill goes to a point and stays."),
+        Preset("gridworld_diagonal", GRIDWORLD, replace(_GRID_DIAYN, prior="diagonal"), _GRID_SAC, 40_000,
+               note="Figure 2: diagonal prior, skills head for the four corners at different angles "
+                    "(accuracy 0.93 at 40k steps)."),
+        Preset("gridworld_row", GRIDWORLD, replace(_GRID_DIAYN, prior="row"), _GRID_SAC, 40_000,
+               note="Figure 3: row prior, skills stay within y in [-3, 3]."),
+    ]
+    drive = [
+        Preset("highway_full", HIGHWAY, replace(_DRIVE_DIAYN, features="all"), _DRIVE_SAC, 150_000,
+               note="Figure 4: DIAYN on the full observation."),
+        Preset("highway_lines", HIGHWAY, replace(_DRIVE_DIAYN, features="speed,lane,dist_left_line,dist_right_line"),
+               _DRIVE_SAC, 150_000, note="Figure 5: speed + lane + lane lines; many skills leave their lane."),
+        Preset("highway_speed_lane", HIGHWAY, replace(_DRIVE_DIAYN, features="speed,lane"), _DRIVE_SAC, 150_000,
+               note="Figure 6: speed + lane; Table 1's DIAYN skill set."),
+        Preset("highway_prior", HIGHWAY, replace(_DRIVE_DIAYN, features="speed,lane", prior="lane_keeping"),
+               _DRIVE_SAC, 150_000,
+               note="Figure 7: lane-keeping prior on speed + lane; Table 1's DIAYN + prior skill set "
+                    "(behaviour visible at 70k, return plateau ~100k, 12 min for 150k)."),
+        # Table 1's skill sets: as the two above, but every episode starts in a random lane, because the
+        # benchmark starts in any lane and middle-lane training leaves lanes 0 and 4 unseen.
+        Preset("diayn", HIGHWAY, replace(_DRIVE_DIAYN, features="speed,lane"), _DRIVE_SAC, 150_000,
+               env_kwargs={"start_lane": "random"},
+               note="Table 1 'DIAYN (2)': speed + lane, random start lane; shipped as diayn.pt."),
+        Preset("diayn_prior", HIGHWAY, replace(_DRIVE_DIAYN, features="speed,lane", prior="lane_keeping"),
+               _DRIVE_SAC, 150_000, env_kwargs={"start_lane": "random"},
+               note="Table 1 'DIAYN + prior (3)': lane-keeping prior, speed + lane, random start lane; "
+                    "shipped as diayn_prior.pt."),
+        Preset("traffic_prior", TRAFFIC, replace(_DRIVE_DIAYN, features="speed,lane", prior="lane_keeping"),
+               _DRIVE_SAC, 150_000, note="Figure 8: lane-keeping prior on speed + lane, in traffic."),
+    ]
+    return {p.name: p for p in grid + drive}
+
+
+PRESETS: dict[str, Preset] = _presets()
+
+
+def get_preset(name: str) -> Preset:
+    """The preset called ``name``; a ``ValueError`` lists the known names otherwise."""
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}; known: {', '.join(PRESETS)}")
+    return PRESETS[name]

@@ -1,0 +1,71 @@
+"""Learned highway skills as planner primitives."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+
+from planner import vehicle
+from planner.primitives import PrimitiveSet, checked_rollout
+from skills.adapter import SkillPrimitives
+from skills.checkpoint import load_skills, save_skills, skills_from_training
+from skills.diayn import DIAYN
+from skills.highway import observe_ego
+from skills.presets import get_preset
+
+
+def _skills(name, tmp_path, seed=0):
+    torch.set_num_threads(1)
+    preset = get_preset(name)
+    preset = replace(preset, sac=replace(preset.sac, hidden=(32, 32), buffer_size=1000),
+                     diayn=replace(preset.diayn, disc_hidden=(32, 32)))
+    diayn = DIAYN(preset.make_env(), preset.diayn, preset.sac, seed=seed)
+    with torch.no_grad():  # make the untrained policy steer visibly
+        diayn.sac.actor.net[-1].weight.mul_(20.0)
+    path = tmp_path / f"{name}.pt"
+    save_skills(skills_from_training(diayn, preset, seed), path)
+    return load_skills(path)
+
+
+def _starts(n, seed=0):
+    rng = np.random.default_rng(seed)
+    return np.column_stack([rng.uniform(0, 50, n), rng.uniform(1, 17.5, n), rng.uniform(-0.1, 0.1, n),
+                            rng.uniform(15, 27, n)])
+
+
+def test_shape_start_row_and_protocol(tmp_path):
+    prims = SkillPrimitives(_skills("highway_prior", tmp_path))
+    assert isinstance(prims, PrimitiveSet)
+    assert (prims.n_primitives, prims.n_steps, prims.adaptive) == (10, 10, True)
+    states, idx = _starts(13), np.arange(13) % 10
+    paths = checked_rollout(prims, states, idx)
+    assert paths.shape == (13, 11, 4)
+    np.testing.assert_array_equal(paths[:, 0], states)
+    assert np.ptp(paths[:, -1, 1] - paths[:, 0, 1]) > 0.05  # skills differ
+
+
+def test_agrees_with_skillset_act_and_vehicle_step(tmp_path):
+    skills = _skills("highway_speed_lane", tmp_path)
+    prims = SkillPrimitives(skills)
+    states, idx = _starts(10, seed=1), np.arange(10)
+    paths = prims.rollout(states, idx)
+    expected = [states]
+    for _ in range(10):
+        expected.append(vehicle.step(expected[-1], skills.act(observe_ego(expected[-1]), idx)))
+    np.testing.assert_allclose(paths, np.stack(expected, axis=1), atol=1e-4)
+    # A batch gives the same rows as single calls.
+    singles = np.concatenate([prims.rollout(states[i : i + 1], idx[i : i + 1]) for i in range(10)])
+    np.testing.assert_allclose(paths, singles, atol=1e-5)
+
+
+def test_refuses_traffic_and_gridworld_skills_and_bad_input(tmp_path):
+    with pytest.raises(ValueError, match="ego states only"):
+        SkillPrimitives(_skills("traffic_prior", tmp_path))
+    with pytest.raises(ValueError, match="Gridworld"):
+        SkillPrimitives(_skills("gridworld", tmp_path))
+    prims = SkillPrimitives(_skills("highway_prior", tmp_path))
+    with pytest.raises(ValueError, match="indices"):
+        prims.rollout(_starts(2), np.array([0, 10]))
+    with pytest.raises(ValueError, match="states"):
+        prims.rollout(np.zeros((2, 3)), np.array([0, 1]))

@@ -1,0 +1,137 @@
+"""Skill files: round trip, safe loading, and one clear error for every bad file."""
+
+import pickle
+import zipfile
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+
+from skills.checkpoint import (SKILLS_FORMAT, CheckpointError, load_skills, save_atomic, save_skills,
+                               skills_from_training)
+from skills.diayn import DIAYN
+from skills.presets import get_preset
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """An (untrained) highway-with-prior policy exported to a skill file."""
+    torch.set_num_threads(1)
+    preset = get_preset("highway_prior")
+    preset = replace(preset, sac=replace(preset.sac, hidden=(32, 32), buffer_size=1000),
+                     diayn=replace(preset.diayn, disc_hidden=(32, 32)))
+    diayn = DIAYN(preset.make_env(), preset.diayn, preset.sac, seed=3)
+    path = tmp_path_factory.mktemp("skills") / "skills.pt"
+    save_skills(skills_from_training(diayn, preset, seed=3), path)
+    return diayn, path
+
+
+def test_round_trip_gives_identical_actions(trained):
+    diayn, path = trained
+    skills = load_skills(path)
+    obs = diayn.env.reset(seed=0)[0] + np.random.default_rng(0).normal(0, 0.5, (10, diayn.obs_dim)).astype(np.float32)
+    idx = np.arange(10) % skills.n_skills
+    in_memory = skills_from_training(diayn, get_preset("highway_prior"), seed=3)
+    np.testing.assert_array_equal(skills.act(obs, idx), in_memory.act(obs, idx))
+    with torch.no_grad():
+        torch_actions = diayn.sac.actor.act(diayn.policy_input(obs, idx), deterministic=True).numpy()
+    np.testing.assert_allclose(skills.act(obs, idx), torch_actions, atol=1e-6)
+    assert skills.act(obs[0], 3).shape == (2,)
+    rng = np.random.default_rng(1)
+    assert not np.allclose(skills.act(obs, idx, deterministic=False, rng=rng), skills.act(obs, idx))
+
+
+def test_metadata_and_plain_torch_load(trained):
+    _, path = trained
+    data = torch.load(path, weights_only=True)
+    assert data["format"] == SKILLS_FORMAT and data["version"] == 1
+    skills = load_skills(path)
+    assert (skills.env_id, skills.features, skills.prior, skills.beta, skills.n_skills, skills.seed, skills.preset) == (
+        "skillplan/Highway-v0", "speed,lane", "lane_keeping", 0.05, 10, 3, "highway_prior")
+    assert skills.layout.names[:3] == ("y", "heading", "speed")
+
+
+def test_rollout_shapes_and_start(trained):
+    _, path = trained
+    skills = load_skills(path)
+    states, lengths = skills.rollout(n_per_skill=2, deterministic=False, seed=0)
+    assert states.shape == (10, 2, 51, 4) and lengths.shape == (10, 2)
+    np.testing.assert_allclose(states[:, :, 0], np.broadcast_to([0.0, 9.25, 0.0, 21.0], (10, 2, 4)))
+    assert np.all((lengths >= 1) & (lengths <= 50))
+    # After an episode ends its last state is held.
+    for s, n in zip(states.reshape(20, 51, 4), lengths.ravel()):
+        np.testing.assert_array_equal(s[n:], np.broadcast_to(s[n], s[n:].shape))
+
+
+def _expect_error(path, *words):
+    with pytest.raises(CheckpointError) as info:
+        load_skills(path)
+    message = str(info.value)
+    assert str(path) in message
+    for word in words:
+        assert word in message, message
+    return message
+
+
+def test_missing_truncated_corrupted(trained, tmp_path):
+    _, path = trained
+    _expect_error(tmp_path / "nope.pt", "no such file")
+    raw = path.read_bytes()
+    (tmp_path / "truncated.pt").write_bytes(raw[: len(raw) // 2])
+    _expect_error(tmp_path / "truncated.pt", "not a readable torch file")
+    corrupted = bytearray(raw)
+    corrupted[100:400] = bytes(300)
+    (tmp_path / "corrupted.pt").write_bytes(bytes(corrupted))
+    _expect_error(tmp_path / "corrupted.pt")
+    (tmp_path / "text.pt").write_text("hello")
+    _expect_error(tmp_path / "text.pt", "not a readable torch file")
+
+
+def test_wrong_version_and_foreign_files(trained, tmp_path):
+    _, path = trained
+    data = torch.load(path, weights_only=True)
+    save_atomic({**data, "version": 99}, tmp_path / "v99.pt")
+    _expect_error(tmp_path / "v99.pt", "version 99")
+    save_atomic({**data, "format": "skillplan-train"}, tmp_path / "train.pt")
+    _expect_error(tmp_path / "train.pt", "format")
+    torch.save({"weight": torch.zeros(3)}, tmp_path / "foreign.pt")
+    _expect_error(tmp_path / "foreign.pt", "not a skillplan file")
+    torch.save(torch.zeros(3), tmp_path / "tensor.pt")
+    _expect_error(tmp_path / "tensor.pt", "not a skillplan file")
+    bad = {**data, "policy": data["policy"][:1]}
+    save_atomic(bad, tmp_path / "shapes.pt")
+    _expect_error(tmp_path / "shapes.pt", "policy output width")
+    missing = {k: v for k, v in data.items() if k != "n_skills"}
+    save_atomic(missing, tmp_path / "missing.pt")
+    _expect_error(tmp_path / "missing.pt", "n_skills")
+
+
+def test_stable_baselines3_zip_is_refused(tmp_path):
+    """An SB3 model zip (its real layout: a JSON 'data' entry and .pth members)."""
+    sb3 = tmp_path / "sac_model.zip"
+    with zipfile.ZipFile(sb3, "w") as z:
+        z.writestr("data", '{"policy_class": "stable_baselines3.sac.policies.SACPolicy"}')
+        z.writestr("pytorch_variables.pth", b"")
+        z.writestr("_stable_baselines3_version", "2.9.2")
+    _expect_error(sb3, "not a readable torch file")
+
+
+class _Payload:
+    def __init__(self, marker):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (open, (str(self.marker), "w"))  # creates the marker file when unpickled
+
+
+def test_crafted_pickle_does_not_run(tmp_path):
+    marker = tmp_path / "pwned"
+    torch.save({"format": SKILLS_FORMAT, "version": 1, "x": _Payload(marker)}, tmp_path / "evil.pt")
+    with open(tmp_path / "evil_legacy.pt", "wb") as f:
+        pickle.dump({"format": SKILLS_FORMAT, "x": _Payload(marker)}, f, protocol=2)
+    for name in ("evil.pt", "evil_legacy.pt"):
+        _expect_error(tmp_path / name, "refused")
+        assert not marker.exists()
+    pickle.loads(pickle.dumps(_Payload(marker)))  # the payload does work when unpickled unsafely
+    assert marker.exists()

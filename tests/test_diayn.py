@@ -1,0 +1,94 @@
+"""DIAYN: the pseudo-reward, the stored prior term, and skills becoming discriminable."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from skills.diayn import DIAYN, DIAYNConfig, pseudo_reward
+from skills.envs import make_gridworld_vec, make_highway_vec
+from skills.priors import make_prior
+from skills.sac import SACConfig
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+def test_config_names_the_bad_field():
+    with pytest.raises(ValueError, match="n_skills"):
+        DIAYNConfig(n_skills=1)
+    with pytest.raises(ValueError, match="prior"):
+        DIAYNConfig(prior="wiggle")
+    with pytest.raises(ValueError, match="beta"):
+        DIAYNConfig(beta=-1.0)
+    with pytest.raises(ValueError, match="multiple of num_envs"):
+        DIAYNConfig(num_envs=3, steps_per_iteration=1000)
+    assert DIAYNConfig(features=" speed , lane").features == "speed,lane"
+
+
+def test_pseudo_reward_on_hand_made_inputs():
+    probs = torch.tensor([[0.5, 0.25, 0.25], [0.1, 0.1, 0.8]])
+    skills = torch.tensor([0, 2])
+    prior = torch.tensor([-2.0, 1.0])
+    r_disc, r_prior = pseudo_reward(probs.log(), skills, prior, n_skills=3, beta=0.05)
+    # log D(c|s') - log p(c) with p(c) = 1/3, and beta log prior
+    torch.testing.assert_close(r_disc, torch.tensor([math.log(0.5) + math.log(3), math.log(0.8) + math.log(3)]))
+    torch.testing.assert_close(r_prior, torch.tensor([-0.1, 0.05]))
+
+
+def _small(env, **overrides) -> DIAYN:
+    cfg = DIAYNConfig(num_envs=env.num_envs, steps_per_iteration=10 * env.num_envs, updates_per_iteration=20,
+                      learning_starts=0, disc_hidden=(32, 32), **overrides)
+    return DIAYN(env, cfg, SACConfig(hidden=(32, 32), batch_size=32, buffer_size=5000), seed=0)
+
+
+def test_update_reward_uses_current_discriminator_and_stored_prior():
+    env = make_highway_vec(4)
+    diayn = _small(env, features="speed,lane", prior="lane_keeping", beta=0.05, reward_scale=0.5)
+    diayn.collect(40)
+    batch = diayn.buffer.sample(32, torch.Generator().manual_seed(0))
+    # The stored prior term is log pi_prior of the executed action at the raw observation.
+    obs = batch["obs"][:, : diayn.obs_dim] * diayn.obs_scale + diayn.obs_offset
+    expected_prior = make_prior("lane_keeping", env.layout).log_prob(obs.double().numpy(), batch["action"].double().numpy())
+    np.testing.assert_allclose(batch["prior_log_prob"][:, 0].numpy(), expected_prior, rtol=1e-4, atol=1e-4)
+    _, metrics = diayn.update_losses(batch)
+    skills = batch["skill"][:, 0].long()
+    log_d = torch.log_softmax(diayn.discriminator(batch["disc"]), -1)[torch.arange(32), skills]
+    manual = 0.5 * (log_d + math.log(10) + 0.05 * batch["prior_log_prob"][:, 0])
+    torch.testing.assert_close(metrics["reward"], manual.mean().detach())
+    torch.testing.assert_close(metrics["reward_prior"], (0.05 * batch["prior_log_prob"][:, 0]).mean())
+    # The discriminator sees the named subspace of the next observation: speed and the lane one-hot.
+    assert diayn.disc_columns.tolist() == env.layout.select("speed,lane").tolist() and len(diayn.disc_columns) == 6
+
+
+def test_skills_resampled_per_episode_and_uniform():
+    env = make_gridworld_vec(8, max_steps=5)
+    diayn = _small(env)
+    seen = []
+    for _ in range(50):
+        diayn.collect(8 * 5)  # exactly one episode per env
+        seen.append(diayn.skills.copy())
+    counts = np.bincount(np.concatenate(seen), minlength=10)
+    assert counts.min() > 20 and len(set(map(tuple, seen))) > 40  # uniform-ish, re-drawn per episode
+    skill_col = diayn.buffer.data[: diayn.buffer.size, -1].reshape(-1, 8)  # (steps, envs)
+    per_episode = skill_col.reshape(-1, 5, 8)  # skill constant within each 5-step episode
+    assert torch.all(per_episode == per_episode[:, :1])
+
+
+def test_gridworld_skills_become_discriminable():
+    """A short DIAYN run on the gridworld: discriminator accuracy far above chance (0.1)."""
+    env = make_gridworld_vec(10)
+    cfg = DIAYNConfig(num_envs=10, steps_per_iteration=400, updates_per_iteration=200, learning_starts=2000,
+                      disc_hidden=(128, 128))
+    diayn = DIAYN(env, cfg, SACConfig(hidden=(128, 128), gamma=0.95), seed=0)
+    history = [diayn.iterate() for _ in range(20)]
+    accuracy = np.mean([m["disc_accuracy"] for m in history[-3:]])
+    print(f"gridworld DIAYN: disc accuracy {accuracy:.2f} after {diayn.total_steps} steps, {diayn.total_updates} updates")
+    assert accuracy > 0.4, accuracy
+    assert history[-1]["reward_disc"] > 0.5  # log D - log p > 0 means better than chance

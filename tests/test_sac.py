@@ -1,0 +1,151 @@
+"""SAC: configuration checks, the squashed log-probability, the update's gradients, learning."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from skills.sac import SAC, Actor, ReplayBuffer, SACConfig
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    """Small networks run fastest on one thread, and the CI machine is shared."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+def test_config_names_the_bad_field():
+    with pytest.raises(ValueError, match="lr"):
+        SACConfig(lr=0.0)
+    with pytest.raises(ValueError, match="gamma"):
+        SACConfig(gamma=1.0)
+    with pytest.raises(ValueError, match="tau"):
+        SACConfig(tau=0.0)
+    with pytest.raises(ValueError, match="batch_size"):
+        SACConfig(batch_size=512, buffer_size=100)
+    assert SACConfig().hidden == (300, 300) and SACConfig().lr == 5e-4 and SACConfig().target_entropy == -2.0
+
+
+def test_squashed_log_prob_matches_torch_distributions():
+    torch.manual_seed(0)
+    actor = Actor(3, 2, (16,), (-20.0, 2.0))
+    x = torch.randn(64, 3)
+    torch.manual_seed(1)
+    action, log_prob = actor.sample(x)
+    mean, log_std = actor(x)
+    dist = torch.distributions.TransformedDistribution(
+        torch.distributions.Normal(mean, log_std.exp()), [torch.distributions.TanhTransform()]
+    )
+    expected = dist.log_prob(action.clamp(-0.999999, 0.999999)).sum(-1)
+    ok = action.abs().max(-1).values < 0.999  # atanh is ill-conditioned at the edges
+    assert ok.sum() > 50
+    torch.testing.assert_close(log_prob[ok], expected[ok], atol=2e-3, rtol=1e-4)
+
+
+def _batch(n: int, in_dim: int = 4) -> dict[str, torch.Tensor]:
+    g = torch.Generator().manual_seed(0)
+    return {"obs": torch.randn(n, in_dim, generator=g), "action": torch.rand(n, 2, generator=g) * 2 - 1,
+            "next_obs": torch.randn(n, in_dim, generator=g), "done": torch.zeros(n, 1)}
+
+
+def test_actor_loss_does_not_move_the_critics():
+    """The summed loss gives the critics exactly the gradient of the critic loss alone."""
+    torch.manual_seed(0)
+    sac = SAC(4, 2, SACConfig(hidden=(32, 32), batch_size=16, buffer_size=100))
+    batch, reward = _batch(16), torch.randn(16)
+    torch.manual_seed(5)  # the same noise draws for the target in both computations
+    loss, _ = sac.losses(batch, reward)
+    full = torch.autograd.grad(loss, sac.critic.parameters_list())
+    critic_only = torch.autograd.grad(_critic_loss(sac, batch, reward), sac.critic.parameters_list())
+    assert any(g.abs().max() > 0 for g in full)
+    for a, b in zip(full, critic_only):
+        torch.testing.assert_close(a, b)
+
+
+def _critic_loss(sac: SAC, batch, reward):
+    torch.manual_seed(5)
+    with torch.no_grad():
+        next_action, next_lp = sac.actor.sample(batch["next_obs"])
+        next_q = sac.critic_target(torch.cat([batch["next_obs"], next_action], -1)).amin(0).squeeze(-1)
+        target = reward + sac.config.gamma * (next_q - sac.alpha * next_lp)
+    q = sac.critic(torch.cat([batch["obs"], batch["action"]], -1)).squeeze(-1)
+    return 0.5 * (q - target).square().mean(1).sum()
+
+
+@pytest.mark.parametrize("target, direction", [(-8.0, -1), (6.0, +1)])
+def test_temperature_moves_toward_target_entropy(target, direction):
+    """Entropy above the target lowers alpha; below it raises alpha."""
+    torch.manual_seed(0)
+    sac = SAC(4, 2, SACConfig(hidden=(32, 32), batch_size=64, buffer_size=100, target_entropy=target, init_temperature=0.5))
+    batch = _batch(64)
+    for _ in range(100):
+        sac.update(batch, torch.zeros(64))
+    assert direction * (sac.alpha - 0.5) > 0.02, sac.alpha
+    # Adam moves log alpha by about lr per step.
+    assert abs(math.log(sac.alpha / 0.5)) == pytest.approx(100 * 5e-4, rel=0.2)
+
+
+def test_replay_buffer_wraps_and_round_trips():
+    buf = ReplayBuffer(5, {"a": 2, "b": 1})
+    for i in range(7):
+        buf.add(a=torch.full((1, 2), float(i)), b=torch.full((1, 1), -float(i)))
+    assert buf.size == 5
+    state = buf.state_dict()
+    assert state["data"][:, 0].tolist() == [2.0, 3.0, 4.0, 5.0, 6.0]  # oldest first
+    other = ReplayBuffer(5, {"a": 2, "b": 1})
+    other.load_state_dict(state)
+    sample = other.sample(200, torch.Generator().manual_seed(0))
+    assert set(sample["a"][:, 0].tolist()) == {2.0, 3.0, 4.0, 5.0, 6.0}
+    torch.testing.assert_close(sample["b"][:, 0], -sample["a"][:, 0])
+    with pytest.raises(ValueError, match="columns"):
+        buf.add(a=torch.zeros(1, 2))
+
+
+def test_sac_learns_point_reaching():
+    """A 1-D point at x in [-1, 1] moves by 0.2 a; reward -|x - 0.5| per step, 20 steps.
+
+    Random actions score about -11 per episode; the optimum (go straight to 0.5 from a
+    uniform start) about -1.1. SAC must reach better than -2 within 4000 steps.
+    """
+    torch.manual_seed(0)
+    rng = np.random.default_rng(0)
+    cfg = SACConfig(hidden=(64, 64), gamma=0.9, batch_size=128, buffer_size=10_000, target_entropy=-1.0, lr=1e-3)
+    sac = SAC(1, 1, cfg)
+    buf = ReplayBuffer(cfg.buffer_size, {"obs": 1, "action": 1, "next_obs": 1, "done": 1, "reward": 1})
+    n_envs, horizon = 8, 20
+
+    def reward(x):
+        return -np.abs(x - 0.5)
+
+    def episode_returns(deterministic: bool) -> np.ndarray:
+        x, total = rng.uniform(-1, 1, 64), np.zeros(64)
+        for _ in range(horizon):
+            with torch.no_grad():
+                a = sac.actor.act(torch.as_tensor(x[:, None], dtype=torch.float32), deterministic).numpy()[:, 0]
+            x = np.clip(x + 0.2 * a, -1, 1)
+            total += reward(x)
+        return total
+
+    x, t = rng.uniform(-1, 1, n_envs), 0
+    for step in range(4000 // n_envs):
+        obs = torch.as_tensor(x[:, None], dtype=torch.float32)
+        if step < 50:
+            a = rng.uniform(-1, 1, n_envs)
+        else:
+            with torch.no_grad():
+                a = sac.actor.act(obs, deterministic=False).numpy()[:, 0]
+        nx = np.clip(x + 0.2 * a, -1, 1)
+        buf.add(obs=obs, action=torch.as_tensor(a[:, None]), next_obs=torch.as_tensor(nx[:, None]),
+                done=torch.zeros(n_envs, 1), reward=torch.as_tensor(reward(nx)[:, None]))
+        t += 1
+        x = nx if t % horizon else rng.uniform(-1, 1, n_envs)
+        for _ in range(4 if step >= 50 else 0):  # one update per two environment steps
+            batch = buf.sample(cfg.batch_size)
+            sac.update(batch, batch["reward"].squeeze(1))
+    returns = episode_returns(deterministic=True)
+    print(f"point reaching: deterministic return {returns.mean():.2f}")
+    assert returns.mean() > -2.0, returns.mean()
