@@ -8,6 +8,11 @@ With no primitive option it runs the shipped skill sets against min-dispersion n
 
 from __future__ import annotations
 
+import os
+
+# Planning multiplies tiny matrices; a multi-threaded BLAS only spin-waits on them (set before numpy loads).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import argparse
 import csv
 import json

@@ -41,24 +41,27 @@ class Road:
         """Lateral position of the centre line of ``lane``."""
         return (np.asarray(lane) + 0.5) * self.lane_width
 
-    def lane_offset(self, y: np.ndarray) -> np.ndarray:
-        """Signed offset of ``y`` from its lane's centre line (positive to the left)."""
-        return np.asarray(y) - self.lane_center(self.lane_index(y))
+    def lane_offset(self, y: np.ndarray, lane: np.ndarray | None = None) -> np.ndarray:
+        """Signed offset of ``y`` from its lane's centre line (positive to the left).
 
-    def line_distances(self, y: np.ndarray, heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        ``lane`` may be passed when the caller already has ``lane_index(y)``.
+        """
+        lane = self.lane_index(y) if lane is None else lane
+        return np.asarray(y) - self.lane_center(lane)
+
+    def line_distances(
+        self, y: np.ndarray, heading: np.ndarray, lane: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Distances from the body's left and right edges to its lane's left and right lines.
 
         The body's lateral half-extent grows with heading, ``(L/2)|sin| + (W/2)|cos|``,
         so a car turned across its lane reads closer to the lines. Negative means
         the body already crosses that line.
         """
-        y = np.asarray(y)
-        half = 0.5 * vehicle.LENGTH * np.abs(np.sin(heading)) + 0.5 * vehicle.WIDTH * np.abs(
-            np.cos(heading)
-        )
-        right_line = self.lane_index(y) * self.lane_width
-        left_line = right_line + self.lane_width
-        return left_line - (y + half), (y - half) - right_line
+        offset = self.lane_offset(y, lane)
+        half = 0.5 * vehicle.LENGTH * np.abs(np.sin(heading)) + 0.5 * vehicle.WIDTH * np.abs(np.cos(heading))
+        margin = 0.5 * self.lane_width - half
+        return margin - offset, margin + offset
 
     def off_road(self, y: np.ndarray) -> np.ndarray:
         """True where the vehicle centre is outside ``[0, width]``."""

@@ -41,12 +41,12 @@ def step(states: np.ndarray, actions: np.ndarray, dt: float = DT) -> np.ndarray:
     accel = MAX_ACCEL * u[..., 0]
     curvature = np.tan(MAX_STEER * u[..., 1]) / WHEELBASE
 
-    v1 = np.clip(v0 + accel * dt, MIN_SPEED, MAX_SPEED)
-    # Time spent accelerating before the speed clamp bites (dt when it never does).
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t_free = np.where(accel != 0.0, (v1 - v0) / accel, dt)
-    t_free = np.clip(t_free, 0.0, dt)
-    arc = v0 * t_free + 0.5 * accel * t_free**2 + v1 * (dt - t_free)
+    v_free = v0 + accel * dt
+    v1 = np.clip(v_free, MIN_SPEED, MAX_SPEED)
+    arc = 0.5 * (v0 + v1) * dt  # exact while the speed ramps freely
+    clamped = v1 != v_free
+    if clamped.any():
+        arc = np.where(clamped, _clamped_arc(v0, v1, accel, dt), arc)
 
     turn = curvature * arc
     mid_heading = theta + 0.5 * turn
@@ -57,6 +57,15 @@ def step(states: np.ndarray, actions: np.ndarray, dt: float = DT) -> np.ndarray:
     out[..., 2] = theta + turn
     out[..., 3] = v1
     return out
+
+
+def _clamped_arc(v0: np.ndarray, v1: np.ndarray, accel: np.ndarray, dt: float) -> np.ndarray:
+    """Distance travelled in one period when the speed reaches a clamp part-way through."""
+    # Time spent accelerating before the clamp bites.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_free = np.where(accel != 0.0, (v1 - v0) / accel, dt)
+    t_free = np.clip(t_free, 0.0, dt)
+    return v0 * t_free + 0.5 * accel * t_free**2 + v1 * (dt - t_free)
 
 
 def rollout(states: np.ndarray, controls: np.ndarray, dt: float = DT) -> np.ndarray:

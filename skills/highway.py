@@ -78,14 +78,12 @@ def observe_ego(states: np.ndarray, road: Road = ROAD) -> np.ndarray:
     vehicle.check_finite("vehicle states to observe", states)
     y, heading, speed = states[..., 1], states[..., 2], states[..., 3]
     lane = road.lane_index(y)
-    left, right = road.line_distances(y, heading)
     obs = np.empty((*states.shape[:-1], EGO_LAYOUT.dim), dtype=np.float32)
     obs[..., 0] = y
     obs[..., 1] = heading
     obs[..., 2] = speed
-    obs[..., 3] = road.lane_offset(y)
-    obs[..., 4] = left
-    obs[..., 5] = right
+    obs[..., 3] = road.lane_offset(y, lane)
+    obs[..., 4], obs[..., 5] = road.line_distances(y, heading, lane)
     obs[..., 6:] = lane[..., None] == np.arange(road.n_lanes)
     return obs
 
