@@ -12,18 +12,15 @@ Skills trained with traffic observe neighbour vehicles, which the primitive
 interface (ego states only) does not provide; they are refused with a
 ``ValueError`` rather than fed made-up neighbours.
 
-``python -m skills.adapter SKILLS.pt`` prints microseconds per primitive sample.
+``python -m evaluation.bench_primitives`` times it beside the min-dispersion sets.
 """
 
 from __future__ import annotations
 
-import argparse
-import time
-
 import numpy as np
 
 from planner import vehicle
-from skills.checkpoint import SkillSet, load_skills
+from skills.checkpoint import SkillSet
 from skills.highway import EGO_LAYOUT, observe_ego
 
 HIGHWAY_ENV = "skillplan/Highway-v0"
@@ -85,31 +82,3 @@ class SkillPrimitives:
 
     def __repr__(self) -> str:
         return f"SkillPrimitives({self.name!r}, n_primitives={self.n_primitives}, n_steps={self.n_steps})"
-
-
-def us_per_sample(primitives: SkillPrimitives, batch: int, repeats: int = 7, calls: int = 300) -> float:
-    """Median microseconds per primitive sample (one rollout row) at batch size ``batch``."""
-    rng = np.random.default_rng(0)
-    states = np.column_stack([np.zeros(batch), rng.uniform(1, 17, batch), np.zeros(batch), np.full(batch, 21.0)])
-    indices = rng.integers(primitives.n_primitives, size=batch)
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for _ in range(calls):
-            primitives.rollout(states, indices)
-        times.append((time.perf_counter() - start) / (calls * batch) * 1e6)
-    return float(np.median(times))
-
-
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description="time learned skills as planner primitives")
-    parser.add_argument("skills", help="skill file (.pt)")
-    args = parser.parse_args(argv)
-    primitives = SkillPrimitives(load_skills(args.skills))
-    for batch in (1, 10, 100):
-        print(f"{primitives.name}: B={batch:4d}  {us_per_sample(primitives, batch):8.1f} us per primitive sample "
-              f"({primitives.n_steps} steps each, median of 7)")
-
-
-if __name__ == "__main__":
-    main()

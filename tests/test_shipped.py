@@ -1,0 +1,92 @@
+"""The paper's qualitative claims (Figures 1-8), checked on the shipped skill files.
+
+Each test rolls the shipped skills out in the environment they were trained in;
+the thresholds restate the paper's claims (REFERENCE section 7), not our
+measured figures.
+"""
+
+import numpy as np
+import pytest
+
+from planner.road import ROAD
+from skills.adapter import SkillPrimitives
+from skills.checkpoint import load_skills
+from skills.presets import PRESETS
+from skills.shipped import resolve_skill_file, shipped_skill_names
+
+SHIPPED = {
+    "gridworld": "gridworld", "gridworld_diagonal": "gridworld_diagonal", "gridworld_row": "gridworld_row",
+    "highway_full": "highway_full", "highway_lines": "highway_lines", "highway_speed_lane": "highway_speed_lane",
+    "highway_prior": "highway_prior", "traffic_prior": "traffic_prior", "diayn": "diayn", "diayn_prior": "diayn_prior",
+}
+
+
+def rollout(name: str, n_per_skill: int = 4):
+    """States ``(skills, rollouts, T + 1, d)`` and the index of each rollout's last state."""
+    skills = load_skills(resolve_skill_file(name))
+    states, lengths = skills.rollout(n_per_skill=n_per_skill, deterministic=False, seed=0)
+    return skills, states, lengths
+
+
+def final_states(states: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    k, r = np.indices(lengths.shape)
+    return states[k, r, lengths]
+
+
+def valid_steps(states: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    return np.arange(states.shape[2]) <= lengths[..., None]
+
+
+def test_every_preset_is_shipped_and_loads():
+    assert set(shipped_skill_names()) == set(SHIPPED.values())
+    for preset, name in SHIPPED.items():
+        skills = load_skills(resolve_skill_file(name))
+        assert skills.preset == preset and skills.n_skills == 10
+        assert skills.steps == PRESETS[preset].steps, f"{name} was not trained for its preset's length"
+
+
+def test_gridworld_skills_settle_at_distinct_points():
+    _, states, lengths = rollout("gridworld")
+    end = states[:, :, -1, :2]
+    # settle: the last 10 steps move each rollout less than 1 in total
+    assert np.abs(np.diff(states[:, :, -11:, :2], axis=2)).sum(axis=(2, 3)).max() < 1.0
+    centres = end.mean(axis=1)
+    gaps = np.linalg.norm(centres[:, None] - centres[None], axis=-1)[np.triu_indices(10, 1)]
+    assert gaps.min() > 1.0  # ten distinct end points
+
+
+def test_diagonal_prior_skills_end_near_a_corner():
+    _, states, _ = rollout("gridworld_diagonal")
+    end = states[:, :, -1, :2]
+    corner_distance = np.linalg.norm(np.abs(end) - 10.0, axis=-1)
+    assert corner_distance.max() < 3.0
+
+
+def test_row_prior_skills_stay_in_the_band():
+    _, states, _ = rollout("gridworld_row")
+    assert np.abs(states[..., 1]).max() <= 3.0
+
+
+def test_lane_keeping_prior_keeps_skills_on_lane_centres():
+    fractions = {}
+    for name in ("highway_prior", "highway_lines"):
+        _, states, lengths = rollout(name)
+        near = np.abs(ROAD.lane_offset(states[..., 1])) <= 0.5
+        fractions[name] = near[valid_steps(states, lengths)].mean()
+    assert fractions["highway_prior"] > 0.5  # most of the time within 0.5 m of a lane centre
+    assert fractions["highway_lines"] < 0.5
+
+
+@pytest.mark.parametrize("name", ["highway_prior", "diayn_prior"])
+def test_some_prior_skills_still_change_lanes(name):
+    _, states, lengths = rollout(name)
+    start_lane = ROAD.lane_index(states[:, :, 0, 1])
+    end_lane = ROAD.lane_index(final_states(states, lengths)[..., 1])
+    changed = (end_lane != start_lane).mean(axis=1) > 0.5  # per skill, in most rollouts
+    assert 1 <= changed.sum() < 10
+
+
+@pytest.mark.parametrize("name", ["diayn", "diayn_prior"])
+def test_table1_sets_are_planner_primitives(name):
+    primitives = SkillPrimitives(load_skills(resolve_skill_file(name)))
+    assert primitives.n_primitives == 10 and primitives.n_steps == 10 and primitives.adaptive
