@@ -12,6 +12,7 @@ the discriminator accuracy against environment steps, from ``metrics.csv``.
 from __future__ import annotations
 
 import argparse
+import sys
 import csv
 from pathlib import Path
 
@@ -23,6 +24,7 @@ import numpy as np
 
 from planner.road import ROAD
 from skills.checkpoint import SkillSet, load_skills
+from skills.shipped import resolve_skill_file
 
 
 def draw_repertoire(skills: SkillSet, ax: plt.Axes, n_rollouts: int = 5, seed: int = 0) -> None:
@@ -51,11 +53,11 @@ def draw_repertoire(skills: SkillSet, ax: plt.Axes, n_rollouts: int = 5, seed: i
     ax.legend(fontsize=7, ncol=2, loc="best")
 
 
-def read_metrics(run_dir: str | Path) -> dict[str, np.ndarray]:
-    """``metrics.csv`` as columns of floats (empty cells are NaN)."""
-    path = Path(run_dir) / "metrics.csv"
+def read_metrics(run: str | Path) -> dict[str, np.ndarray]:
+    """A run's metrics CSV (``RUN_DIR/metrics.csv``, or the CSV file itself) as float columns (empty cells NaN)."""
+    path = Path(run) if Path(run).suffix == ".csv" else Path(run) / "metrics.csv"
     if not path.is_file():
-        raise FileNotFoundError(f"{path}: no metrics.csv in this run directory")
+        raise FileNotFoundError(f"{path}: no such metrics file")
     with path.open(newline="") as f:
         rows = list(csv.DictReader(f))
     if not rows:
@@ -77,21 +79,25 @@ def draw_curves(run_dir: str | Path, axes: tuple[plt.Axes, plt.Axes]) -> None:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("checkpoint", nargs="?", help="skill file (.pt) to draw")
-    parser.add_argument("--curves", metavar="RUN_DIR", help="draw the return and accuracy curves of a run instead")
+    parser.add_argument("--curves", metavar="RUN_DIR",
+                        help="draw the return and accuracy curves of a run (its directory or metrics CSV) instead")
     parser.add_argument("--out", required=True, help="PNG file to write")
     parser.add_argument("--rollouts", type=int, default=5, help="stochastic rollouts per skill")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     if (args.checkpoint is None) == (args.curves is None):
         parser.error("give either a CHECKPOINT or --curves RUN_DIR")
-    if args.curves:
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-        draw_curves(args.curves, axes)
-    else:
-        skills = load_skills(args.checkpoint)
-        highway = skills.env_id.startswith("skillplan/Highway")
-        fig, ax = plt.subplots(figsize=(12, 4.5) if highway else (6.5, 6.5))
-        draw_repertoire(skills, ax, args.rollouts, args.seed)
+    try:
+        if args.curves:
+            fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+            draw_curves(args.curves, axes)
+        else:
+            skills = load_skills(resolve_skill_file(args.checkpoint))
+            highway = skills.env_id.startswith("skillplan/Highway")
+            fig, ax = plt.subplots(figsize=(12, 4.5) if highway else (6.5, 6.5))
+            draw_repertoire(skills, ax, args.rollouts, args.seed)
+    except (ValueError, FileNotFoundError) as err:
+        sys.exit(f"skill-plot: error: {err}")
     fig.tight_layout()
     fig.savefig(args.out, dpi=110)
     print(f"wrote {args.out}")

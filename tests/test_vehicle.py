@@ -86,3 +86,16 @@ def test_check_finite_and_shape_name_the_bad_input():
         vehicle.check_finite("controls", np.array([np.inf]))
     with pytest.raises(ValueError, match=r"action must have shape \(N, 2\), got \(3, 3\)"):
         vehicle.check_shape("action", np.zeros((3, 3)), (None, 2))
+
+
+@pytest.mark.parametrize("start_speed", [21.0, 0.3, 39.8])  # free ramp, and both clamps
+def test_rollout_equals_repeated_steps(start_speed):
+    rng = np.random.default_rng(3)
+    states = np.column_stack([rng.uniform(-50, 50, 64), rng.uniform(0, 18.5, 64),
+                              rng.uniform(-0.5, 0.5, 64), np.full(64, start_speed)])
+    controls = rng.uniform(-1.5, 1.5, (64, 10, 2))  # includes saturated inputs
+    paths = vehicle.rollout(states, controls)
+    expected = [states]
+    for t in range(10):
+        expected.append(vehicle.step(expected[-1], controls[:, t]))
+    np.testing.assert_allclose(paths, np.stack(expected, axis=1), rtol=0, atol=1e-9)
