@@ -79,10 +79,13 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.episodes < 1:
             raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+        for path in (args.json, args.csv, args.markdown):
+            if path is not None:  # create output folders now, not after a long run
+                path.parent.mkdir(parents=True, exist_ok=True)
         config = PlanConfig(budget=args.budget, horizon=args.horizon)
         specs = primitive_specs(args)
         result = run_benchmark(specs, args.episodes, args.seed, config, args.workers, progress=not args.quiet)
-    except (ValueError, FileNotFoundError) as err:
+    except (ValueError, OSError) as err:
         print(f"plan-bench: error: {err}", file=sys.stderr)
         return 2
     tables = format_tables(result.results, result.config)

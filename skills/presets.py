@@ -71,20 +71,18 @@ def _presets() -> dict[str, Preset]:
         Preset("highway_lines", HIGHWAY, replace(_DRIVE_DIAYN, features="speed,lane,dist_left_line,dist_right_line"),
                _DRIVE_SAC, 150_000, note="Figure 5: speed + lane + lane lines; many skills leave their lane."),
         Preset("highway_speed_lane", HIGHWAY, replace(_DRIVE_DIAYN, features="speed,lane"), _DRIVE_SAC, 150_000,
-               note="Figure 6: speed + lane; Table 1's DIAYN skill set."),
+               note="Figure 6: speed + lane; Table 1's DIAYN skill set, shipped as diayn.pt."),
         Preset("highway_prior", HIGHWAY, replace(_DRIVE_DIAYN, features="speed,lane", prior="lane_keeping"),
                _DRIVE_SAC, 150_000,
                note="Figure 7: lane-keeping prior on speed + lane; Table 1's DIAYN + prior skill set "
-                    "(behaviour visible at 70k, return plateau ~100k, 12 min for 150k)."),
-        # Table 1's skill sets: as the two above, but every episode starts in a random lane, because the
-        # benchmark starts in any lane and middle-lane training leaves lanes 0 and 4 unseen.
-        Preset("diayn", HIGHWAY, replace(_DRIVE_DIAYN, features="speed,lane"), _DRIVE_SAC, 150_000,
-               env_kwargs={"start_lane": "random"},
-               note="Table 1 'DIAYN (2)': speed + lane, random start lane; shipped as diayn.pt."),
-        Preset("diayn_prior", HIGHWAY, replace(_DRIVE_DIAYN, features="speed,lane", prior="lane_keeping"),
+                    "shipped as diayn_prior.pt (behaviour visible at 70k, return plateau ~100k)."),
+        # Ablation, not shipped: the two above with every episode starting in a random lane (the benchmark
+        # starts in any lane). Measured on 300 benchmark episodes it did not plan better (docs/experiments.md).
+        Preset("highway_speed_lane_random", HIGHWAY, replace(_DRIVE_DIAYN, features="speed,lane"), _DRIVE_SAC,
+               150_000, env_kwargs={"start_lane": "random"}, note="highway_speed_lane from a random start lane."),
+        Preset("highway_prior_random", HIGHWAY, replace(_DRIVE_DIAYN, features="speed,lane", prior="lane_keeping"),
                _DRIVE_SAC, 150_000, env_kwargs={"start_lane": "random"},
-               note="Table 1 'DIAYN + prior (3)': lane-keeping prior, speed + lane, random start lane; "
-                    "shipped as diayn_prior.pt."),
+               note="highway_prior from a random start lane."),
         Preset("traffic_prior", TRAFFIC, replace(_DRIVE_DIAYN, features="speed,lane", prior="lane_keeping"),
                _DRIVE_SAC, 150_000, note="Figure 8: lane-keeping prior on speed + lane, in traffic."),
     ]

@@ -12,14 +12,6 @@ from skills.priors import make_prior
 from skills.sac import SACConfig
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
-
-
 def test_config_names_the_bad_field():
     with pytest.raises(ValueError, match="n_skills"):
         DIAYNConfig(n_skills=1)

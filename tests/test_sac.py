@@ -9,15 +9,6 @@ import torch
 from skills.sac import SAC, Actor, ReplayBuffer, SACConfig
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Small networks run fastest on one thread, and the CI machine is shared."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
-
-
 def test_config_names_the_bad_field():
     with pytest.raises(ValueError, match="lr"):
         SACConfig(lr=0.0)

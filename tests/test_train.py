@@ -12,14 +12,6 @@ from skills.presets import PRESETS, get_preset
 from skills.train import main, train
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
-
-
 def _tiny(name="gridworld"):
     preset = get_preset(name)
     return replace(
@@ -37,10 +29,10 @@ def _rows(path):
 
 def test_presets_are_complete_and_valid():
     expected = {"gridworld", "gridworld_diagonal", "gridworld_row", "highway_full", "highway_lines",
-                "highway_speed_lane", "highway_prior", "traffic_prior", "diayn", "diayn_prior"}
+                "highway_speed_lane", "highway_prior", "traffic_prior", "highway_speed_lane_random", "highway_prior_random"}
     assert set(PRESETS) == expected
-    assert get_preset("diayn_prior").env_kwargs == {"start_lane": "random"}
-    assert get_preset("diayn_prior").diayn.features == get_preset("diayn").diayn.features == "speed,lane"
+    assert get_preset("highway_prior_random").env_kwargs == {"start_lane": "random"}
+    assert get_preset("highway_prior").env_kwargs == {}  # the environment's default: the middle lane
     assert get_preset("highway_prior").diayn.prior == "lane_keeping"
     assert get_preset("highway_lines").diayn.features == "speed,lane,dist_left_line,dist_right_line"
     assert get_preset("gridworld").sac.gamma == 0.95 and get_preset("highway_full").sac.gamma == 0.99

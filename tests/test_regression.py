@@ -1,0 +1,51 @@
+"""Regression tests on the benchmark's success rates (paper Table 1), in the default run.
+
+A fixed seed and the first EPISODES scenarios of it; the shipped skill sets and
+min-dispersion n = 10. Thresholds sit a few points under the figures measured
+when the sets were shipped (see the README), so a change that makes planning or
+the shipped skills worse fails here. They are never loosened to make a run pass.
+"""
+
+import pytest
+
+from evaluation.primitive_sets import PrimitiveSpec
+from evaluation.runner import run_benchmark
+
+EPISODES, SEED = 200, 0
+#: name -> (minimum success rate, maximum average samples per solved episode)
+#: measured at shipping (plan-bench --skills diayn --skills diayn_prior --min-dispersion 10 --episodes 200):
+#: min-dispersion-10 93.5 % / 73.9, diayn 99.5 % / 34.8, diayn_prior 73.0 % / 67.2
+THRESHOLDS = {
+    "min-dispersion-10": (0.90, 85.0),
+    "diayn": (0.97, 45.0),
+    "diayn_prior": (0.68, 80.0),
+}
+
+
+@pytest.fixture(scope="module")
+def results() -> dict[str, dict]:
+    specs = [PrimitiveSpec("min-dispersion", "10"), PrimitiveSpec("skills", "diayn"),
+             PrimitiveSpec("skills", "diayn_prior")]
+    report = run_benchmark(specs, episodes=EPISODES, seed=SEED)
+    return {r["name"]: r for r in report.results}
+
+
+@pytest.mark.parametrize("name", list(THRESHOLDS))
+def test_success_rate_and_samples_hold(results, name):
+    min_rate, max_samples = THRESHOLDS[name]
+    record = results[name]
+    assert record["episodes"] == EPISODES
+    assert record["success_rate"] >= min_rate, record
+    assert record["avg_samples"] <= max_samples, record
+
+
+def test_table1_ordering_holds(results):
+    """The parts of Table 1's ordering that this reproduction confirms (README: Table 1).
+
+    DIAYN beats min-dispersion n = 10 on success and on samples. The paper's
+    DIAYN + prior row (best success, fewest samples) is not reproduced here, so
+    it is not asserted; its regression threshold above still guards it.
+    """
+    md, diayn = results["min-dispersion-10"], results["diayn"]
+    assert diayn["success_rate"] > md["success_rate"]
+    assert diayn["avg_samples"] < md["avg_samples"]
