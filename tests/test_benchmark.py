@@ -81,6 +81,8 @@ def test_wilson_interval_known_values():
     [
         (["--skills", "/nonexistent/skills.pt"], "no skill file"),
         (["--skills", "no_such_shipped_name"], "no skill file"),
+        (["--skills", "gridworld"], "cannot be planner primitives"),  # a checkpoint for another environment
+        (["--skills", "traffic_prior"], "cannot be planner primitives"),
         (["--episodes", "0"], "--episodes must be >= 1"),
         (["--budget", "-5", "--min-dispersion", "10"], "budget"),
         (["--min-dispersion", "7"], "min-dispersion"),
