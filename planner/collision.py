@@ -70,19 +70,20 @@ def path_collides(paths: np.ndarray, start_step: int | np.ndarray, scene: Traffi
     n_paths, n_states = paths.shape[:2]
     if scene.n_vehicles == 0 or n_paths == 0:
         return np.zeros(n_paths, dtype=bool)
-    steps = np.asarray(start_step).reshape(-1, 1) + np.arange(n_states)  # (C or 1, T+1)
-    times = np.broadcast_to(steps, (n_paths, n_states)) * scene.dt
+    times = (np.asarray(start_step).reshape(-1, 1) + np.arange(n_states)) * scene.dt  # (C or 1, T+1)
     initial = scene.initial
-    # In the frame moving with traffic every vehicle stands still, so one x-interval
-    # over all path states bounds the vehicles that can be touched.
-    speed = initial[:, 3]
-    if np.all(speed == speed[0]):
-        rel_x = paths[..., 0] - speed[0] * times
-        near = (initial[:, 0] > rel_x.min() - REACH) & (initial[:, 0] < rel_x.max() + REACH)
-        if not near.any():
-            return np.zeros(n_paths, dtype=bool)
-        initial = initial[near]
-    centres = np.empty((n_paths, n_states, len(initial), 2))  # traffic centres at each path time
-    centres[..., 0] = initial[:, 0] + times[..., None] * initial[:, 3]
-    centres[..., 1] = initial[:, 1]
-    return overlaps_straight(paths[:, :, None, :], centres).any(axis=(1, 2))
+    speed = scene.common_speed
+    if speed is None:  # vehicles at different speeds: test against each one's centre at each time
+        centres = np.empty((n_paths, n_states, len(initial), 2))
+        centres[..., 0] = initial[:, 0] + times[..., None] * initial[:, 3]
+        centres[..., 1] = initial[:, 1]
+        return overlaps_straight(paths[:, :, None, :], centres).any(axis=(1, 2))
+    # In the frame moving with traffic every vehicle stands still: move the paths into that frame,
+    # and keep only the vehicles within reach of the paths' x-interval there.
+    moving = paths.copy()
+    moving[..., 0] -= speed * times
+    rel_x = moving[..., 0]
+    near = (initial[:, 0] > rel_x.min() - REACH) & (initial[:, 0] < rel_x.max() + REACH)
+    if not near.any():
+        return np.zeros(n_paths, dtype=bool)
+    return overlaps_straight(moving[:, :, None, :], initial[near, :2]).any(axis=(1, 2))
