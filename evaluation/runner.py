@@ -138,6 +138,9 @@ def run_benchmark(
                     bar.update(len(part))
         bar.close()
         wall = time.perf_counter() - start
-        out.results.append(summarise(primitives.name, spec, primitives.n_primitives, records, wall))
-        out.episodes[primitives.name] = records
+        name, k = primitives.name, 2
+        while name in out.episodes:  # e.g. two files both called skills.pt: keep their rows apart
+            name, k = f"{primitives.name} ({k})", k + 1
+        out.results.append(summarise(name, spec, primitives.n_primitives, records, wall))
+        out.episodes[name] = records
     return out

@@ -105,3 +105,9 @@ def test_corrupt_skill_file_is_refused_in_one_line(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode != 0 and len(proc.stderr.strip().splitlines()) == 1
     assert str(bad) in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_sets_with_the_same_name_are_kept_apart():
+    result = run_benchmark([MD10, MD10], episodes=5, seed=0)
+    assert [r["name"] for r in result.results] == ["min-dispersion-10", "min-dispersion-10 (2)"]
+    assert len(result.episodes) == 2
