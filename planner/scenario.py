@@ -22,6 +22,7 @@ pointing across it: on 200 benchmark scenarios the min-dispersion sets n = 10 /
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -98,7 +99,7 @@ class Scenario:
     def start_lane(self) -> int:
         return int(self.road.lane_index(self.start[1]))
 
-    @property
+    @cached_property
     def goal_y(self) -> float:
         """Lateral position of the goal lane's centre line."""
         return float(self.road.lane_center(self.goal_lane))
