@@ -21,9 +21,11 @@ pointing across it: on 200 benchmark scenarios the min-dispersion sets n = 10 /
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 
+import numba
 import numpy as np
 
 from planner import collision, vehicle
@@ -35,6 +37,18 @@ GOAL_HEADING_TOL = 0.05  #: rad, |theta| at the goal (paper B.4)
 LATERAL_WEIGHT = 1.0 / GOAL_LATERAL_TOL  #: heuristic weight of lateral distance, 1/m
 HEADING_WEIGHT = 1.0 / GOAL_HEADING_TOL  #: heuristic weight of heading deviation, 1/rad
 START_SPEED = 21.0  #: m/s, the ego's speed at the start (paper 5.2.2)
+
+
+# The goal test and the heuristic as compiled ufuncs: the search calls them on a
+# few dozen states per expansion, where one ufunc call beats five numpy calls.
+@numba.vectorize(["boolean(float64, float64, float64)"], cache=True)
+def _is_goal(y: float, theta: float, goal_y: float) -> bool:
+    return abs(y - goal_y) <= GOAL_LATERAL_TOL and abs(theta) <= GOAL_HEADING_TOL
+
+
+@numba.vectorize(["float64(float64, float64, float64)"], cache=True)
+def _heuristic(y: float, theta: float, goal_y: float) -> float:
+    return math.hypot(LATERAL_WEIGHT * (y - goal_y), HEADING_WEIGHT * theta)
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,14 +120,10 @@ class Scenario:
 
     def is_goal(self, states: np.ndarray) -> np.ndarray:
         """True where states ``(..., 4)`` satisfy the goal test (boundaries inclusive)."""
-        states = np.asarray(states)
-        return (np.abs(states[..., 1] - self.goal_y) <= GOAL_LATERAL_TOL) & (
-            np.abs(states[..., 2]) <= GOAL_HEADING_TOL
-        )
+        states = np.asarray(states, dtype=float)
+        return _is_goal(states[..., 1], states[..., 2], self.goal_y)
 
     def heuristic(self, states: np.ndarray) -> np.ndarray:
         """Weighted L2 norm of lateral distance to the goal lane's centre and heading deviation."""
-        states = np.asarray(states)
-        return np.hypot(
-            LATERAL_WEIGHT * (states[..., 1] - self.goal_y), HEADING_WEIGHT * states[..., 2]
-        )
+        states = np.asarray(states, dtype=float)
+        return _heuristic(states[..., 1], states[..., 2], self.goal_y)

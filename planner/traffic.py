@@ -10,7 +10,6 @@ episode starts in collision.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property
 
 import numpy as np
 
@@ -66,12 +65,6 @@ class TrafficScene:
     @property
     def n_vehicles(self) -> int:
         return len(self.initial)
-
-    @cached_property
-    def common_speed(self) -> float | None:
-        """The speed all vehicles share (None if they differ): then traffic stands still in a moving frame."""
-        speeds = self.initial[:, 3]
-        return float(speeds[0]) if len(speeds) and np.all(speeds == speeds[0]) else None
 
     def states_at(self, steps: np.ndarray | int) -> np.ndarray:
         """Vehicle states at integer time step(s): shape ``(*steps.shape, N, 4)``."""

@@ -16,7 +16,8 @@ one runs in ~12 minutes on one contended core; gridworld presets use 40k.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+import ast
+from dataclasses import dataclass, field, fields, replace
 
 from skills.diayn import DIAYNConfig
 from skills.envs import ENV_IDS, BatchVectorEnv
@@ -42,6 +43,37 @@ class Preset:
             raise ValueError(f"env_id must be one of {', '.join(ENV_IDS)}, got {self.env_id!r}")
         if self.steps < 1:
             raise ValueError(f"steps must be >= 1, got {self.steps}")
+
+    def with_overrides(self, overrides: list[str]) -> "Preset":
+        """This preset with ``SECTION.FIELD=VALUE`` overrides applied (sections: diayn, sac, env).
+
+        ``VALUE`` is read as a Python literal where it is one (``0.02``, ``(256, 256)``) and as a
+        string otherwise (``env.start_lane=random``). The result is named after its overrides,
+        e.g. ``highway_prior+diayn.beta=0.02``, so a resumed run must repeat them.
+        """
+        preset, name = self, self.name
+        for item in overrides:
+            key, sep, text = item.partition("=")
+            section, _, attr = key.partition(".")
+            if not sep or not attr or section not in ("diayn", "sac", "env"):
+                raise ValueError(f"override {item!r} must look like diayn.FIELD=VALUE, sac.FIELD=VALUE or env.FIELD=VALUE")
+            try:
+                value = ast.literal_eval(text)
+            except (ValueError, SyntaxError):
+                value = text
+            if section == "env":
+                preset = replace(preset, env_kwargs={**preset.env_kwargs, attr: value})
+                try:
+                    preset.make_env(1)  # the env config validates the field and its value
+                except TypeError as error:
+                    raise ValueError(f"{self.env_id} has no setting {attr!r}") from error
+            else:
+                config = getattr(preset, section)
+                if attr not in {f.name for f in fields(config)}:
+                    raise ValueError(f"{type(config).__name__} has no field {attr!r}")
+                preset = replace(preset, **{section: replace(config, **{attr: value})})
+            name += f"+{key}={text}"
+        return replace(preset, name=name)
 
     def make_env(self, num_envs: int | None = None) -> BatchVectorEnv:
         """The preset's vector environment (``num_envs`` defaults to the DIAYN config's)."""

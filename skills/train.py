@@ -2,6 +2,7 @@
 
     python -m skills.train highway_prior --out runs/highway_prior
     python -m skills.train highway_prior --out runs/highway_prior --resume   # after a kill
+    python -m skills.train highway_prior --set diayn.beta=0.02 --out runs/beta002   # a variant
 
 The run directory ``DIR`` receives ``metrics.csv`` (one row per iteration),
 ``checkpoint.pt`` (the full training state, rewritten atomically every
@@ -115,11 +116,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", default=None, help="run directory (default: runs/PRESET)")
     parser.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.pt")
     parser.add_argument("--checkpoint-every", type=int, default=10, help="iterations between checkpoints")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.FIELD=VALUE",
+                        help="override a preset field, e.g. diayn.beta=0.02 or env.start_lane=random (repeatable)")
     parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     args = parser.parse_args(argv)
     if args.threads:
         torch.set_num_threads(args.threads)
-    preset = get_preset(args.preset)
+    preset = get_preset(args.preset).with_overrides(args.overrides)
     out = args.out or os.path.join("runs", preset.name)
     skills = train(preset, out, steps=args.steps, seed=args.seed, resume=args.resume,
                    checkpoint_every=args.checkpoint_every)

@@ -132,3 +132,9 @@ def test_straight_specialisation_matches_general_test():
     expected = collision.overlaps(a, b)
     assert 0.2 < expected.mean() < 0.8  # both outcomes well represented
     np.testing.assert_array_equal(collision.overlaps_straight(a, b[:, :2]), expected)
+
+
+def test_path_collides_refuses_a_start_step_per_wrong_number_of_paths():
+    paths = vehicle.rollout(np.zeros((3, 4)) + [0.0, 9.25, 0.0, 21.0], np.zeros((3, 10, 2)))
+    with pytest.raises(ValueError, match="one per path"):
+        collision.path_collides(paths, np.array([0, 1]), TrafficScene(np.array([[20.0, 9.25, 0.0, 21.0]])))

@@ -95,3 +95,30 @@ def test_cli(tmp_path, capsys):
     main(["gridworld", "--steps", "400", "--out", str(tmp_path), "--seed", "0"])
     assert "skills.pt" in capsys.readouterr().out
     assert load_skills(tmp_path / "skills.pt").preset == "gridworld"
+
+
+def test_overrides_replace_fields_and_name_the_variant():
+    base = get_preset("highway_prior")
+    variant = base.with_overrides(["diayn.beta=0.02", "sac.batch_size=128", "env.start_lane=random"])
+    assert (variant.diayn.beta, variant.sac.batch_size, variant.env_kwargs) == (0.02, 128, {"start_lane": "random"})
+    assert variant.name == "highway_prior+diayn.beta=0.02+sac.batch_size=128+env.start_lane=random"
+    assert (base.diayn.beta, base.env_kwargs) == (0.05, {})  # the preset itself is untouched
+    assert variant.make_env(2).num_envs == 2
+
+
+@pytest.mark.parametrize("override, message", [
+    ("beta=0.02", "must look like"),
+    ("diayn.bta=0.02", "no field 'bta'"),
+    ("diayn.beta=-1", "beta must be >= 0"),
+    ("env.start_lane=sideways", "start_lane"),
+    ("env.lanes=3", "no setting 'lanes'"),
+])
+def test_bad_overrides_are_refused_by_name(override, message):
+    with pytest.raises(ValueError, match=message):
+        get_preset("highway_prior").with_overrides([override])
+
+
+def test_cli_override_reaches_the_exported_file(tmp_path):
+    main(["gridworld", "--steps", "400", "--out", str(tmp_path), "--set", "diayn.beta=0.5"])
+    skills = load_skills(tmp_path / "skills.pt")
+    assert (skills.beta, skills.preset) == (0.5, "gridworld+diayn.beta=0.5")
