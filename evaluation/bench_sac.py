@@ -3,7 +3,8 @@
 Both learners get the same problem: a 21-wide input (the 11-column highway observation
 plus a one-hot of 10 skills), 2 actions, 2 x 300 tanh networks, batch 256, fp32,
 a replay buffer prefilled with 10 000 transitions, the same torch thread count.
-Ours runs ``DIAYN.update`` (discriminator step + SAC step with the pseudo-reward);
+Ours runs ``DIAYN.update`` (discriminator step + SAC step with the pseudo-reward),
+with the default foreach Adam and with ``fused_adam=True``;
 SB3 runs ``SAC.train(gradient_steps=n)`` (its update alone, no discriminator).
 The two are timed alternately, ``--repeats`` times, and medians are compared.
 
@@ -35,9 +36,9 @@ BATCH = 256
 PREFILL = 10_000
 
 
-def make_ours(seed: int = 0) -> DIAYN:
+def make_ours(seed: int = 0, fused_adam: bool = False) -> DIAYN:
     preset = get_preset("highway_prior")
-    diayn = DIAYN(preset.make_env(), preset.diayn, preset.sac, seed=seed)
+    diayn = DIAYN(preset.make_env(), preset.diayn, replace(preset.sac, fused_adam=fused_adam), seed=seed)
     assert preset.sac.hidden == HIDDEN and preset.sac.batch_size == BATCH
     diayn.collect(PREFILL)  # random actions (before learning_starts)
     return diayn
@@ -105,10 +106,11 @@ def main(argv: list[str] | None = None) -> None:
     if args.loop:
         runners = loop_runners(args.updates)
     else:
-        ours = make_ours()
+        ours, fused = make_ours(), make_ours(fused_adam=True)
         sb3 = make_sb3(ours.sac.in_dim)
         runners = {
             "skillplan SAC + DIAYN discriminator": ours.update,
+            "  the same, SACConfig(fused_adam=True)": fused.update,
             "Stable-Baselines3 SAC (no discriminator)": lambda n: sb3.train(gradient_steps=n, batch_size=BATCH),
         }
     for run in runners.values():  # warm up
@@ -125,8 +127,9 @@ def main(argv: list[str] | None = None) -> None:
     for name, t in medians.items():
         print(f"  {name:42s} {t * 1e3:7.2f} ms/update  {1 / t:7.1f} updates/s  (all: "
               + ", ".join(f"{x * 1e3:.2f}" for x in times[name]) + ")")
-    ours_t, sb3_t = medians.values()
-    print(f"  ratio (updates/s, ours / SB3): {sb3_t / ours_t:.2f}x")
+    *ours_t, sb3_t = medians.values()
+    for name, t in zip(medians, ours_t):
+        print(f"  ratio (updates/s, {name.strip()} / SB3): {sb3_t / t:.2f}x")
 
 
 if __name__ == "__main__":

@@ -29,7 +29,7 @@ from torch import nn
 from skills.envs import BatchVectorEnv
 from skills.features import parse_names
 from skills.priors import PRIORS, make_prior
-from skills.sac import SAC, ReplayBuffer, SACConfig, mlp
+from skills.sac import SAC, ReplayBuffer, SACConfig, make_adam, mlp
 
 
 @dataclass(frozen=True)
@@ -106,7 +106,7 @@ class DIAYN:
         in_dim = self.obs_dim + config.n_skills
         self.sac = SAC(in_dim, self.act_dim, sac_config)
         self.discriminator = mlp([len(self.disc_columns), *config.disc_hidden, config.n_skills])
-        self.disc_optimizer = torch.optim.Adam(self.discriminator.parameters(), lr=config.disc_lr, foreach=True)
+        self.disc_optimizer = make_adam(list(self.discriminator.parameters()), config.disc_lr, sac_config.fused_adam)
         self.buffer = ReplayBuffer(
             sac_config.buffer_size,
             {"obs": in_dim, "action": self.act_dim, "next_obs": in_dim, "disc": len(self.disc_columns),

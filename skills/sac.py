@@ -46,6 +46,11 @@ class SACConfig:
     init_temperature: float = 0.1  #: initial entropy coefficient alpha
     log_std_min: float = -20.0
     log_std_max: float = 2.0
+    #: Adam as one fused kernel instead of foreach loops: 12-14 % faster updates here
+    #: (``python -m evaluation.bench_sac``), same fp32 arithmetic in another rounding order.
+    #: Off by default because the shipped skill files were trained without it and a
+    #: retrain reproduces them bit for bit only with the same optimiser.
+    fused_adam: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
@@ -123,6 +128,11 @@ class ReplayBuffer:
         self.data[: len(data)] = data
         self.size = len(data)
         self.pos = len(data) % self.capacity
+
+
+def make_adam(params: list[torch.Tensor], lr: float, fused: bool) -> torch.optim.Adam:
+    """Adam over ``params``: one fused kernel, or the foreach implementation."""
+    return torch.optim.Adam(params, lr=lr, fused=True) if fused else torch.optim.Adam(params, lr=lr, foreach=True)
 
 
 def mlp(sizes: list[int]) -> nn.Sequential:
@@ -213,7 +223,7 @@ class SAC(nn.Module):
         self.critic_target.load_state_dict(self.critic.state_dict())
         self.critic_target.requires_grad_(False)
         self.log_alpha = nn.Parameter(torch.tensor(math.log(config.init_temperature)))
-        self.optimizer = torch.optim.Adam(self.trainable(), lr=config.lr, foreach=True)
+        self.optimizer = make_adam(self.trainable(), config.lr, config.fused_adam)
 
     def trainable(self) -> list[torch.Tensor]:
         return [*self.actor.parameters(), *self.critic.parameters_list(), self.log_alpha]

@@ -96,7 +96,8 @@ def test_replay_buffer_wraps_and_round_trips():
         buf.add(a=torch.zeros(1, 2))
 
 
-def test_sac_learns_point_reaching():
+@pytest.mark.parametrize("fused_adam", [False, True])
+def test_sac_learns_point_reaching(fused_adam):
     """A 1-D point at x in [-1, 1] moves by 0.2 a; reward -|x - 0.5| per step, 20 steps.
 
     Random actions score about -11 per episode; the optimum (go straight to 0.5 from a
@@ -104,8 +105,10 @@ def test_sac_learns_point_reaching():
     """
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
-    cfg = SACConfig(hidden=(64, 64), gamma=0.9, batch_size=128, buffer_size=10_000, target_entropy=-1.0, lr=1e-3)
+    cfg = SACConfig(hidden=(64, 64), gamma=0.9, batch_size=128, buffer_size=10_000, target_entropy=-1.0, lr=1e-3,
+                    fused_adam=fused_adam)
     sac = SAC(1, 1, cfg)
+    assert sac.optimizer.defaults["fused"] is (True if fused_adam else None)
     buf = ReplayBuffer(cfg.buffer_size, {"obs": 1, "action": 1, "next_obs": 1, "done": 1, "reward": 1})
     n_envs, horizon = 8, 20
 
