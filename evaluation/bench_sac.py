@@ -88,6 +88,28 @@ def loop_runners(updates: int) -> dict:
     }
 
 
+#: 256 x 300 x 300 products in one update of ours: forward through the hidden layer of the actor
+#: (next and current observations), the target critics, the critics twice (replayed and policy
+#: actions) and the discriminator (9); backward through the critics (input and weight gradients,
+#: 4), the actor (2), the critics on the policy action (input gradient only, 2) and the
+#: discriminator (2). The input and output layers are 10-70x smaller and not counted.
+HIDDEN_PRODUCTS = 19
+
+
+def matmul_floor(repeats: int = 200) -> float:
+    """Seconds for ``HIDDEN_PRODUCTS`` hidden-layer products alone: no update can be faster at fp32."""
+    x, w = torch.randn(BATCH, HIDDEN[0]), torch.randn(HIDDEN[0], HIDDEN[1])
+    for _ in range(20):
+        torch.mm(x, w)
+    times = []
+    for _ in range(5):
+        start = time.perf_counter()
+        for _ in range(repeats):
+            torch.mm(x, w)
+        times.append((time.perf_counter() - start) / repeats)
+    return HIDDEN_PRODUCTS * float(np.median(times))
+
+
 def time_updates(run, n: int) -> float:
     start = time.perf_counter()
     run(n)
@@ -130,6 +152,10 @@ def main(argv: list[str] | None = None) -> None:
     *ours_t, sb3_t = medians.values()
     for name, t in zip(medians, ours_t):
         print(f"  ratio (updates/s, {name.strip()} / SB3): {sb3_t / t:.2f}x")
+    if not args.loop:
+        floor = matmul_floor()
+        print(f"  floor: {HIDDEN_PRODUCTS} hidden-layer products alone take {floor * 1e3:.2f} ms, so no fp32 update "
+              f"of this size beats SB3 by more than {sb3_t / floor:.2f}x on this machine")
 
 
 if __name__ == "__main__":

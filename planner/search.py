@@ -15,9 +15,9 @@ it has untried primitives and one more primitive still ends within the horizon.
 
 The tree lives in preallocated numpy arrays (at most ``budget + 1`` nodes), with
 a heap for the best node and a swap-remove list for the random pick. The
-planner's own cost is then mostly the fixed price of the numpy calls of one
-batched collision check: about 10 us per sample for sets of 10 primitives and
-2.5-3.5 us for 50-100 (``python -m planner.bench``).
+planner's own cost is then mostly the fixed price of a few dozen small numpy
+calls per expansion: about 3.4 us per sample for sets of 10 primitives and
+0.9-1.0 us for 100 (``python -m planner.bench``).
 """
 
 from __future__ import annotations
