@@ -46,7 +46,7 @@ class SACConfig:
     init_temperature: float = 0.1  #: initial entropy coefficient alpha
     log_std_min: float = -20.0
     log_std_max: float = 2.0
-    #: Adam as one fused kernel instead of foreach loops: 12-14 % faster updates here
+    #: Adam as one fused kernel instead of foreach loops: 3-12 % faster updates here
     #: (``python -m evaluation.bench_sac``), same fp32 arithmetic in another rounding order.
     #: Off by default because the shipped skill files were trained without it and a
     #: retrain reproduces them bit for bit only with the same optimiser.
