@@ -122,3 +122,9 @@ def test_cli_override_reaches_the_exported_file(tmp_path):
     main(["gridworld", "--steps", "400", "--out", str(tmp_path), "--set", "diayn.beta=0.5"])
     skills = load_skills(tmp_path / "skills.pt")
     assert (skills.beta, skills.preset) == (0.5, "gridworld+diayn.beta=0.5")
+
+
+def test_resume_refuses_different_overrides(tmp_path):
+    main(["gridworld", "--steps", "400", "--out", str(tmp_path), "--set", "diayn.beta=0.5"])
+    with pytest.raises(CheckpointError, match=r"gridworld\+diayn.beta=0.5"):
+        main(["gridworld", "--steps", "800", "--out", str(tmp_path), "--resume"])
