@@ -31,6 +31,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="plan-bench", description=__doc__.splitlines()[0])
     parser.add_argument("--skills", action="append", default=[], metavar="PATH_OR_NAME",
                         help="skill checkpoint file or shipped name (repeatable)")
+    parser.add_argument("--mirrored-skills", action="append", default=[], metavar="PATH_OR_NAME",
+                        help="a skill set plus the mirror image of each skill, 2 x n primitives (repeatable)")
     parser.add_argument("--min-dispersion", metavar="N[,N...]", help="min-dispersion set sizes, e.g. 10,50,100")
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=0, help="run seed; episode i uses a seed derived from (seed, i)")
@@ -48,6 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
 def primitive_specs(args: argparse.Namespace) -> list[PrimitiveSpec]:
     """The primitive sets named on the command line, or the default comparison."""
     specs = [PrimitiveSpec("skills", s) for s in args.skills]
+    specs += [PrimitiveSpec("skills", s, mirrored=True) for s in args.mirrored_skills]
     if args.min_dispersion:
         specs += parse_min_dispersion(args.min_dispersion)
     if not specs:

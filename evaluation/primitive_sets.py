@@ -17,19 +17,25 @@ KINDS = ("skills", "min-dispersion")
 
 @dataclass(frozen=True)
 class PrimitiveSpec:
-    """``kind="skills"`` with a path or shipped name, or ``kind="min-dispersion"`` with a size."""
+    """``kind="skills"`` with a path or shipped name, or ``kind="min-dispersion"`` with a size.
+
+    ``mirrored`` (skills only) adds each skill's mirror image (``SkillPrimitives(mirrored=True)``).
+    """
 
     kind: str
     value: str
+    mirrored: bool = False
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ValueError(f"unknown primitive kind {self.kind!r}; known: {', '.join(KINDS)}")
+        if self.mirrored and self.kind != "skills":
+            raise ValueError("only skill sets can be mirrored")
 
     @property
     def shipped_name(self) -> str | None:
-        """The shipped checkpoint's name (``diayn_prior``) when this names one, else None."""
-        if self.kind != "skills":
+        """The shipped checkpoint's name (``diayn_prior``) when this names one unmirrored, else None."""
+        if self.kind != "skills" or self.mirrored:
             return None
         from skills.shipped import shipped_skill_names
 
@@ -51,7 +57,7 @@ class PrimitiveSpec:
         from skills.shipped import resolve_skill_file
 
         path = resolve_skill_file(self.value)
-        return SkillPrimitives(load_skills(path), name=path.stem)
+        return SkillPrimitives(load_skills(path), name=path.stem, mirrored=self.mirrored)
 
 
 def parse_min_dispersion(text: str) -> list[PrimitiveSpec]:

@@ -39,8 +39,8 @@ def _fmt_interval(record: dict) -> str:
     return f"{100 * record['success_rate']:.1f}% [{100 * low:.1f}, {100 * high:.1f}]"
 
 
-def _fmt_paper(value: float | None, fmt: str) -> str:
-    return "-" if value is None else format(value, fmt)
+def _fmt_paper(value: float | None, fmt: str, unit: str = "") -> str:
+    return "-" if value is None else format(value, fmt) + unit
 
 
 def format_table(records: list[dict], title: str) -> str:
@@ -54,7 +54,7 @@ def format_table(records: list[dict], title: str) -> str:
         p = paper_row(r)
         avg = "-" if r["avg_samples"] is None else f"{r['avg_samples']:.1f}"
         lines.append(
-            f"| {r['name']} | {_fmt_interval(r)} | {_fmt_paper(p and 100 * p.success_rate, '.1f')}% "
+            f"| {r['name']} | {_fmt_interval(r)} | {_fmt_paper(p and 100 * p.success_rate, '.1f', '%')} "
             f"| {avg} | {_fmt_paper(p and p.avg_samples, '.1f')} | {r['us_per_sample']:.1f} "
             f"| {_fmt_paper(p and p.us_per_sample, '.0f')} | {r['us_per_sample_total']:.1f} | {r['wall_s']:.1f} |"
         )

@@ -8,6 +8,12 @@ pass per period. This is the planner's hot path (about ten rows per call), so
 inference is plain numpy with the observation normaliser and the one-hot skill
 folded into the first layer: ``x @ W1`` becomes ``obs @ W1' + bias[skill]``.
 
+``mirrored=True`` adds each skill's mirror image across the road's centre line
+(primitive ``n_skills + k`` runs skill ``k`` on the mirrored state and steers the
+other way): the road, the vehicle and the lane-keeping prior are left-right
+symmetric, so the mirror of a skill is a valid skill, and a set whose lane
+changes all go one way gains the other direction (``docs/experiments.md``).
+
 Skills trained with traffic observe neighbour vehicles, which the primitive
 interface (ego states only) does not provide; they are refused with a
 ``ValueError`` rather than fed made-up neighbours.
@@ -20,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from planner import vehicle
+from planner.road import ROAD
 from skills.checkpoint import SkillSet
 from skills.highway import EGO_LAYOUT, observe_ego
 
@@ -27,11 +34,11 @@ HIGHWAY_ENV = "skillplan/Highway-v0"
 
 
 class SkillPrimitives:
-    """A highway ``SkillSet`` as an adaptive primitive set of ``n_skills`` primitives."""
+    """A highway ``SkillSet`` as an adaptive primitive set of ``n_skills`` (or ``2 n_skills``) primitives."""
 
     adaptive = True
 
-    def __init__(self, skills: SkillSet, n_steps: int = 10, name: str | None = None) -> None:
+    def __init__(self, skills: SkillSet, n_steps: int = 10, name: str | None = None, mirrored: bool = False) -> None:
         if skills.env_id != HIGHWAY_ENV or skills.layout != EGO_LAYOUT:
             raise ValueError(
                 f"{skills.source}: skills trained in {skills.env_id!r} (observation {skills.layout}) cannot be "
@@ -41,8 +48,9 @@ class SkillPrimitives:
         if n_steps < 1:
             raise ValueError(f"n_steps must be >= 1, got {n_steps}")
         self.skills = skills
-        self.name = name or f"diayn:{skills.preset}"
-        self.n_primitives = skills.n_skills
+        self.name = (name or f"diayn:{skills.preset}") + ("+mirror" if mirrored else "")
+        self.mirrored = mirrored
+        self.n_primitives = skills.n_skills * (2 if mirrored else 1)
         self.n_steps = n_steps
         (w1, b1), *middle, (w_out, b_out) = skills.layers
         dim = skills.layout.dim
@@ -56,9 +64,21 @@ class SkillPrimitives:
         self._b_out = b_out[:act].copy()
 
     def actions(self, states: np.ndarray, indices: np.ndarray) -> np.ndarray:
-        """Deterministic actions ``(B, 2)`` of skills ``indices`` at planner states ``(B, 4)``."""
+        """Deterministic actions ``(B, 2)`` of primitives ``indices`` at planner states ``(B, 4)``."""
+        if self.mirrored:
+            flip = indices >= self.skills.n_skills
+            if flip.any():
+                mirror = states.copy()
+                mirror[flip, 1] = ROAD.width - mirror[flip, 1]
+                mirror[flip, 2] = -mirror[flip, 2]
+                actions = self._skill_actions(mirror, indices - self.skills.n_skills * flip)
+                actions[flip, 1] = -actions[flip, 1]
+                return actions
+        return self._skill_actions(states, indices)
+
+    def _skill_actions(self, states: np.ndarray, skills: np.ndarray) -> np.ndarray:
         h = observe_ego(states) @ self._w1
-        h += self._skill_bias[indices]
+        h += self._skill_bias[skills]
         np.tanh(h, out=h)
         for w, b in self._middle:
             h = h @ w

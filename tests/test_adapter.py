@@ -7,6 +7,7 @@ import pytest
 import torch
 
 from planner import vehicle
+from planner.road import ROAD
 from planner.primitives import PrimitiveSet, checked_rollout
 from skills.adapter import SkillPrimitives
 from skills.checkpoint import load_skills, save_skills, skills_from_training
@@ -69,3 +70,18 @@ def test_refuses_traffic_and_gridworld_skills_and_bad_input(tmp_path):
         prims.rollout(_starts(2), np.array([0, 10]))
     with pytest.raises(ValueError, match="states"):
         prims.rollout(np.zeros((2, 3)), np.array([0, 1]))
+
+
+def test_mirrored_primitive_is_the_mirror_image_of_its_skill(tmp_path):
+    skills = _skills("highway_prior", tmp_path)
+    plain, mirrored = SkillPrimitives(skills), SkillPrimitives(skills, mirrored=True)
+    assert (mirrored.n_primitives, mirrored.name) == (20, plain.name + "+mirror")
+    states, idx = _starts(10, seed=2), np.arange(10)
+    # The first n_skills primitives are the skills themselves.
+    np.testing.assert_array_equal(mirrored.rollout(states, idx), plain.rollout(states, idx))
+    # Primitive 10 + k from a state is skill k from the mirrored state, mirrored back.
+    flip = np.array([1.0, -1.0, -1.0, 1.0])
+    shift = np.array([0.0, ROAD.width, 0.0, 0.0])
+    expected = shift + flip * plain.rollout(shift + flip * states, idx)
+    np.testing.assert_allclose(mirrored.rollout(states, idx + 10), expected, atol=1e-9)
+    assert np.ptp(expected[:, -1, 1] - states[:, 1]) > 0.05  # not a trivially symmetric policy

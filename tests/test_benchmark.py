@@ -111,3 +111,19 @@ def test_sets_with_the_same_name_are_kept_apart():
     result = run_benchmark([MD10, MD10], episodes=5, seed=0)
     assert [r["name"] for r in result.results] == ["min-dispersion-10", "min-dispersion-10 (2)"]
     assert len(result.episodes) == 2
+
+
+def test_mirrored_skill_set_runs_beside_its_original():
+    from evaluation.cli import build_parser, primitive_specs
+
+    specs = primitive_specs(build_parser().parse_args(["--skills", "diayn_prior", "--mirrored-skills", "diayn_prior"]))
+    assert [(s.value, s.mirrored) for s in specs] == [("diayn_prior", False), ("diayn_prior", True)]
+    assert specs[1].shipped_name is None  # the paper's figures belong to the unmirrored set only
+    result = run_benchmark(specs, episodes=4, seed=0)
+    assert [(r["name"], r["n_primitives"]) for r in result.results] == [("diayn_prior", 10), ("diayn_prior+mirror", 20)]
+    from evaluation.tables import format_table
+
+    rows = format_table(result.results, "T").splitlines()
+    assert "| 97.1% |" in rows[-2] and rows[-1].split(" | ")[2] == "-"  # no paper figure for the mirror
+    with pytest.raises(ValueError, match="only skill sets"):
+        PrimitiveSpec("min-dispersion", "10", mirrored=True)
