@@ -231,11 +231,10 @@ def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = Plan
             h = scenario.heuristic(child_paths[:, -1])
             heuristic[new] = h
             if steps[node] + 2 * n_steps <= config.horizon:
-                children = range(n_nodes, n_nodes + n_new)
-                for entry in zip(h.tolist(), children):
-                    heapq.heappush(heap, entry)
-                open_pos[new] = np.arange(len(open_nodes), len(open_nodes) + n_new)
-                open_nodes.extend(children)
+                for child, h_child in zip(range(n_nodes, n_nodes + n_new), h.tolist()):
+                    heapq.heappush(heap, (h_child, child))
+                    open_pos[child] = len(open_nodes)
+                    open_nodes.append(child)
                 is_open[new] = True
             else:
                 hit_horizon = True
