@@ -9,10 +9,10 @@ inference is plain numpy with the observation normaliser and the one-hot skill
 folded into the first layer: ``x @ W1`` becomes ``obs @ W1' + bias[skill]``.
 
 ``mirrored=True`` adds each skill's mirror image across the road's centre line
-(primitive ``n_skills + k`` runs skill ``k`` on the mirrored state and steers the
-other way): the road, the vehicle and the lane-keeping prior are left-right
-symmetric, so the mirror of a skill is a valid skill, and a set whose lane
-changes all go one way gains the other direction (``docs/experiments.md``).
+(primitive ``n_skills + k`` runs skill ``k`` on the mirrored observation and
+steers the other way, ``skills.mirror``): a set whose lane changes all go one
+way gains the other direction (``docs/experiments.md``). A set trained with
+``mirror_skills`` already holds its mirrors and is run the same way.
 
 Skills trained with traffic observe neighbour vehicles, which the primitive
 interface (ego states only) does not provide; they are refused with a
@@ -26,9 +26,9 @@ from __future__ import annotations
 import numpy as np
 
 from planner import vehicle
-from planner.road import ROAD
 from skills.checkpoint import SkillSet
-from skills.highway import EGO_LAYOUT, observe_ego
+from skills.highway import EGO_LAYOUT, EGO_MIRROR, observe_ego
+from skills.mirror import split_skills
 
 HIGHWAY_ENV = "skillplan/Highway-v0"
 
@@ -47,17 +47,22 @@ class SkillPrimitives:
             )
         if n_steps < 1:
             raise ValueError(f"n_steps must be >= 1, got {n_steps}")
+        if mirrored and skills.mirror:
+            raise ValueError(f"{skills.source}: this set was trained with its mirror images; mirrored=True would repeat them")
         self.skills = skills
         self.name = (name or f"diayn:{skills.preset}") + ("+mirror" if mirrored else "")
         self.mirrored = mirrored
         self.n_primitives = skills.n_skills * (2 if mirrored else 1)
+        # Primitive k runs policy skill k mod n_base, mirrored where k >= n_base.
+        self._n_base = skills.n_policy_skills
+        self._mirror = skills.mirror or (EGO_MIRROR if mirrored else None)
         self.n_steps = n_steps
         (w1, b1), *middle, (w_out, b_out) = skills.layers
         dim = skills.layout.dim
         # (obs - offset) / scale @ W1[:dim] + W1[dim + k] + b1  ==  obs @ W1' + bias[k]
         w_obs = w1[:dim] / skills.obs_scale[:, None]
         self._w1 = np.ascontiguousarray(w_obs, dtype=np.float32)
-        self._skill_bias = (b1 + w1[dim:] - (skills.obs_offset @ w_obs)).astype(np.float32)  # (n_skills, h)
+        self._skill_bias = (b1 + w1[dim:] - (skills.obs_offset @ w_obs)).astype(np.float32)  # (n_base, h)
         self._middle = middle
         act = skills.act_dim
         self._w_out = np.ascontiguousarray(w_out[:, :act])  # the mean half only
@@ -65,26 +70,23 @@ class SkillPrimitives:
 
     def actions(self, states: np.ndarray, indices: np.ndarray) -> np.ndarray:
         """Deterministic actions ``(B, 2)`` of primitives ``indices`` at planner states ``(B, 4)``."""
-        if self.mirrored:
-            flip = indices >= self.skills.n_skills
+        obs = observe_ego(states)
+        flip = None
+        if self._mirror:
+            indices, flip = split_skills(indices, self._n_base)
             if flip.any():
-                mirror = states.copy()
-                mirror[flip, 1] = ROAD.width - mirror[flip, 1]
-                mirror[flip, 2] = -mirror[flip, 2]
-                actions = self._skill_actions(mirror, indices - self.skills.n_skills * flip)
-                actions[flip, 1] = -actions[flip, 1]
-                return actions
-        return self._skill_actions(states, indices)
-
-    def _skill_actions(self, states: np.ndarray, skills: np.ndarray) -> np.ndarray:
-        h = observe_ego(states) @ self._w1
-        h += self._skill_bias[skills]
+                obs[flip] = self._mirror(obs[flip])
+        h = obs @ self._w1
+        h += self._skill_bias[indices]
         np.tanh(h, out=h)
         for w, b in self._middle:
             h = h @ w
             h += b
             np.tanh(h, out=h)
-        return np.tanh(h @ self._w_out + self._b_out)
+        actions = np.tanh(h @ self._w_out + self._b_out)
+        if flip is not None and flip.any():
+            actions[flip] = self._mirror.actions(actions[flip])
+        return actions
 
     def rollout(self, states: np.ndarray, indices: np.ndarray) -> np.ndarray:
         """Simulate skill ``indices[b]`` from ``states[b]``: ``(B, 4), (B,) -> (B, n_steps + 1, 4)``."""

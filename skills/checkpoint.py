@@ -29,6 +29,7 @@ import torch
 from planner.vehicle import ACTION_DIM
 from skills.envs import ENV_IDS, BatchVectorEnv
 from skills.features import FeatureLayout
+from skills.mirror import ObsMirror, split_skills
 
 if TYPE_CHECKING:
     from skills.diayn import DIAYN
@@ -44,6 +45,8 @@ _SKILL_FIELDS: dict[str, type | tuple[type, ...]] = {
     "prior": (str, type(None)), "beta": float, "steps": int, "seed": int, "preset": str,
     "log_std_bounds": list, "policy": list, "obs_offset": torch.Tensor, "obs_scale": torch.Tensor,
 }
+#: optional fields (absent in older files) and their defaults
+_OPTIONAL_FIELDS: dict[str, tuple[type | tuple[type, ...], Any]] = {"mirror": ((dict, type(None)), None)}
 
 
 class CheckpointError(ValueError):
@@ -86,7 +89,9 @@ class SkillSet:
     """A learned skill repertoire: a policy over (observation, skill) and its metadata.
 
     Inference is numpy float32 (the planner calls it with a few rows at a time,
-    where numpy beats torch's per-call overhead).
+    where numpy beats torch's per-call overhead). A set trained with
+    ``mirror_skills`` holds ``mirror``: its policy takes ``n_skills / 2`` skills,
+    and skill ``m + k`` is the mirror image of skill ``k`` (``skills.mirror``).
     """
 
     def __init__(self, meta: dict[str, Any], source: str = "<memory>") -> None:
@@ -102,6 +107,9 @@ class SkillSet:
         self.steps: int = meta["steps"]
         self.seed: int = meta["seed"]
         self.preset: str = meta["preset"]
+        self.mirror = ObsMirror.from_dict(meta["mirror"]) if meta.get("mirror") else None
+        #: skills the policy network itself is conditioned on (half of n_skills for a mirrored set)
+        self.n_policy_skills = self.n_skills // 2 if self.mirror else self.n_skills
         self.log_std_min, self.log_std_max = (float(v) for v in meta["log_std_bounds"])
         self.obs_offset = meta["obs_offset"].numpy().astype(np.float32)
         self.obs_scale = meta["obs_scale"].numpy().astype(np.float32)
@@ -117,9 +125,12 @@ class SkillSet:
             raise bad(f"unknown environment {self.env_id!r}")
         if self.n_skills < 2:
             raise bad(f"n_skills must be >= 2, got {self.n_skills}")
+        if self.mirror and (self.n_skills % 2 or len(self.mirror.perm) != self.layout.dim):
+            raise bad(f"a mirrored set needs an even n_skills (got {self.n_skills}) and a mirror of "
+                      f"{self.layout.dim} columns (got {len(self.mirror.perm)})")
         if self.obs_offset.shape != (self.layout.dim,) or self.obs_scale.shape != (self.layout.dim,):
             raise bad(f"normaliser shapes {self.obs_offset.shape}, {self.obs_scale.shape} do not match the layout ({self.layout.dim})")
-        width = self.layout.dim + self.n_skills
+        width = self.layout.dim + self.n_policy_skills
         for i, (w, b) in enumerate(self.layers):
             if w.ndim != 2 or w.shape[0] != width or b.shape != (w.shape[1],):
                 raise bad(f"policy layer {i} has shape {w.shape} / {b.shape}, expected input width {width}")
@@ -131,7 +142,8 @@ class SkillSet:
 
     # -- acting -------------------------------------------------------------------------------------
     def policy_input(self, obs: np.ndarray, skills: np.ndarray) -> np.ndarray:
-        x = np.empty((len(obs), self.layout.dim + self.n_skills), dtype=np.float32)
+        """Normalised observations and one-hot skills of the policy network (skills < n_policy_skills)."""
+        x = np.empty((len(obs), self.layout.dim + self.n_policy_skills), dtype=np.float32)
         x[:, : self.layout.dim] = (obs - self.obs_offset) / self.obs_scale
         x[:, self.layout.dim :] = 0.0
         x[np.arange(len(obs)), self.layout.dim + skills] = 1.0
@@ -160,7 +172,13 @@ class SkillSet:
         skills = np.broadcast_to(np.asarray(skill, dtype=np.int64), (len(obs),))
         if np.any((skills < 0) | (skills >= self.n_skills)):
             raise ValueError(f"skill indices must be in [0, {self.n_skills - 1}], got {np.unique(skills).tolist()}")
+        flip = None
+        if self.mirror:
+            skills, flip = split_skills(skills, self.n_policy_skills)
+            obs = np.where(flip[:, None], self.mirror(obs), obs)
         mean, log_std = self.forward(self.policy_input(obs, skills))
+        if flip is not None:
+            mean = np.where(flip[:, None], self.mirror.actions(mean), mean)
         if not deterministic:
             rng = rng if rng is not None else np.random.default_rng()
             mean = mean + np.exp(log_std) * rng.standard_normal(mean.shape).astype(np.float32)
@@ -206,7 +224,7 @@ class SkillSet:
 def skill_meta(
     policy_state: list[tuple[torch.Tensor, torch.Tensor]], *, env_id: str, env_kwargs: dict, layout: FeatureLayout,
     obs_offset: np.ndarray, obs_scale: np.ndarray, features: str, n_skills: int, prior: str | None, beta: float,
-    steps: int, seed: int, preset: str, log_std_bounds: tuple[float, float],
+    steps: int, seed: int, preset: str, log_std_bounds: tuple[float, float], mirror: ObsMirror | None = None,
 ) -> dict:
     """The metadata dict of a skill file, built from plain values (see ``_SKILL_FIELDS``)."""
     return {
@@ -215,6 +233,7 @@ def skill_meta(
         "preset": preset, "log_std_bounds": [float(v) for v in log_std_bounds],
         "policy": [[w.detach().clone().float(), b.detach().clone().float()] for w, b in policy_state],
         "obs_offset": torch.as_tensor(obs_offset, dtype=torch.float32), "obs_scale": torch.as_tensor(obs_scale, dtype=torch.float32),
+        "mirror": mirror.to_dict() if mirror else None,
     }
 
 
@@ -235,6 +254,10 @@ def load_skills(path: str | os.PathLike) -> SkillSet:
         if not all(isinstance(t, torch.Tensor) for pair in layers for t in pair):
             raise TypeError("policy layers must be tensors")
         meta = {k: data[k] for k in _SKILL_FIELDS}
+        for name, (kind, default) in _OPTIONAL_FIELDS.items():
+            meta[name] = data.get(name, default)
+            if not isinstance(meta[name], kind):
+                raise CheckpointError(f"{path}: field {name!r} has type {type(meta[name]).__name__}")
         meta["policy"] = layers
         return SkillSet(meta, source=str(path))
     except CheckpointError:
@@ -252,6 +275,6 @@ def skills_from_training(diayn: "DIAYN", preset: "Preset", seed: int) -> SkillSe
         layout=diayn.env.layout, obs_offset=diayn.obs_offset.numpy(), obs_scale=diayn.obs_scale.numpy(),
         features=diayn.config.features, n_skills=diayn.config.n_skills, prior=diayn.config.prior,
         beta=diayn.config.beta, steps=diayn.total_steps, seed=seed, preset=preset.name,
-        log_std_bounds=(actor.log_std_min, actor.log_std_max),
+        log_std_bounds=(actor.log_std_min, actor.log_std_max), mirror=diayn.mirror,
     )
     return SkillSet(meta, source=f"<training run of {preset.name!r}>")

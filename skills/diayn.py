@@ -28,6 +28,7 @@ from torch import nn
 
 from skills.envs import BatchVectorEnv
 from skills.features import parse_names
+from skills.mirror import MirroredActor
 from skills.priors import PRIORS, make_prior
 from skills.sac import SAC, ReplayBuffer, SACConfig, make_adam, mlp
 
@@ -50,6 +51,10 @@ class DIAYNConfig:
     steps_per_iteration: int = 1000  #: environment steps (all envs together) per iteration
     updates_per_iteration: int = 1000  #: gradient steps per iteration
     learning_starts: int = 2000  #: environment steps of uniform random actions before learning
+    #: Tie skills ``m .. 2m - 1`` (``m = n_skills / 2``) to the mirror images of skills
+    #: ``0 .. m - 1`` through one shared policy (``skills.mirror``); needs an environment
+    #: with a mirror (the traffic-free highway) and an even ``n_skills``.
+    mirror_skills: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "disc_hidden", tuple(int(h) for h in self.disc_hidden))
@@ -69,6 +74,8 @@ class DIAYNConfig:
             raise ValueError(
                 f"steps_per_iteration ({self.steps_per_iteration}) must be a multiple of num_envs ({self.num_envs})"
             )
+        if self.mirror_skills and self.n_skills % 2:
+            raise ValueError(f"mirror_skills needs an even n_skills, got {self.n_skills}")
         if not self.disc_hidden or min(self.disc_hidden) < 1:
             raise ValueError(f"disc_hidden must be a non-empty tuple of positive widths, got {self.disc_hidden}")
 
@@ -104,7 +111,15 @@ class DIAYN:
         self.prior = make_prior(config.prior, layout) if config.prior else None
         self.obs_dim, self.act_dim = layout.dim, env.single_action_space.shape[0]
         in_dim = self.obs_dim + config.n_skills
-        self.sac = SAC(in_dim, self.act_dim, sac_config)
+        self.mirror = env.mirror if config.mirror_skills else None
+        if config.mirror_skills and self.mirror is None:
+            raise ValueError(f"mirror_skills needs an environment with a left-right mirror; {type(env.core).__name__} "
+                             f"with observation {layout} has none (the traffic-free highway has one)")
+        actor = None
+        if self.mirror is not None:
+            actor = MirroredActor(self.obs_dim, config.n_skills // 2, self.act_dim, sac_config.hidden,
+                                  (sac_config.log_std_min, sac_config.log_std_max), self.mirror.normalised(offset, scale))
+        self.sac = SAC(in_dim, self.act_dim, sac_config, actor=actor)
         self.discriminator = mlp([len(self.disc_columns), *config.disc_hidden, config.n_skills])
         self.disc_optimizer = make_adam(list(self.discriminator.parameters()), config.disc_lr, sac_config.fused_adam)
         self.buffer = ReplayBuffer(

@@ -55,6 +55,7 @@ class BatchVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.layout = core.layout
+        self.mirror = core.mirror  #: ``skills.mirror.ObsMirror`` of the observation, or None
         self._rngs = [seeding.np_random()[0] for _ in range(self.num_envs)]
 
     def reset(
@@ -92,6 +93,7 @@ class SingleEnv(gym.Env):
         self.core = core
         self.observation_space, self.action_space = _spaces(core)
         self.layout = core.layout
+        self.mirror = core.mirror
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)

@@ -31,6 +31,7 @@ class GridworldCore:
         self.config = config
         scale = config.half_size
         self.layout = FeatureLayout([Feature("x", scale=scale), Feature("y", scale=scale)])
+        self.mirror = None  #: no mirror is defined here (``skills.mirror``)
         self.obs_low = np.full(2, -scale, dtype=np.float32)
         self.obs_high = np.full(2, scale, dtype=np.float32)
         self.states = np.zeros((num_envs, 2))

@@ -17,6 +17,7 @@ from planner import collision, vehicle
 from planner.road import ROAD, Road
 from planner.traffic import TrafficConfig, generate_traffic
 from skills.features import Feature, FeatureLayout
+from skills.mirror import ObsMirror
 
 SENSING_RANGE = 50.0  #: neighbours farther than this are not seen
 #: neighbour slots: (name, lane delta, front?)
@@ -46,6 +47,16 @@ NEIGHBOUR_FEATURES = [
 ]
 EGO_LAYOUT = FeatureLayout(EGO_FEATURES)
 TRAFFIC_LAYOUT = FeatureLayout(EGO_FEATURES + NEIGHBOUR_FEATURES)
+_LANES = tuple(range(6, 6 + ROAD.n_lanes))
+#: The ego observation seen across the road's centre line: y -> width - y, heading and
+#: lane offset negated, the two line distances swapped, lanes numbered from the other
+#: side; steering (action column 1) flips. Tested against ``observe_ego`` of mirrored states.
+EGO_MIRROR = ObsMirror(
+    perm=(0, 1, 2, 3, 5, 4, *_LANES[::-1]),
+    sign=(-1.0, -1.0, 1.0, -1.0, 1.0, 1.0, *(1.0,) * ROAD.n_lanes),
+    shift=(ROAD.width, *(0.0,) * (EGO_LAYOUT.dim - 1)),
+    action_sign=(1.0, -1.0),
+)
 
 
 @dataclass(frozen=True)
@@ -124,6 +135,7 @@ class HighwayCore:
         self.config = config
         self.road = road
         self.layout = TRAFFIC_LAYOUT if config.traffic else EGO_LAYOUT
+        self.mirror = None if config.traffic else EGO_MIRROR  #: neighbour slots have no mirror defined
         self.obs_low = np.full(self.layout.dim, -np.inf, dtype=np.float32)
         self.obs_high = np.full(self.layout.dim, np.inf, dtype=np.float32)
         self.states = np.zeros((num_envs, vehicle.STATE_DIM))

@@ -212,11 +212,12 @@ class Ensemble(nn.Module):
 class SAC(nn.Module):
     """Actor, twin critics with targets, temperature, one Adam, and ``update(batch, reward)``."""
 
-    def __init__(self, in_dim: int, act_dim: int, config: SACConfig = SACConfig()) -> None:
+    def __init__(self, in_dim: int, act_dim: int, config: SACConfig = SACConfig(), actor: Actor | None = None) -> None:
+        """``actor`` replaces the default ``Actor(in_dim, act_dim, ...)``, e.g. a ``MirroredActor``."""
         super().__init__()
         self.config = config
         self.in_dim, self.act_dim = in_dim, act_dim
-        self.actor = Actor(in_dim, act_dim, config.hidden, (config.log_std_min, config.log_std_max))
+        self.actor = actor or Actor(in_dim, act_dim, config.hidden, (config.log_std_min, config.log_std_max))
         sizes = [in_dim + act_dim, *config.hidden, 1]
         self.critic = Ensemble(2, sizes)
         self.critic_target = Ensemble(2, sizes)
