@@ -41,6 +41,10 @@ class DIAYNConfig:
     features: str = "all"  #: discriminator subspace, by feature name ("speed,lane") or "all"
     prior: str | None = None  #: None, "diagonal", "row" or "lane_keeping"
     beta: float = 0.05  #: weight of log pi_prior in the pseudo-reward
+    #: Environment steps over which the prior's weight ramps linearly from 0 up to ``beta``
+    #: (0: the full weight from the start, as in the paper), so that skills can first
+    #: spread out as in plain DIAYN and are then shaped by the prior.
+    beta_warmup_steps: int = 0
     #: Multiplies the whole pseudo-reward. The authors use 1 / (50 ln 10) ~ 0.0087;
     #: with the automatic temperature the scale mostly rescales alpha, and 1.0 keeps
     #: the logged rewards readable as nats, so 1.0 is the default here.
@@ -68,8 +72,8 @@ class DIAYNConfig:
         for name in ("reward_scale", "disc_lr", "num_envs", "steps_per_iteration"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-        if self.updates_per_iteration < 0 or self.learning_starts < 0:
-            raise ValueError("updates_per_iteration and learning_starts must be >= 0")
+        if self.updates_per_iteration < 0 or self.learning_starts < 0 or self.beta_warmup_steps < 0:
+            raise ValueError("updates_per_iteration, learning_starts and beta_warmup_steps must be >= 0")
         if self.steps_per_iteration % self.num_envs:
             raise ValueError(
                 f"steps_per_iteration ({self.steps_per_iteration}) must be a multiple of num_envs ({self.num_envs})"
@@ -140,6 +144,12 @@ class DIAYN:
         self._returns = np.zeros(self.env.num_envs)
         self._lengths = np.zeros(self.env.num_envs, dtype=np.int64)
 
+    @property
+    def beta(self) -> float:
+        """The prior's weight now: ``config.beta``, ramped up over ``beta_warmup_steps``."""
+        cfg = self.config
+        return cfg.beta * min(1.0, self.total_steps / cfg.beta_warmup_steps) if cfg.beta_warmup_steps else cfg.beta
+
     def normalise(self, obs: np.ndarray | torch.Tensor) -> torch.Tensor:
         return (torch.as_tensor(obs, dtype=torch.float32) - self.obs_offset) / self.obs_scale
 
@@ -176,7 +186,7 @@ class DIAYN:
             # Episode return of the pseudo-reward, with the discriminator of this moment (for the curves).
             r_disc, r_prior = pseudo_reward(
                 self.disc_log_probs(disc_input), skills_t, torch.as_tensor(prior_lp, dtype=torch.float32),
-                cfg.n_skills, cfg.beta,
+                cfg.n_skills, self.beta,
             )
             self._returns += (cfg.reward_scale * (r_disc + r_prior)).numpy()
             self._lengths += 1
@@ -200,7 +210,7 @@ class DIAYN:
         skills = batch["skill"].squeeze(1).long()
         log_probs = self.disc_log_probs(batch["disc"])
         disc_loss = nn.functional.nll_loss(log_probs, skills)
-        r_disc, r_prior = pseudo_reward(log_probs.detach(), skills, batch["prior_log_prob"].squeeze(1), cfg.n_skills, cfg.beta)
+        r_disc, r_prior = pseudo_reward(log_probs.detach(), skills, batch["prior_log_prob"].squeeze(1), cfg.n_skills, self.beta)
         reward = cfg.reward_scale * (r_disc + r_prior)
         sac_loss, metrics = self.sac.losses(batch, reward)
         metrics.update(
@@ -237,6 +247,7 @@ class DIAYN:
         self.iteration += 1
         metrics.update(
             iteration=self.iteration,
+            beta=self.beta,
             steps=self.total_steps,
             updates=self.total_updates,
             env_steps_per_s=cfg.steps_per_iteration / max(collected - start, 1e-9),

@@ -32,7 +32,7 @@ from skills.presets import PRESETS, Preset, get_preset
 #: metrics.csv columns, in order (a metric missing from an iteration is left empty)
 COLUMNS = (
     "iteration", "steps", "updates", "wall_s", "env_steps_per_s", "updates_per_s", "episodes", "episode_return",
-    "episode_length", "disc_accuracy", "disc_loss", "reward", "reward_disc", "reward_prior", "temperature",
+    "episode_length", "disc_accuracy", "disc_loss", "reward", "reward_disc", "reward_prior", "beta", "temperature",
     "entropy", "q_loss", "q_mean", "actor_loss",
 )
 

@@ -59,6 +59,21 @@ def test_update_reward_uses_current_discriminator_and_stored_prior():
     assert diayn.disc_columns.tolist() == env.layout.select("speed,lane").tolist() and len(diayn.disc_columns) == 6
 
 
+def test_beta_warmup_ramps_the_prior_weight_into_the_reward():
+    env = make_highway_vec(4)
+    diayn = _small(env, features="speed,lane", prior="lane_keeping", beta=0.05, beta_warmup_steps=80)
+    assert diayn.beta == 0.0
+    diayn.collect(40)
+    assert diayn.beta == pytest.approx(0.025)
+    batch = diayn.buffer.sample(32, torch.Generator().manual_seed(0))
+    _, metrics = diayn.update_losses(batch)
+    torch.testing.assert_close(metrics["reward_prior"], (0.025 * batch["prior_log_prob"][:, 0]).mean())
+    diayn.collect(80)
+    assert diayn.beta == 0.05  # full weight after the warm-up, and no further
+    with pytest.raises(ValueError, match="beta_warmup_steps"):
+        DIAYNConfig(beta_warmup_steps=-1)
+
+
 def test_skills_resampled_per_episode_and_uniform():
     env = make_gridworld_vec(8, max_steps=5)
     diayn = _small(env)
