@@ -108,6 +108,12 @@ def _presets() -> dict[str, Preset]:
                _DRIVE_SAC, 150_000,
                note="Figure 7: lane-keeping prior on speed + lane; Table 1's DIAYN + prior skill set "
                     "shipped as diayn_prior.pt (behaviour visible at 70k, return plateau ~100k)."),
+        Preset("highway_prior_warmup", HIGHWAY,
+               replace(_DRIVE_DIAYN, features="speed,lane", prior="lane_keeping", beta_warmup_steps=100_000),
+               _DRIVE_SAC, 150_000,
+               note="highway_prior with the prior's weight ramped up from 0 over the first 100k steps; "
+                    "shipped as diayn_prior_warmup.pt, planned with its mirror images beside Table 1 "
+                    "(docs/experiments.md)."),
         # Ablation, not shipped: the two above with every episode starting in a random lane (the benchmark
         # starts in any lane). Measured on 300 benchmark episodes it did not plan better (docs/experiments.md).
         Preset("highway_speed_lane_random", HIGHWAY, replace(_DRIVE_DIAYN, features="speed,lane"), _DRIVE_SAC,

@@ -14,18 +14,20 @@ from evaluation.runner import run_benchmark
 EPISODES, SEED = 200, 0
 #: name -> (minimum success rate, maximum average samples per solved episode)
 #: measured at shipping (plan-bench --skills diayn --skills diayn_prior --min-dispersion 10 --episodes 200):
-#: min-dispersion-10 93.5 % / 73.9, diayn 99.5 % / 34.8, diayn_prior 73.0 % / 67.2
+#: min-dispersion-10 93.5 % / 73.9, diayn 99.5 % / 34.8, diayn_prior 73.0 % / 67.2;
+#: and beyond Table 1 (plan-bench --mirrored-skills diayn_prior_warmup --episodes 200): 98.0 % / 72.4
 THRESHOLDS = {
     "min-dispersion-10": (0.90, 85.0),
     "diayn": (0.97, 45.0),
     "diayn_prior": (0.68, 80.0),
+    "diayn_prior_warmup+mirror": (0.95, 85.0),
 }
 
 
 @pytest.fixture(scope="module")
 def results() -> dict[str, dict]:
     specs = [PrimitiveSpec("min-dispersion", "10"), PrimitiveSpec("skills", "diayn"),
-             PrimitiveSpec("skills", "diayn_prior")]
+             PrimitiveSpec("skills", "diayn_prior"), PrimitiveSpec("skills", "diayn_prior_warmup", mirrored=True)]
     report = run_benchmark(specs, episodes=EPISODES, seed=SEED)
     return {r["name"]: r for r in report.results}
 
@@ -49,3 +51,12 @@ def test_table1_ordering_holds(results):
     md, diayn = results["min-dispersion-10"], results["diayn"]
     assert diayn["success_rate"] > md["success_rate"]
     assert diayn["avg_samples"] < md["avg_samples"]
+
+
+def test_prior_warmup_with_mirrors_beats_both_table1_prior_and_min_dispersion(results):
+    """Beyond Table 1 (README): the warm-up prior set with its mirror images plans better than the
+    paper-setting prior set and than min-dispersion n = 10."""
+    warm = results["diayn_prior_warmup+mirror"]
+    assert warm["n_primitives"] == 20
+    assert warm["success_rate"] > results["diayn_prior"]["success_rate"]
+    assert warm["success_rate"] > results["min-dispersion-10"]["success_rate"]

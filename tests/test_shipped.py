@@ -18,7 +18,7 @@ from skills.shipped import resolve_skill_file, shipped_skill_names
 SHIPPED = {
     "gridworld": "gridworld", "gridworld_diagonal": "gridworld_diagonal", "gridworld_row": "gridworld_row",
     "highway_full": "highway_full", "highway_lines": "highway_lines", "highway_speed_lane": "diayn",
-    "highway_prior": "diayn_prior", "traffic_prior": "traffic_prior",
+    "highway_prior": "diayn_prior", "highway_prior_warmup": "diayn_prior_warmup", "traffic_prior": "traffic_prior",
 }
 
 
@@ -75,18 +75,24 @@ def test_row_prior_skills_stay_in_the_band():
     assert np.abs(states[..., 1]).max() <= 3.0
 
 
-def test_lane_keeping_prior_keeps_skills_on_lane_centres():
-    fractions = {}  # diayn_prior is the highway_prior preset
-    for name in ("diayn_prior", "highway_lines"):
-        _, states, lengths = rollout(name)
-        near = np.abs(ROAD.lane_offset(states[..., 1])) <= 0.5
-        fractions[name] = near[valid_steps(states, lengths)].mean()
-    assert fractions["diayn_prior"] > 0.5  # most of the time within 0.5 m of a lane centre
-    assert fractions["highway_lines"] < 0.5
+PRIOR_SETS = ("diayn_prior", "diayn_prior_warmup")  # the highway_prior and highway_prior_warmup presets
 
 
-def test_some_prior_skills_still_change_lanes():
-    _, states, lengths = rollout("diayn_prior")
+def _near_centre_fraction(name: str) -> float:
+    _, states, lengths = rollout(name)
+    near = np.abs(ROAD.lane_offset(states[..., 1])) <= 0.5
+    return near[valid_steps(states, lengths)].mean()
+
+
+@pytest.mark.parametrize("name", PRIOR_SETS)
+def test_lane_keeping_prior_keeps_skills_on_lane_centres(name):
+    assert _near_centre_fraction(name) > 0.5  # most of the time within 0.5 m of a lane centre
+    assert _near_centre_fraction("highway_lines") < 0.5
+
+
+@pytest.mark.parametrize("name", PRIOR_SETS)
+def test_some_prior_skills_still_change_lanes(name):
+    _, states, lengths = rollout(name)
     start_lane = ROAD.lane_index(states[:, :, 0, 1])
     end_lane = ROAD.lane_index(final_states(states, lengths)[..., 1])
     changed = (end_lane != start_lane).mean(axis=1) > 0.5  # per skill, in most rollouts
