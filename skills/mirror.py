@@ -13,7 +13,8 @@ observation and steer the other way) is a valid skill. Two uses:
 
 An ``ObsMirror`` is the affine map ``obs' = obs[perm] * sign + shift``
 (``skills.highway.EGO_MIRROR`` is the ego observation's) plus the per-column
-sign of the action; it works on numpy arrays and torch tensors alike.
+sign of the action, applied with numpy; ``MirroredActor`` holds the same map,
+for normalised observations, as torch buffers.
 """
 
 from __future__ import annotations
