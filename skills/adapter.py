@@ -76,6 +76,8 @@ class SkillPrimitives:
             indices, flip = split_skills(indices, self._n_base)
             if flip.any():
                 obs[flip] = self._mirror(obs[flip])
+            else:
+                flip = None
         h = obs @ self._w1
         h += self._skill_bias[indices]
         np.tanh(h, out=h)
@@ -84,7 +86,7 @@ class SkillPrimitives:
             h += b
             np.tanh(h, out=h)
         actions = np.tanh(h @ self._w_out + self._b_out)
-        if flip is not None and flip.any():
+        if flip is not None:
             actions[flip] = self._mirror.actions(actions[flip])
         return actions
 

@@ -47,16 +47,27 @@ NEIGHBOUR_FEATURES = [
 ]
 EGO_LAYOUT = FeatureLayout(EGO_FEATURES)
 TRAFFIC_LAYOUT = FeatureLayout(EGO_FEATURES + NEIGHBOUR_FEATURES)
-_LANES = tuple(range(6, 6 + ROAD.n_lanes))
-#: The ego observation seen across the road's centre line: y -> width - y, heading and
-#: lane offset negated, the two line distances swapped, lanes numbered from the other
-#: side; steering (action column 1) flips. Tested against ``observe_ego`` of mirrored states.
-EGO_MIRROR = ObsMirror(
-    perm=(0, 1, 2, 3, 5, 4, *_LANES[::-1]),
-    sign=(-1.0, -1.0, 1.0, -1.0, 1.0, 1.0, *(1.0,) * ROAD.n_lanes),
-    shift=(ROAD.width, *(0.0,) * (EGO_LAYOUT.dim - 1)),
-    action_sign=(1.0, -1.0),
-)
+
+
+def ego_mirror(road: Road = ROAD) -> ObsMirror:
+    """The ego observation seen across ``road``'s centre line (``skills.mirror``).
+
+    ``y -> width - y``, heading and lane offset negated, the two line distances
+    swapped, lanes numbered from the other side; steering (action column 1)
+    flips. Tested against ``observe_ego`` of mirrored states.
+    """
+    perm, sign, shift = np.arange(EGO_LAYOUT.dim), np.ones(EGO_LAYOUT.dim), np.zeros(EGO_LAYOUT.dim)
+    for name in ("y", "heading", "lane_offset"):
+        sign[EGO_LAYOUT.columns(name)] = -1.0
+    shift[EGO_LAYOUT.columns("y")] = road.width
+    left, right = EGO_LAYOUT.columns("dist_left_line"), EGO_LAYOUT.columns("dist_right_line")
+    perm[left], perm[right] = perm[right].copy(), perm[left].copy()
+    lanes = EGO_LAYOUT.columns("lane")
+    perm[lanes] = perm[lanes][::-1].copy()
+    return ObsMirror(perm, sign, shift, action_sign=(1.0, -1.0))
+
+
+EGO_MIRROR = ego_mirror()  #: the mirror of the paper's road
 
 
 @dataclass(frozen=True)
@@ -135,7 +146,7 @@ class HighwayCore:
         self.config = config
         self.road = road
         self.layout = TRAFFIC_LAYOUT if config.traffic else EGO_LAYOUT
-        self.mirror = None if config.traffic else EGO_MIRROR  #: neighbour slots have no mirror defined
+        self.mirror = None if config.traffic else ego_mirror(road)  #: neighbour slots have no mirror defined
         self.obs_low = np.full(self.layout.dim, -np.inf, dtype=np.float32)
         self.obs_high = np.full(self.layout.dim, np.inf, dtype=np.float32)
         self.states = np.zeros((num_envs, vehicle.STATE_DIM))

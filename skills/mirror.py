@@ -37,8 +37,10 @@ class ObsMirror:
     action_sign: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        for name in ("perm", "sign", "shift", "action_sign"):
-            object.__setattr__(self, name, tuple(getattr(self, name)))
+        # Plain Python numbers, so that a skill file holding the mirror loads with weights_only=True.
+        object.__setattr__(self, "perm", tuple(int(i) for i in self.perm))
+        for name in ("sign", "shift", "action_sign"):
+            object.__setattr__(self, name, tuple(float(v) for v in getattr(self, name)))
         n = len(self.perm)
         if sorted(self.perm) != list(range(n)) or len(self.sign) != n or len(self.shift) != n:
             raise ValueError(f"a mirror needs a permutation of range({n}) and {n} signs and shifts")

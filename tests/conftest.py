@@ -5,8 +5,14 @@ import os
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+from dataclasses import replace  # noqa: E402
+
 import pytest  # noqa: E402
 import torch  # noqa: E402
+
+from skills.checkpoint import save_skills, skills_from_training  # noqa: E402
+from skills.diayn import DIAYN  # noqa: E402
+from skills.presets import get_preset  # noqa: E402
 
 
 @pytest.fixture(autouse=True)
@@ -15,3 +21,25 @@ def one_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(before)
+
+
+@pytest.fixture
+def small_skill_file(tmp_path):
+    """``small_skill_file(preset, overrides=(), seed=0) -> (diayn, path)``: an untrained skill file.
+
+    The preset with 32-wide networks and its ``--set`` overrides; the policy's last layer is
+    scaled up so that the untrained skills steer visibly.
+    """
+
+    def make(name: str, overrides: tuple[str, ...] = (), seed: int = 0):
+        preset = get_preset(name).with_overrides(list(overrides))
+        preset = replace(preset, sac=replace(preset.sac, hidden=(32, 32), buffer_size=1000),
+                         diayn=replace(preset.diayn, disc_hidden=(32, 32)))
+        diayn = DIAYN(preset.make_env(), preset.diayn, preset.sac, seed=seed)
+        with torch.no_grad():
+            diayn.sac.actor.net[-1].weight.mul_(20.0)
+        path = tmp_path / f"{preset.name}-{seed}.pt"
+        save_skills(skills_from_training(diayn, preset, seed), path)
+        return diayn, path
+
+    return make

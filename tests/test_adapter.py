@@ -1,32 +1,20 @@
 """Learned highway skills as planner primitives."""
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
-import torch
 
 from planner import vehicle
 from planner.road import ROAD
 from planner.primitives import PrimitiveSet, checked_rollout
 from skills.adapter import SkillPrimitives
-from skills.checkpoint import load_skills, save_skills, skills_from_training
-from skills.diayn import DIAYN
+from skills.checkpoint import load_skills
 from skills.highway import observe_ego
-from skills.presets import get_preset
 
 
-def _skills(name, tmp_path, seed=0):
-    torch.set_num_threads(1)
-    preset = get_preset(name)
-    preset = replace(preset, sac=replace(preset.sac, hidden=(32, 32), buffer_size=1000),
-                     diayn=replace(preset.diayn, disc_hidden=(32, 32)))
-    diayn = DIAYN(preset.make_env(), preset.diayn, preset.sac, seed=seed)
-    with torch.no_grad():  # make the untrained policy steer visibly
-        diayn.sac.actor.net[-1].weight.mul_(20.0)
-    path = tmp_path / f"{name}.pt"
-    save_skills(skills_from_training(diayn, preset, seed), path)
-    return load_skills(path)
+@pytest.fixture
+def skills_of(small_skill_file):
+    """``skills_of(preset)``: the loaded untrained skill set of a preset (``conftest.small_skill_file``)."""
+    return lambda name, seed=0: load_skills(small_skill_file(name, seed=seed)[1])
 
 
 def _starts(n, seed=0):
@@ -35,8 +23,8 @@ def _starts(n, seed=0):
                             rng.uniform(15, 27, n)])
 
 
-def test_shape_start_row_and_protocol(tmp_path):
-    prims = SkillPrimitives(_skills("highway_prior", tmp_path))
+def test_shape_start_row_and_protocol(skills_of):
+    prims = SkillPrimitives(skills_of("highway_prior"))
     assert isinstance(prims, PrimitiveSet)
     assert (prims.n_primitives, prims.n_steps, prims.adaptive) == (10, 10, True)
     states, idx = _starts(13), np.arange(13) % 10
@@ -46,8 +34,8 @@ def test_shape_start_row_and_protocol(tmp_path):
     assert np.ptp(paths[:, -1, 1] - paths[:, 0, 1]) > 0.05  # skills differ
 
 
-def test_agrees_with_skillset_act_and_vehicle_step(tmp_path):
-    skills = _skills("highway_speed_lane", tmp_path)
+def test_agrees_with_skillset_act_and_vehicle_step(skills_of):
+    skills = skills_of("highway_speed_lane")
     prims = SkillPrimitives(skills)
     states, idx = _starts(10, seed=1), np.arange(10)
     paths = prims.rollout(states, idx)
@@ -60,20 +48,20 @@ def test_agrees_with_skillset_act_and_vehicle_step(tmp_path):
     np.testing.assert_allclose(paths, singles, atol=1e-5)
 
 
-def test_refuses_traffic_and_gridworld_skills_and_bad_input(tmp_path):
+def test_refuses_traffic_and_gridworld_skills_and_bad_input(skills_of):
     with pytest.raises(ValueError, match="ego states only"):
-        SkillPrimitives(_skills("traffic_prior", tmp_path))
+        SkillPrimitives(skills_of("traffic_prior"))
     with pytest.raises(ValueError, match="Gridworld"):
-        SkillPrimitives(_skills("gridworld", tmp_path))
-    prims = SkillPrimitives(_skills("highway_prior", tmp_path))
+        SkillPrimitives(skills_of("gridworld"))
+    prims = SkillPrimitives(skills_of("highway_prior"))
     with pytest.raises(ValueError, match="indices"):
         prims.rollout(_starts(2), np.array([0, 10]))
     with pytest.raises(ValueError, match="states"):
         prims.rollout(np.zeros((2, 3)), np.array([0, 1]))
 
 
-def test_mirrored_primitive_is_the_mirror_image_of_its_skill(tmp_path):
-    skills = _skills("highway_prior", tmp_path)
+def test_mirrored_primitive_is_the_mirror_image_of_its_skill(skills_of):
+    skills = skills_of("highway_prior")
     plain, mirrored = SkillPrimitives(skills), SkillPrimitives(skills, mirrored=True)
     assert (mirrored.n_primitives, mirrored.name) == (20, plain.name + "+mirror")
     states, idx = _starts(10, seed=2), np.arange(10)
@@ -83,5 +71,6 @@ def test_mirrored_primitive_is_the_mirror_image_of_its_skill(tmp_path):
     flip = np.array([1.0, -1.0, -1.0, 1.0])
     shift = np.array([0.0, ROAD.width, 0.0, 0.0])
     expected = shift + flip * plain.rollout(shift + flip * states, idx)
+    # 1e-5: the mirror acts on the float32 observation (y -> width - y rounds there), not on the state.
     np.testing.assert_allclose(mirrored.rollout(states, idx + 10), expected, atol=1e-5)
     assert np.ptp(expected[:, -1, 1] - states[:, 1]) > 0.05  # not a trivially symmetric policy

@@ -8,7 +8,7 @@ import torch
 
 from planner.road import ROAD
 from skills.adapter import SkillPrimitives
-from skills.checkpoint import CheckpointError, load_skills, save_atomic, save_skills, skills_from_training
+from skills.checkpoint import CheckpointError, load_skills, save_atomic
 from skills.diayn import DIAYN, DIAYNConfig
 from skills.envs import make_gridworld_vec
 from skills.highway import EGO_LAYOUT, EGO_MIRROR, observe_ego
@@ -45,22 +45,14 @@ def test_bad_mirrors_are_refused():
         ObsMirror((1, 0), (1.0, 1.0), (0.0, 0.0), (1.0,)).normalised(np.zeros(2), np.array([1.0, 2.0]))
 
 
-def _tied(tmp_path, seed=0):
-    """An untrained tied set (small networks, steering made visible), saved and reloaded."""
-    torch.set_num_threads(1)
-    preset = get_preset("highway_prior").with_overrides(["diayn.mirror_skills=True"])
-    preset = replace(preset, sac=replace(preset.sac, hidden=(32, 32), buffer_size=1000),
-                     diayn=replace(preset.diayn, disc_hidden=(32, 32)))
-    diayn = DIAYN(preset.make_env(), preset.diayn, preset.sac, seed=seed)
-    with torch.no_grad():
-        diayn.sac.actor.net[-1].weight.mul_(20.0)
-    path = tmp_path / "tied.pt"
-    save_skills(skills_from_training(diayn, preset, seed), path)
-    return diayn, path
+@pytest.fixture
+def tied(small_skill_file):
+    """An untrained tied set: ``(diayn, path)`` (``conftest.small_skill_file``)."""
+    return small_skill_file("highway_prior", ["diayn.mirror_skills=True"])
 
 
-def test_mirrored_actor_skill_m_plus_k_is_the_mirror_of_skill_k(tmp_path):
-    diayn, _ = _tied(tmp_path)
+def test_mirrored_actor_skill_m_plus_k_is_the_mirror_of_skill_k(tied):
+    diayn, _ = tied
     obs = observe_ego(_states(64, seed=1))
     skills = np.arange(64) % 5
     mean, log_std = diayn.sac.actor(diayn.policy_input(obs, skills + 5))
@@ -71,8 +63,8 @@ def test_mirrored_actor_skill_m_plus_k_is_the_mirror_of_skill_k(tmp_path):
     assert diayn.sac.actor.net[0].in_features == EGO_LAYOUT.dim + 5  # one network for both halves
 
 
-def test_tied_skill_file_round_trip_and_acting(tmp_path):
-    diayn, path = _tied(tmp_path)
+def test_tied_skill_file_round_trip_and_acting(tied):
+    diayn, path = tied
     skills = load_skills(path)
     assert (skills.n_skills, skills.n_policy_skills, skills.mirror) == (10, 5, EGO_MIRROR)
     obs = observe_ego(_states(50, seed=2))
@@ -85,8 +77,8 @@ def test_tied_skill_file_round_trip_and_acting(tmp_path):
     assert states.shape[:2] == (10, 2) and (lengths > 0).all()
 
 
-def test_tied_set_as_primitives(tmp_path):
-    _, path = _tied(tmp_path)
+def test_tied_set_as_primitives(tied):
+    _, path = tied
     prims = SkillPrimitives(load_skills(path))
     assert prims.n_primitives == 10
     states, idx = _states(5, seed=3), np.arange(5)
@@ -105,8 +97,8 @@ def test_mirror_skills_needs_even_skills_and_a_mirrored_env():
         DIAYN(make_gridworld_vec(2), config, replace(get_preset("gridworld").sac, batch_size=8, buffer_size=100))
 
 
-def test_bad_mirror_field_names_the_file(tmp_path):
-    _, path = _tied(tmp_path)
+def test_bad_mirror_field_names_the_file(tied, tmp_path):
+    _, path = tied
     data = torch.load(path, weights_only=True)
     save_atomic({**data, "mirror": [1, 2]}, tmp_path / "bad.pt")
     with pytest.raises(CheckpointError, match="bad.pt.*'mirror'"):
