@@ -3,7 +3,9 @@
     plan-bench --skills diayn_prior.pt --episodes 1000
     plan-bench --skills diayn --skills diayn_prior --min-dispersion 10,50,100 --workers 2 --json out.json
 
-With no primitive option it runs the shipped skill sets against min-dispersion n = 10.
+With no primitive option it runs the shipped Table 1 skill sets (``diayn``,
+``diayn_prior``) and the 10-skill prior set beyond the paper (``diayn_prior_tied``)
+against min-dispersion n = 10.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from evaluation.runner import BenchmarkResult, run_benchmark
 from evaluation.tables import format_tables
 from planner.search import PlanConfig
 
-DEFAULT_SKILLS = ("diayn", "diayn_prior")
+DEFAULT_SKILLS = ("diayn", "diayn_prior", "diayn_prior_tied")
 
 
 def build_parser() -> argparse.ArgumentParser:

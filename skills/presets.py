@@ -114,6 +114,13 @@ def _presets() -> dict[str, Preset]:
                note="highway_prior with the prior's weight ramped up from 0 over the first 100k steps; "
                     "shipped as diayn_prior_warmup.pt, planned with its mirror images beside Table 1 "
                     "(docs/experiments.md)."),
+        Preset("highway_prior_tied", HIGHWAY,
+               replace(_DRIVE_DIAYN, features="speed,lane", prior="lane_keeping", beta_warmup_steps=150_000,
+                       mirror_skills=True),
+               _DRIVE_SAC, 150_000, env_kwargs={"start_lane": "random"},
+               note="highway_prior with the prior's weight ramped up over the whole run, skills 5-9 tied to "
+                    "the mirror images of skills 0-4 and random start lanes; shipped as diayn_prior_tied.pt, "
+                    "the 10-skill prior set beside Table 1 (docs/experiments.md)."),
         # Ablation, not shipped: the two above with every episode starting in a random lane (the benchmark
         # starts in any lane). Measured on 300 benchmark episodes it did not plan better (docs/experiments.md).
         Preset("highway_speed_lane_random", HIGHWAY, replace(_DRIVE_DIAYN, features="speed,lane"), _DRIVE_SAC,

@@ -113,6 +113,15 @@ def test_sets_with_the_same_name_are_kept_apart():
     assert len(result.episodes) == 2
 
 
+def test_default_comparison_is_min_dispersion_10_and_the_shipped_highway_sets():
+    from evaluation.cli import build_parser, primitive_specs
+
+    specs = primitive_specs(build_parser().parse_args([]))
+    assert [(s.kind, s.value) for s in specs] == [
+        ("min-dispersion", "10"), ("skills", "diayn"), ("skills", "diayn_prior"), ("skills", "diayn_prior_tied")]
+    assert all(s.load().n_primitives == 10 for s in specs)
+
+
 def test_mirrored_skill_set_runs_beside_its_original():
     from evaluation.cli import build_parser, primitive_specs
 

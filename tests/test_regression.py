@@ -15,19 +15,22 @@ EPISODES, SEED = 200, 0
 #: name -> (minimum success rate, maximum average samples per solved episode)
 #: measured at shipping (plan-bench --skills diayn --skills diayn_prior --min-dispersion 10 --episodes 200):
 #: min-dispersion-10 93.5 % / 73.9, diayn 99.5 % / 34.8, diayn_prior 73.0 % / 67.2;
-#: and beyond Table 1 (plan-bench --mirrored-skills diayn_prior_warmup --episodes 200): 98.0 % / 72.4
+#: and beyond Table 1 (plan-bench --mirrored-skills diayn_prior_warmup --episodes 200): 98.0 % / 72.4,
+#: (plan-bench --skills diayn_prior_tied --episodes 200): 99.0 % / 71.9
 THRESHOLDS = {
     "min-dispersion-10": (0.90, 85.0),
     "diayn": (0.97, 45.0),
     "diayn_prior": (0.68, 80.0),
     "diayn_prior_warmup+mirror": (0.95, 85.0),
+    "diayn_prior_tied": (0.96, 85.0),
 }
 
 
 @pytest.fixture(scope="module")
 def results() -> dict[str, dict]:
     specs = [PrimitiveSpec("min-dispersion", "10"), PrimitiveSpec("skills", "diayn"),
-             PrimitiveSpec("skills", "diayn_prior"), PrimitiveSpec("skills", "diayn_prior_warmup", mirrored=True)]
+             PrimitiveSpec("skills", "diayn_prior"), PrimitiveSpec("skills", "diayn_prior_warmup", mirrored=True),
+             PrimitiveSpec("skills", "diayn_prior_tied")]
     report = run_benchmark(specs, episodes=EPISODES, seed=SEED)
     return {r["name"]: r for r in report.results}
 
@@ -60,3 +63,12 @@ def test_prior_warmup_with_mirrors_beats_both_table1_prior_and_min_dispersion(re
     assert warm["n_primitives"] == 20
     assert warm["success_rate"] > results["diayn_prior"]["success_rate"]
     assert warm["success_rate"] > results["min-dispersion-10"]["success_rate"]
+
+
+def test_tied_prior_set_beats_min_dispersion_with_ten_primitives(results):
+    """Beyond Table 1 (README): the 10-skill prior set trained with a full-length beta ramp, mirror-tied
+    skills and random start lanes beats min-dispersion n = 10 and the paper-setting prior set on success
+    (on these 200 episodes its samples, 71.9, and min-dispersion's, 73.9, are too close to order)."""
+    tied, md = results["diayn_prior_tied"], results["min-dispersion-10"]
+    assert tied["n_primitives"] == 10
+    assert tied["success_rate"] > md["success_rate"] and tied["success_rate"] > results["diayn_prior"]["success_rate"]

@@ -18,7 +18,8 @@ from skills.shipped import resolve_skill_file, shipped_skill_names
 SHIPPED = {
     "gridworld": "gridworld", "gridworld_diagonal": "gridworld_diagonal", "gridworld_row": "gridworld_row",
     "highway_full": "highway_full", "highway_lines": "highway_lines", "highway_speed_lane": "diayn",
-    "highway_prior": "diayn_prior", "highway_prior_warmup": "diayn_prior_warmup", "traffic_prior": "traffic_prior",
+    "highway_prior": "diayn_prior", "highway_prior_warmup": "diayn_prior_warmup",
+    "highway_prior_tied": "diayn_prior_tied", "traffic_prior": "traffic_prior",
 }
 
 
@@ -75,7 +76,7 @@ def test_row_prior_skills_stay_in_the_band():
     assert np.abs(states[..., 1]).max() <= 3.0
 
 
-PRIOR_SETS = ("diayn_prior", "diayn_prior_warmup")  # the highway_prior and highway_prior_warmup presets
+PRIOR_SETS = ("diayn_prior", "diayn_prior_warmup", "diayn_prior_tied")  # the three highway_prior* presets
 
 
 def _near_centre_fraction(name: str) -> float:
@@ -99,7 +100,9 @@ def test_some_prior_skills_still_change_lanes(name):
     assert 1 <= changed.sum() < 10
 
 
-@pytest.mark.parametrize("name", ["diayn", "diayn_prior"])
-def test_table1_sets_are_planner_primitives(name):
-    primitives = SkillPrimitives(load_skills(resolve_skill_file(name)))
+@pytest.mark.parametrize("name", ["diayn", "diayn_prior", "diayn_prior_tied"])
+def test_benchmark_sets_are_ten_adaptive_primitives(name):
+    skills = load_skills(resolve_skill_file(name))
+    primitives = SkillPrimitives(skills)
     assert primitives.n_primitives == 10 and primitives.n_steps == 10 and primitives.adaptive
+    assert skills.n_policy_skills == (5 if name == "diayn_prior_tied" else 10)  # tied: 5 policies and their mirrors

@@ -29,11 +29,14 @@ def _rows(path):
 
 def test_presets_are_complete_and_valid():
     expected = {"gridworld", "gridworld_diagonal", "gridworld_row", "highway_full", "highway_lines",
-                "highway_speed_lane", "highway_prior", "highway_prior_warmup", "traffic_prior", "highway_speed_lane_random",
-                "highway_prior_random"}
+                "highway_speed_lane", "highway_prior", "highway_prior_warmup", "highway_prior_tied", "traffic_prior",
+                "highway_speed_lane_random", "highway_prior_random"}
     assert set(PRESETS) == expected
     warmup, paper = get_preset("highway_prior_warmup"), get_preset("highway_prior")
     assert warmup.diayn == replace(paper.diayn, beta_warmup_steps=100_000) and warmup.sac == paper.sac
+    tied = get_preset("highway_prior_tied")
+    assert tied.diayn == replace(paper.diayn, beta_warmup_steps=150_000, mirror_skills=True) and tied.sac == paper.sac
+    assert tied.env_kwargs == {"start_lane": "random"}
     assert get_preset("highway_prior_random").env_kwargs == {"start_lane": "random"}
     assert get_preset("highway_prior").env_kwargs == {}  # the environment's default: the middle lane
     assert get_preset("highway_prior").diayn.prior == "lane_keeping"
