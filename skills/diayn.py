@@ -39,6 +39,10 @@ class DIAYNConfig:
 
     n_skills: int = 10
     features: str = "all"  #: discriminator subspace, by feature name ("speed,lane") or "all"
+    #: Features among ``features`` that the discriminator sees as their change since the
+    #: episode's first observation (``"y"``: how far the car moved sideways, not where it
+    #: is), so that skills started anywhere are told apart by what they do. "" for none.
+    relative_features: str = ""
     prior: str | None = None  #: None, "diagonal", "row" or "lane_keeping"
     beta: float = 0.05  #: weight of log pi_prior in the pseudo-reward
     #: Environment steps over which the prior's weight ramps linearly from 0 up to ``beta``
@@ -63,6 +67,12 @@ class DIAYNConfig:
     def __post_init__(self) -> None:
         object.__setattr__(self, "disc_hidden", tuple(int(h) for h in self.disc_hidden))
         object.__setattr__(self, "features", ",".join(parse_names(self.features)))
+        if self.relative_features:
+            relative = parse_names(self.relative_features)
+            object.__setattr__(self, "relative_features", ",".join(relative))
+            absent = [n for n in relative if self.features != "all" and n not in self.features.split(",")]
+            if absent:
+                raise ValueError(f"relative_features {absent} are not among the features {self.features!r}")
         if self.n_skills < 2:
             raise ValueError(f"n_skills must be >= 2, got {self.n_skills}")
         if self.prior is not None and self.prior not in PRIORS:
@@ -112,6 +122,9 @@ class DIAYN:
         offset, scale = layout.normaliser()
         self.obs_offset, self.obs_scale = torch.from_numpy(offset), torch.from_numpy(scale)
         self.disc_columns = torch.from_numpy(layout.select(config.features))
+        #: 1.0 on the discriminator columns seen relative to the episode's start, or None
+        self.disc_relative = (torch.from_numpy(np.isin(self.disc_columns.numpy(), layout.select(config.relative_features)))
+                              .float() if config.relative_features else None)
         self.prior = make_prior(config.prior, layout) if config.prior else None
         self.obs_dim, self.act_dim = layout.dim, env.single_action_space.shape[0]
         in_dim = self.obs_dim + config.n_skills
@@ -140,6 +153,7 @@ class DIAYN:
     def reset_envs(self) -> None:
         """Start fresh episodes everywhere (seeded from the seed and the step count) with new skills."""
         self.obs, _ = self.env.reset(seed=self.seed * 1_000_003 + self.total_steps)
+        self.episode_start = self.normalise(self.obs)[:, self.disc_columns]  #: for relative_features
         self.skills = self.rng.integers(self.config.n_skills, size=self.env.num_envs)
         self._returns = np.zeros(self.env.num_envs)
         self._lengths = np.zeros(self.env.num_envs, dtype=np.int64)
@@ -157,6 +171,11 @@ class DIAYN:
         """Normalised observation followed by the one-hot skill, ``(B, obs_dim + n_skills)``."""
         one_hot = nn.functional.one_hot(torch.as_tensor(skills), self.config.n_skills).float()
         return torch.cat([self.normalise(obs), one_hot], dim=1)
+
+    def disc_input(self, obs: np.ndarray) -> torch.Tensor:
+        """The discriminator's view of ``obs``: its feature columns, relative ones minus the episode's start."""
+        x = self.normalise(obs)[:, self.disc_columns]
+        return x if self.disc_relative is None else x - self.disc_relative * self.episode_start
 
     def disc_log_probs(self, disc_input: torch.Tensor) -> torch.Tensor:
         return torch.log_softmax(self.discriminator(disc_input), dim=-1)
@@ -176,7 +195,7 @@ class DIAYN:
             next_obs, _, terminated, truncated, infos = self.env.step(actions)
             done = terminated | truncated
             final_obs = np.where(done[:, None], infos["final_obs"], next_obs) if done.any() else next_obs
-            disc_input = self.normalise(final_obs)[:, self.disc_columns]
+            disc_input = self.disc_input(final_obs)
             skills_t = torch.as_tensor(self.skills)
             self.buffer.add(
                 obs=x, action=torch.as_tensor(actions), next_obs=self.policy_input(final_obs, self.skills),
@@ -196,6 +215,7 @@ class DIAYN:
                 finished_lengths.extend(self._lengths[done])
                 self._returns[done], self._lengths[done] = 0.0, 0
                 self.skills = np.where(done, self.rng.integers(cfg.n_skills, size=n_envs), self.skills)
+                self.episode_start[torch.from_numpy(done)] = self.normalise(next_obs[done])[:, self.disc_columns]
             self.obs = next_obs
         out = {"episodes": float(len(finished_returns))}
         if finished_returns:

@@ -74,6 +74,29 @@ def test_beta_warmup_ramps_the_prior_weight_into_the_reward():
         DIAYNConfig(beta_warmup_steps=-1)
 
 
+def test_relative_features_are_seen_as_the_change_since_the_episode_start():
+    env = make_highway_vec(4, start_lane="random")
+    diayn = _small(env, features="speed,y", relative_features="y")
+    y, speed = env.layout.columns("y").start, env.layout.columns("speed").start
+    at_y, at_speed = (diayn.disc_columns.tolist().index(c) for c in (y, speed))
+    start = diayn.normalise(diayn.obs)[:, y].clone()
+    diayn.collect(4)  # one step of each env
+    rows = diayn.buffer.data[:4, diayn.buffer.slices["disc"]]
+    now = diayn.normalise(diayn.obs)
+    torch.testing.assert_close(rows[:, at_y], now[:, y] - start)  # y: moved sideways since the start
+    torch.testing.assert_close(rows[:, at_speed], now[:, speed])  # speed: as it is
+    assert start.std() > 0.1  # random start lanes, so absolute y would differ a lot between envs
+    for _ in range(100):  # step to the end of a first episode: the new episode has its own start
+        diayn.collect(4)
+        fresh = torch.from_numpy(diayn._lengths == 0)
+        if fresh.any():
+            break
+    assert fresh.any()
+    torch.testing.assert_close(diayn.episode_start[fresh], diayn.normalise(diayn.obs)[fresh][:, diayn.disc_columns])
+    with pytest.raises(ValueError, match="relative_features"):
+        DIAYNConfig(features="speed,lane", relative_features="y")
+
+
 def test_skills_resampled_per_episode_and_uniform():
     env = make_gridworld_vec(8, max_steps=5)
     diayn = _small(env)
