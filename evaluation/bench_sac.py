@@ -8,6 +8,10 @@ with the default foreach Adam and with ``fused_adam=True``;
 SB3 runs ``SAC.train(gradient_steps=n)`` (its update alone, no discriminator).
 The two are timed alternately, ``--repeats`` times, and medians are compared.
 
+``--variants`` adds two ways of running the same update that the profile
+suggested and that did not pay off here: ``torch.compile`` of the loss (fp32)
+and matrix products in bfloat16 under ``torch.autocast`` (reduced precision).
+
 ``--loop`` times whole training loops instead, one gradient update per
 environment step on the highway: SB3's ``learn`` (``train_freq=1``,
 ``gradient_steps=1``) on the single highway env versus ``DIAYN.iterate`` on its
@@ -15,6 +19,7 @@ vector env (``updates_per_iteration == steps_per_iteration``), so collection,
 action selection and bookkeeping count too.
 
     python -m evaluation.bench_sac --updates 200 --repeats 5 --threads 1
+    python -m evaluation.bench_sac --updates 200 --repeats 5 --threads 2 --variants
     python -m evaluation.bench_sac --loop --updates 500 --repeats 3 --threads 1
 """
 
@@ -50,6 +55,25 @@ class _Dummy(gym.Env):
     def __init__(self, obs_dim: int) -> None:
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+
+
+def compiled(diayn: DIAYN) -> DIAYN:
+    """``diayn`` with its loss (discriminator + SAC, forward and backward) compiled by ``torch.compile``."""
+    diayn.update_losses = torch.compile(diayn.update_losses)
+    return diayn
+
+
+def bfloat16_products(diayn: DIAYN) -> DIAYN:
+    """``diayn`` with its loss computed under ``torch.autocast`` (matrix products in bfloat16)."""
+    losses = diayn.update_losses
+
+    def update_losses(batch):
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            loss, metrics = losses(batch)
+        return loss.float(), metrics
+
+    diayn.update_losses = update_losses
+    return diayn
 
 
 def make_sb3(obs_dim: int, seed: int = 0, env: gym.Env | None = None):
@@ -122,6 +146,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--threads", type=int, default=1, help="torch threads for both learners")
     parser.add_argument("--loop", action="store_true", help="time whole training loops, 1 update per env step")
+    parser.add_argument("--variants", action="store_true",
+                        help="also time torch.compile and bfloat16 autocast versions of the fused-Adam update")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
 
@@ -133,8 +159,11 @@ def main(argv: list[str] | None = None) -> None:
         runners = {
             "skillplan SAC + DIAYN discriminator": ours.update,
             "  the same, SACConfig(fused_adam=True)": fused.update,
-            "Stable-Baselines3 SAC (no discriminator)": lambda n: sb3.train(gradient_steps=n, batch_size=BATCH),
         }
+        if args.variants:
+            runners["  fused, torch.compile of the loss"] = compiled(make_ours(fused_adam=True)).update
+            runners["  fused, bfloat16 autocast (not fp32)"] = bfloat16_products(make_ours(fused_adam=True)).update
+        runners["Stable-Baselines3 SAC (no discriminator)"] = lambda n: sb3.train(gradient_steps=n, batch_size=BATCH)
     for run in runners.values():  # warm up
         run(args.updates if args.loop else 20)
     times: dict[str, list[float]] = {name: [] for name in runners}
@@ -142,7 +171,7 @@ def main(argv: list[str] | None = None) -> None:
         for name, run in runners.items():
             times[name].append(time_updates(run, args.updates))
     mode = "training loop, 1 update per env step" if args.loop else "updates only"
-    mode += ", both fp32"
+    mode += ", fp32 unless marked"
     print(f"{mode}; torch {torch.__version__}, {args.threads} thread(s), 2 x {HIDDEN[0]} tanh, batch {BATCH}; "
           f"median of {args.repeats} x {args.updates} updates")
     medians = {name: float(np.median(t)) for name, t in times.items()}
