@@ -149,6 +149,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--variants", action="store_true",
                         help="also time torch.compile and bfloat16 autocast versions of the fused-Adam update")
     args = parser.parse_args(argv)
+    if args.loop and args.variants:
+        parser.error("--variants times the update alone; it does not combine with --loop")
     torch.set_num_threads(args.threads)
 
     if args.loop:

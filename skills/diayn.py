@@ -13,7 +13,8 @@ that same discriminator forward pass (before its step)::
 transition at collection time (of the executed, squashed action); the
 discriminator term is always computed fresh. Networks see observations
 normalised with the layout's fixed ``normaliser()``; the discriminator sees the
-named subspace ``features`` of the next observation.
+named subspace ``features`` of the next observation, those named in
+``relative_features`` as their change since the episode's first observation.
 """
 
 from __future__ import annotations
@@ -70,7 +71,7 @@ class DIAYNConfig:
         if self.relative_features:
             relative = parse_names(self.relative_features)
             object.__setattr__(self, "relative_features", ",".join(relative))
-            absent = [n for n in relative if self.features != "all" and n not in self.features.split(",")]
+            absent = [] if self.features == "all" else [n for n in relative if n not in self.features.split(",")]
             if absent:
                 raise ValueError(f"relative_features {absent} are not among the features {self.features!r}")
         if self.n_skills < 2:
@@ -123,8 +124,10 @@ class DIAYN:
         self.obs_offset, self.obs_scale = torch.from_numpy(offset), torch.from_numpy(scale)
         self.disc_columns = torch.from_numpy(layout.select(config.features))
         #: 1.0 on the discriminator columns seen relative to the episode's start, or None
-        self.disc_relative = (torch.from_numpy(np.isin(self.disc_columns.numpy(), layout.select(config.relative_features)))
-                              .float() if config.relative_features else None)
+        self.disc_relative = None
+        if config.relative_features:
+            relative = torch.from_numpy(layout.select(config.relative_features))
+            self.disc_relative = torch.isin(self.disc_columns, relative).float()
         self.prior = make_prior(config.prior, layout) if config.prior else None
         self.obs_dim, self.act_dim = layout.dim, env.single_action_space.shape[0]
         in_dim = self.obs_dim + config.n_skills
@@ -153,7 +156,8 @@ class DIAYN:
     def reset_envs(self) -> None:
         """Start fresh episodes everywhere (seeded from the seed and the step count) with new skills."""
         self.obs, _ = self.env.reset(seed=self.seed * 1_000_003 + self.total_steps)
-        self.episode_start = self.normalise(self.obs)[:, self.disc_columns]  #: for relative_features
+        if self.disc_relative is not None:
+            self.episode_start = self.normalise(self.obs)[:, self.disc_columns]  #: for relative_features
         self.skills = self.rng.integers(self.config.n_skills, size=self.env.num_envs)
         self._returns = np.zeros(self.env.num_envs)
         self._lengths = np.zeros(self.env.num_envs, dtype=np.int64)
@@ -215,7 +219,8 @@ class DIAYN:
                 finished_lengths.extend(self._lengths[done])
                 self._returns[done], self._lengths[done] = 0.0, 0
                 self.skills = np.where(done, self.rng.integers(cfg.n_skills, size=n_envs), self.skills)
-                self.episode_start[torch.from_numpy(done)] = self.normalise(next_obs[done])[:, self.disc_columns]
+                if self.disc_relative is not None:
+                    self.episode_start[torch.from_numpy(done)] = self.normalise(next_obs[done])[:, self.disc_columns]
             self.obs = next_obs
         out = {"episodes": float(len(finished_returns))}
         if finished_returns:

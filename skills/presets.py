@@ -85,6 +85,8 @@ _DRIVE_SAC = SACConfig(gamma=0.99)
 _GRID_DIAYN = DIAYNConfig(features="all", num_envs=10, steps_per_iteration=400, updates_per_iteration=200)
 # Highway episodes last about 48 steps; 10 envs x 100 steps per iteration.
 _DRIVE_DIAYN = DIAYNConfig(num_envs=10, steps_per_iteration=1000, updates_per_iteration=250)
+# The paper's DIAYN + prior (Figures 7-8, Table 1): lane-keeping prior, discriminator on speed + lane.
+_PRIOR_DIAYN = replace(_DRIVE_DIAYN, features="speed,lane", prior="lane_keeping")
 
 
 def _presets() -> dict[str, Preset]:
@@ -104,32 +106,27 @@ def _presets() -> dict[str, Preset]:
                _DRIVE_SAC, 150_000, note="Figure 5: speed + lane + lane lines; many skills leave their lane."),
         Preset("highway_speed_lane", HIGHWAY, replace(_DRIVE_DIAYN, features="speed,lane"), _DRIVE_SAC, 150_000,
                note="Figure 6: speed + lane; Table 1's DIAYN skill set, shipped as diayn.pt."),
-        Preset("highway_prior", HIGHWAY, replace(_DRIVE_DIAYN, features="speed,lane", prior="lane_keeping"),
-               _DRIVE_SAC, 150_000,
+        Preset("highway_prior", HIGHWAY, _PRIOR_DIAYN, _DRIVE_SAC, 150_000,
                note="Figure 7: lane-keeping prior on speed + lane; Table 1's DIAYN + prior skill set "
                     "shipped as diayn_prior.pt (behaviour visible at 70k, return plateau ~100k)."),
-        Preset("highway_prior_warmup", HIGHWAY,
-               replace(_DRIVE_DIAYN, features="speed,lane", prior="lane_keeping", beta_warmup_steps=100_000),
-               _DRIVE_SAC, 150_000,
+        Preset("highway_prior_warmup", HIGHWAY, replace(_PRIOR_DIAYN, beta_warmup_steps=100_000), _DRIVE_SAC, 150_000,
                note="highway_prior with the prior's weight ramped up from 0 over the first 100k steps; "
                     "shipped as diayn_prior_warmup.pt, planned with its mirror images beside Table 1 "
                     "(docs/experiments.md)."),
-        Preset("highway_prior_tied", HIGHWAY,
-               replace(_DRIVE_DIAYN, features="speed,lane", prior="lane_keeping", beta_warmup_steps=150_000,
-                       mirror_skills=True),
+        Preset("highway_prior_tied", HIGHWAY, replace(_PRIOR_DIAYN, beta_warmup_steps=150_000, mirror_skills=True),
                _DRIVE_SAC, 150_000, env_kwargs={"start_lane": "random"},
                note="highway_prior with the prior's weight ramped up over the whole run, skills 5-9 tied to "
                     "the mirror images of skills 0-4 and random start lanes; shipped as diayn_prior_tied.pt, "
                     "the 10-skill prior set beside Table 1 (docs/experiments.md)."),
-        # Ablation, not shipped: the two above with every episode starting in a random lane (the benchmark
-        # starts in any lane). Measured on 300 benchmark episodes it did not plan better (docs/experiments.md).
+        # Ablation, not shipped: highway_speed_lane and highway_prior with every episode starting in a random
+        # lane (the benchmark starts in any lane). Measured on 300 benchmark episodes it did not plan better
+        # (docs/experiments.md).
         Preset("highway_speed_lane_random", HIGHWAY, replace(_DRIVE_DIAYN, features="speed,lane"), _DRIVE_SAC,
                150_000, env_kwargs={"start_lane": "random"}, note="highway_speed_lane from a random start lane."),
-        Preset("highway_prior_random", HIGHWAY, replace(_DRIVE_DIAYN, features="speed,lane", prior="lane_keeping"),
-               _DRIVE_SAC, 150_000, env_kwargs={"start_lane": "random"},
+        Preset("highway_prior_random", HIGHWAY, _PRIOR_DIAYN, _DRIVE_SAC, 150_000, env_kwargs={"start_lane": "random"},
                note="highway_prior from a random start lane."),
-        Preset("traffic_prior", TRAFFIC, replace(_DRIVE_DIAYN, features="speed,lane", prior="lane_keeping"),
-               _DRIVE_SAC, 150_000, note="Figure 8: lane-keeping prior on speed + lane, in traffic."),
+        Preset("traffic_prior", TRAFFIC, _PRIOR_DIAYN, _DRIVE_SAC, 150_000,
+               note="Figure 8: lane-keeping prior on speed + lane, in traffic."),
     ]
     return {p.name: p for p in grid + drive}
 

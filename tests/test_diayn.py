@@ -86,12 +86,17 @@ def test_relative_features_are_seen_as_the_change_since_the_episode_start():
     torch.testing.assert_close(rows[:, at_y], now[:, y] - start)  # y: moved sideways since the start
     torch.testing.assert_close(rows[:, at_speed], now[:, speed])  # speed: as it is
     assert start.std() > 0.1  # random start lanes, so absolute y would differ a lot between envs
-    for _ in range(100):  # step to the end of a first episode: the new episode has its own start
+    for _ in range(100):  # step to the end of a first episode
+        before = diayn.episode_start.clone()
         diayn.collect(4)
         fresh = torch.from_numpy(diayn._lengths == 0)
         if fresh.any():
             break
     assert fresh.any()
+    # The episode's last transition is measured from its own start; the next episode has a new start.
+    last = diayn.buffer.data[diayn.buffer.pos - 4: diayn.buffer.pos][fresh]
+    final_y = last[:, diayn.buffer.slices["next_obs"]][:, y]  # the normalised final observation
+    torch.testing.assert_close(last[:, diayn.buffer.slices["disc"]][:, at_y], final_y - before[fresh][:, at_y])
     torch.testing.assert_close(diayn.episode_start[fresh], diayn.normalise(diayn.obs)[fresh][:, diayn.disc_columns])
     with pytest.raises(ValueError, match="relative_features"):
         DIAYNConfig(features="speed,lane", relative_features="y")

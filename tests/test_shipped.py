@@ -100,9 +100,9 @@ def test_some_prior_skills_still_change_lanes(name):
     assert 1 <= changed.sum() < 10
 
 
-@pytest.mark.parametrize("name", ["diayn", "diayn_prior", "diayn_prior_tied"])
-def test_benchmark_sets_are_ten_adaptive_primitives(name):
+@pytest.mark.parametrize("name, n_policies", [("diayn", 10), ("diayn_prior", 10), ("diayn_prior_tied", 5)])
+def test_benchmark_sets_are_ten_adaptive_primitives(name, n_policies):
     skills = load_skills(resolve_skill_file(name))
     primitives = SkillPrimitives(skills)
     assert primitives.n_primitives == 10 and primitives.n_steps == 10 and primitives.adaptive
-    assert skills.n_policy_skills == (5 if name == "diayn_prior_tied" else 10)  # tied: 5 policies and their mirrors
+    assert skills.n_policy_skills == n_policies  # the tied set: 5 policies and their mirror images

@@ -36,7 +36,7 @@ def test_presets_are_complete_and_valid():
     assert warmup.diayn == replace(paper.diayn, beta_warmup_steps=100_000) and warmup.sac == paper.sac
     tied = get_preset("highway_prior_tied")
     assert tied.diayn == replace(paper.diayn, beta_warmup_steps=150_000, mirror_skills=True) and tied.sac == paper.sac
-    assert tied.env_kwargs == {"start_lane": "random"}
+    assert tied.env_kwargs == {"start_lane": "random"} and tied.diayn.beta_warmup_steps == tied.steps  # whole run
     assert get_preset("highway_prior_random").env_kwargs == {"start_lane": "random"}
     assert get_preset("highway_prior").env_kwargs == {}  # the environment's default: the middle lane
     assert get_preset("highway_prior").diayn.prior == "lane_keeping"
