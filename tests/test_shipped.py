@@ -88,6 +88,9 @@ def _near_centre_fraction(name: str) -> float:
 @pytest.mark.parametrize("name", PRIOR_SETS)
 def test_lane_keeping_prior_keeps_skills_on_lane_centres(name):
     assert _near_centre_fraction(name) > 0.5  # most of the time within 0.5 m of a lane centre
+
+
+def test_lane_line_skills_without_prior_do_not_keep_lane_centres():
     assert _near_centre_fraction("highway_lines") < 0.5
 
 
