@@ -74,29 +74,48 @@ def _run_chunk(args: tuple[list[int], int, PlanConfig]) -> list[dict]:
     return [run_episode(_worker_set, run_seed, i, config) for i in episodes]
 
 
-def summarise(name: str, spec: PrimitiveSpec, n_primitives: int, records: list[dict], wall_s: float) -> dict:
-    """The result record of one primitive set (REFERENCE section 9, plus intervals and planner time)."""
+def _outcome(records: list[dict]) -> dict:
+    """Episodes, successes, success rate and average samples per solved episode of ``records``."""
     successes = sum(r["success"] for r in records)
-    samples = np.array([r["samples"] for r in records])
-    solved = samples[[r["success"] for r in records]]
-    total_samples = max(int(samples.sum()), 1)
+    solved = [r["samples"] for r in records if r["success"]]
+    return {
+        "episodes": len(records),
+        "successes": successes,
+        "success_rate": successes / len(records),
+        "avg_samples": float(np.mean(solved)) if solved else None,
+    }
+
+
+def by_lane_distance(records: list[dict]) -> dict[str, dict]:
+    """``_outcome`` per lane distance ``|goal_lane - start_lane|`` (keys are strings, for JSON).
+
+    The average samples of a set mix short and long lane changes; split by
+    distance they show where a set is cheap (one-lane moves) and where it is not.
+    """
+    distances = sorted({abs(r["goal_lane"] - r["start_lane"]) for r in records})
+    return {str(d): _outcome([r for r in records if abs(r["goal_lane"] - r["start_lane"]) == d]) for d in distances}
+
+
+def summarise(name: str, spec: PrimitiveSpec, n_primitives: int, records: list[dict], wall_s: float) -> dict:
+    """The result record of one primitive set (REFERENCE section 9, plus intervals, planner time and
+    the outcome per lane distance)."""
+    outcome = _outcome(records)
+    total_samples = max(sum(r["samples"] for r in records), 1)
     t_prim = sum(r["t_primitives"] for r in records)
     t_all = t_prim + sum(r["t_collision"] + r["t_search"] for r in records)
-    low, high = wilson_interval(successes, len(records))
+    low, high = wilson_interval(outcome["successes"], len(records))
     return {
         "name": name,
         "kind": spec.kind,
         "n_primitives": n_primitives,
-        "episodes": len(records),
-        "successes": successes,
-        "success_rate": successes / len(records),
+        **outcome,
         "success_ci95": [low, high],
-        "avg_samples": float(solved.mean()) if len(solved) else None,
         "us_per_sample": 1e6 * t_prim / total_samples,
         "us_per_sample_total": 1e6 * t_all / total_samples,
         "wall_s": wall_s,
         "source": spec.value,
         "shipped_name": spec.shipped_name,
+        "by_lane_distance": by_lane_distance(records),
     }
 
 

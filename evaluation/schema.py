@@ -27,6 +27,13 @@ RESULT_SCHEMA = {
                     "avg_samples": {"type": ["number", "null"], "minimum": 0},
                     "us_per_sample": {"type": "number", "minimum": 0},
                     "wall_s": {"type": "number", "minimum": 0},
+                    "by_lane_distance": {  # ours, not REFERENCE's: the outcome per |goal lane - start lane|
+                        "type": "object",
+                        "additionalProperties": {
+                            "type": "object",
+                            "required": ["episodes", "successes", "success_rate", "avg_samples"],
+                        },
+                    },
                 },
             },
         },

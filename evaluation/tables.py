@@ -61,14 +61,39 @@ def format_table(records: list[dict], title: str) -> str:
     return "\n".join(lines)
 
 
+def format_distance_table(records: list[dict]) -> str:
+    """Success and average samples per solved episode of every set, split by lane distance."""
+    distances = sorted({int(d) for r in records for d in r["by_lane_distance"]})
+    lines = [
+        "**By lane distance (not in the paper): success / samples per solved episode, "
+        "for goals 1, 2, ... lanes from the start**",
+        "",
+        "| Skills | " + " | ".join(f"{d} lane{'s' if d > 1 else ''} (episodes)" for d in distances) + " |",
+        "|" + "---|" * (len(distances) + 1),
+    ]
+    for r in records:
+        cells = []
+        for d in distances:
+            o = r["by_lane_distance"].get(str(d))
+            if o is None:
+                cells.append("-")
+                continue
+            avg = "-" if o["avg_samples"] is None else f"{o['avg_samples']:.1f}"
+            cells.append(f"{100 * o['success_rate']:.1f}% / {avg} ({o['episodes']})")
+        lines.append(f"| {r['name']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def format_tables(records: list[dict], settings: dict) -> str:
     """Table 1 (one row per primitive set, min-dispersion at its smallest n) and, when several
-    min-dispersion sizes ran, Table 2; then the settings every row shared."""
+    min-dispersion sizes ran, Table 2; then every set by lane distance and the settings every
+    row shared."""
     mindisp = sorted((r for r in records if r["kind"] == "min-dispersion"), key=lambda r: r["n_primitives"])
     others = [r for r in records if r["kind"] != "min-dispersion"]
     table1 = mindisp[:1] + others
     parts = [format_table(table1, "Table 1. Performance of the planner under different skill repertoires")]
     if len(mindisp) > 1:
         parts.append(format_table(mindisp, "Table 2. The min-dispersion path sampler under different numbers of paths"))
+    parts.append(format_distance_table(table1 + mindisp[1:]))
     parts.append("Settings: " + ", ".join(f"{k}={v}" for k, v in settings.items()))
     return "\n\n".join(parts)

@@ -69,6 +69,37 @@ def test_summary_counts_match_episode_records():
     assert all(r["reason"] in ("budget", "tree_exhausted", "horizon") for r in records if not r["success"])
 
 
+def test_outcome_by_lane_distance_splits_the_episodes():
+    from evaluation.runner import by_lane_distance
+    from evaluation.tables import format_distance_table
+
+    records = [
+        {"start_lane": 0, "goal_lane": 1, "success": True, "samples": 10},
+        {"start_lane": 3, "goal_lane": 2, "success": True, "samples": 30},
+        {"start_lane": 4, "goal_lane": 1, "success": False, "samples": 2000},
+        {"start_lane": 0, "goal_lane": 3, "success": True, "samples": 50},
+        {"start_lane": 2, "goal_lane": 1, "success": False, "samples": 2000},
+    ]
+    split = by_lane_distance(records)
+    assert list(split) == ["1", "3"]
+    assert split["1"] == {"episodes": 3, "successes": 2, "success_rate": 2 / 3, "avg_samples": 20.0}
+    assert split["3"] == {"episodes": 2, "successes": 1, "success_rate": 0.5, "avg_samples": 50.0}
+    none_solved = by_lane_distance(records[4:])["1"]
+    assert none_solved["avg_samples"] is None and none_solved["success_rate"] == 0.0
+
+    table = format_distance_table([{"name": "toy", "by_lane_distance": split}])
+    assert "| toy | 66.7% / 20.0 (3) | 50.0% / 50.0 (2) |" in table
+
+
+def test_lane_distance_outcomes_add_up_to_the_summary():
+    summary = run_benchmark([MD10], episodes=60, seed=3).results[0]
+    parts = summary["by_lane_distance"].values()
+    assert sum(p["episodes"] for p in parts) == 60
+    assert sum(p["successes"] for p in parts) == summary["successes"]
+    solved_samples = sum(p["avg_samples"] * p["successes"] for p in parts if p["successes"])
+    assert solved_samples / summary["successes"] == pytest.approx(summary["avg_samples"])
+
+
 def test_wilson_interval_known_values():
     low, high = wilson_interval(86, 100)  # by hand: centre 0.8467, half-width 0.0681
     assert low == pytest.approx(0.7786, abs=1e-4) and high == pytest.approx(0.9147, abs=1e-4)
