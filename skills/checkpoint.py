@@ -46,7 +46,11 @@ _SKILL_FIELDS: dict[str, type | tuple[type, ...]] = {
     "log_std_bounds": list, "policy": list, "obs_offset": torch.Tensor, "obs_scale": torch.Tensor,
 }
 #: optional fields (absent in older files) and their defaults
-_OPTIONAL_FIELDS: dict[str, tuple[type | tuple[type, ...], Any]] = {"mirror": ((dict, type(None)), None)}
+_OPTIONAL_FIELDS: dict[str, tuple[type | tuple[type, ...], Any]] = {
+    "mirror": ((dict, type(None)), None),
+    #: the run's whole configuration, ``{"diayn": DIAYNConfig.to_dict(), "sac": SACConfig.to_dict()}``
+    "training": ((dict, type(None)), None),
+}
 
 
 class CheckpointError(ValueError):
@@ -108,6 +112,8 @@ class SkillSet:
         self.seed: int = meta["seed"]
         self.preset: str = meta["preset"]
         self.mirror = ObsMirror.from_dict(meta["mirror"]) if meta.get("mirror") else None
+        #: the training run's DIAYN and SAC settings (None in files written before they were recorded)
+        self.training: dict | None = meta.get("training")
         #: skills the policy network itself is conditioned on (half of n_skills for a mirrored set)
         self.n_policy_skills = self.n_skills // 2 if self.mirror else self.n_skills
         self.log_std_min, self.log_std_max = (float(v) for v in meta["log_std_bounds"])
@@ -225,6 +231,7 @@ def skill_meta(
     policy_state: list[tuple[torch.Tensor, torch.Tensor]], *, env_id: str, env_kwargs: dict, layout: FeatureLayout,
     obs_offset: np.ndarray, obs_scale: np.ndarray, features: str, n_skills: int, prior: str | None, beta: float,
     steps: int, seed: int, preset: str, log_std_bounds: tuple[float, float], mirror: ObsMirror | None = None,
+    training: dict | None = None,
 ) -> dict:
     """The metadata dict of a skill file, built from plain values (see ``_SKILL_FIELDS``)."""
     return {
@@ -234,6 +241,7 @@ def skill_meta(
         "policy": [[w.detach().clone().float(), b.detach().clone().float()] for w, b in policy_state],
         "obs_offset": torch.as_tensor(obs_offset, dtype=torch.float32), "obs_scale": torch.as_tensor(obs_scale, dtype=torch.float32),
         "mirror": mirror.to_dict() if mirror else None,
+        "training": training,
     }
 
 
@@ -276,5 +284,6 @@ def skills_from_training(diayn: "DIAYN", preset: "Preset", seed: int) -> SkillSe
         features=diayn.config.features, n_skills=diayn.config.n_skills, prior=diayn.config.prior,
         beta=diayn.config.beta, steps=diayn.total_steps, seed=seed, preset=preset.name,
         log_std_bounds=(actor.log_std_min, actor.log_std_max), mirror=diayn.mirror,
+        training={"diayn": diayn.config.to_dict(), "sac": diayn.sac.config.to_dict()},
     )
     return SkillSet(meta, source=f"<training run of {preset.name!r}>")

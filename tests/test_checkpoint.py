@@ -52,6 +52,19 @@ def test_metadata_and_plain_torch_load(trained):
     assert skills.layout.names[:3] == ("y", "heading", "speed")
 
 
+def test_training_settings_are_recorded(trained, tmp_path):
+    diayn, path = trained
+    skills = load_skills(path)
+    assert skills.training == {"diayn": diayn.config.to_dict(), "sac": diayn.sac.config.to_dict()}
+    assert skills.training["diayn"]["beta_warmup_steps"] == 0 and skills.training["sac"]["hidden"] == [32, 32]
+    data = torch.load(path, weights_only=True)
+    older = {k: v for k, v in data.items() if k != "training"}  # files written before the field existed
+    save_atomic(older, tmp_path / "older.pt")
+    assert load_skills(tmp_path / "older.pt").training is None
+    save_atomic({**data, "training": "beta=0.05"}, tmp_path / "bad_training.pt")
+    _expect_error(tmp_path / "bad_training.pt", "'training'", "str")
+
+
 def test_rollout_shapes_and_start(trained):
     _, path = trained
     skills = load_skills(path)

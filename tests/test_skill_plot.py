@@ -1,0 +1,51 @@
+"""skill-plot: what the repertoire and curve figures draw, and its errors."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import pytest
+
+from skills.checkpoint import load_skills
+from skills.plot import draw_repertoire, main
+
+
+def test_repertoire_draws_every_skill_with_its_rollouts(small_skill_file):
+    _, path = small_skill_file("highway_prior")
+    skills = load_skills(path)
+    fig, ax = plt.subplots()
+    draw_repertoire(skills, ax, n_rollouts=3)
+    labelled = [line.get_label() for line in ax.lines if line.get_label().startswith("skill")]
+    assert labelled == [f"skill {k}" for k in range(10)]
+    paths = [line for line in ax.lines if len(line.get_xdata()) > 2]  # lane lines are 2-point lines
+    assert len(paths) == 10 * (3 + 1)
+    assert "DIAYN on speed,lane, prior lane_keeping (beta 0.05)" in ax.get_title()
+    plt.close(fig)
+
+
+def test_title_names_features_seen_relative_to_the_start(small_skill_file):
+    _, path = small_skill_file("highway_prior", ("diayn.features=speed,y", "diayn.relative_features=y"))
+    fig, ax = plt.subplots()
+    draw_repertoire(load_skills(path), ax, n_rollouts=1)
+    assert "DIAYN on speed,y (y relative to the start)" in ax.get_title()
+    plt.close(fig)
+
+
+def test_cli_writes_both_figures(small_skill_file, tmp_path):
+    _, path = small_skill_file("gridworld")
+    main([str(path), "--out", str(tmp_path / "rep.png"), "--rollouts", "1"])
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "metrics.csv").write_text("steps,episode_return,disc_accuracy\n1000,-3.0,0.12\n2000,,0.4\n")
+    main(["--curves", str(tmp_path / "run"), "--out", str(tmp_path / "curves.png")])
+    for name in ("rep.png", "curves.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--curves", "/nonexistent/run"], "no such metrics file"),
+    (["/nonexistent/skills.pt"], "no skill file"),
+])
+def test_cli_errors_name_the_problem(args, message, tmp_path):
+    with pytest.raises(SystemExit) as info:
+        main([*args, "--out", str(tmp_path / "x.png")])
+    assert message in str(info.value) and not (tmp_path / "x.png").exists()
