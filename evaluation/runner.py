@@ -8,6 +8,7 @@ returns. Episodes are split over a process pool in a fixed order, so results
 from __future__ import annotations
 
 import time
+from collections import defaultdict
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 
@@ -75,7 +76,7 @@ def _run_chunk(args: tuple[list[int], int, PlanConfig]) -> list[dict]:
 
 
 def _outcome(records: list[dict]) -> dict:
-    """Episodes, successes, success rate and average samples per solved episode of ``records``."""
+    """Episodes, successes, success rate and average samples per solved episode of non-empty ``records``."""
     successes = sum(r["success"] for r in records)
     solved = [r["samples"] for r in records if r["success"]]
     return {
@@ -92,13 +93,18 @@ def by_lane_distance(records: list[dict]) -> dict[str, dict]:
     The average samples of a set mix short and long lane changes; split by
     distance they show where a set is cheap (one-lane moves) and where it is not.
     """
-    distances = sorted({abs(r["goal_lane"] - r["start_lane"]) for r in records})
-    return {str(d): _outcome([r for r in records if abs(r["goal_lane"] - r["start_lane"]) == d]) for d in distances}
+    groups: dict[int, list[dict]] = defaultdict(list)
+    for r in records:
+        groups[abs(r["goal_lane"] - r["start_lane"])].append(r)
+    return {str(d): _outcome(groups[d]) for d in sorted(groups)}
 
 
 def summarise(name: str, spec: PrimitiveSpec, n_primitives: int, records: list[dict], wall_s: float) -> dict:
-    """The result record of one primitive set (REFERENCE section 9, plus intervals, planner time and
-    the outcome per lane distance)."""
+    """The result record of one primitive set: REFERENCE section 9's fields and more.
+
+    Beyond the contract: the success interval, the planner's whole time per
+    sample, where the set came from, and the outcome per lane distance.
+    """
     outcome = _outcome(records)
     total_samples = max(sum(r["samples"] for r in records), 1)
     t_prim = sum(r["t_primitives"] for r in records)

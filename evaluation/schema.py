@@ -29,9 +29,16 @@ RESULT_SCHEMA = {
                     "wall_s": {"type": "number", "minimum": 0},
                     "by_lane_distance": {  # ours, not REFERENCE's: the outcome per |goal lane - start lane|
                         "type": "object",
+                        "propertyNames": {"pattern": "^[1-9][0-9]*$"},
                         "additionalProperties": {
                             "type": "object",
                             "required": ["episodes", "successes", "success_rate", "avg_samples"],
+                            "properties": {
+                                "episodes": {"type": "integer", "minimum": 1},
+                                "successes": {"type": "integer", "minimum": 0},
+                                "success_rate": {"type": "number", "minimum": 0, "maximum": 1},
+                                "avg_samples": {"type": ["number", "null"], "minimum": 0},
+                            },
                         },
                     },
                 },

@@ -63,7 +63,7 @@ def format_table(records: list[dict], title: str) -> str:
 
 def format_distance_table(records: list[dict]) -> str:
     """Success and average samples per solved episode of every set, split by lane distance."""
-    distances = sorted({int(d) for r in records for d in r["by_lane_distance"]})
+    distances = sorted({int(d) for r in records for d in r.get("by_lane_distance", {})})
     lines = [
         "**By lane distance (not in the paper): success / samples per solved episode, "
         "for goals 1, 2, ... lanes from the start**",
@@ -74,7 +74,7 @@ def format_distance_table(records: list[dict]) -> str:
     for r in records:
         cells = []
         for d in distances:
-            o = r["by_lane_distance"].get(str(d))
+            o = r.get("by_lane_distance", {}).get(str(d))
             if o is None:
                 cells.append("-")
                 continue

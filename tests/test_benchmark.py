@@ -14,6 +14,7 @@ from evaluation.runner import TIMING_FIELDS, run_benchmark
 from evaluation.scenarios import episode_seed, make_scenario
 from evaluation.schema import RESULT_SCHEMA
 from evaluation.stats import wilson_interval
+from evaluation.tables import format_tables
 
 MD10 = PrimitiveSpec("min-dispersion", "10")
 MD50 = PrimitiveSpec("min-dispersion", "50")
@@ -87,12 +88,22 @@ def test_outcome_by_lane_distance_splits_the_episodes():
     none_solved = by_lane_distance(records[4:])["1"]
     assert none_solved["avg_samples"] is None and none_solved["success_rate"] == 0.0
 
-    table = format_distance_table([{"name": "toy", "by_lane_distance": split}])
+    table = format_distance_table([{"name": "toy", "by_lane_distance": split},
+                                   {"name": "none solved", "by_lane_distance": {"1": none_solved}}])
+    assert "| Skills | 1 lane (episodes) | 3 lanes (episodes) |" in table
     assert "| toy | 66.7% / 20.0 (3) | 50.0% / 50.0 (2) |" in table
+    assert "| none solved | 0.0% / - (1) | - |" in table
 
 
 def test_lane_distance_outcomes_add_up_to_the_summary():
-    summary = run_benchmark([MD10], episodes=60, seed=3).results[0]
+    result = run_benchmark([MD10], episodes=60, seed=3)
+    summary = result.results[0]
+    assert "By lane distance" in format_tables(result.results, result.config)
+    jsonschema.validate(result.to_json(), RESULT_SCHEMA)
+    older = {"config": result.config, "results": [{k: v for k, v in summary.items() if k != "by_lane_distance"}]}
+    jsonschema.validate(older, RESULT_SCHEMA)  # the split is ours, optional in the contract
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate({**older, "results": [{**summary, "by_lane_distance": {"0": {}}}]}, RESULT_SCHEMA)
     parts = summary["by_lane_distance"].values()
     assert sum(p["episodes"] for p in parts) == 60
     assert sum(p["successes"] for p in parts) == summary["successes"]

@@ -31,6 +31,17 @@ def test_title_names_features_seen_relative_to_the_start(small_skill_file):
     plt.close(fig)
 
 
+def test_files_without_training_settings_still_draw():
+    from skills.shipped import resolve_skill_file
+
+    skills = load_skills(resolve_skill_file("diayn"))  # shipped before skill files recorded them
+    assert skills.training is None
+    fig, ax = plt.subplots()
+    draw_repertoire(skills, ax, n_rollouts=1)
+    assert "DIAYN on speed,lane, 150,000 steps" in ax.get_title()
+    plt.close(fig)
+
+
 def test_cli_writes_both_figures(small_skill_file, tmp_path):
     _, path = small_skill_file("gridworld")
     main([str(path), "--out", str(tmp_path / "rep.png"), "--rollouts", "1"])
