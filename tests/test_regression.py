@@ -75,9 +75,9 @@ def test_tied_prior_set_beats_min_dispersion_with_ten_primitives(results):
 
 
 def test_tied_prior_set_needs_fewer_samples_than_diayn_for_one_lane_changes(results):
-    """The paper's "the prior reduces samples" holds for goals in the next lane (README: Table 1 by
-    lane distance; on these 200 episodes 14.4 against 20.7 samples, both at 100 %; two lanes away
-    the tied set needs more, 38.8 against 30.7): its lane changes end on the lane centre, straight."""
+    """Beyond Table 1 (README: by lane distance): the tied set needs fewer samples than DIAYN for goals
+    in the next lane (on these 200 episodes 14.4 against 20.7, both at 100 %; two lanes away it needs
+    more, 38.8 against 30.7): its lane changes end on the lane centre, straight."""
     tied, diayn = (results[name]["by_lane_distance"]["1"] for name in ("diayn_prior_tied", "diayn"))
     assert tied["success_rate"] >= 0.97 and diayn["success_rate"] >= 0.97
     assert tied["avg_samples"] < 0.9 * diayn["avg_samples"]
