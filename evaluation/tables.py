@@ -72,9 +72,9 @@ def format_distance_table(records: list[dict]) -> str:
         "|" + "---|" * (len(distances) + 1),
     ]
     for r in records:
-        cells = []
+        split, cells = r.get("by_lane_distance", {}), []
         for d in distances:
-            o = r.get("by_lane_distance", {}).get(str(d))
+            o = split.get(str(d))
             if o is None:
                 cells.append("-")
                 continue

@@ -114,6 +114,8 @@ class SkillSet:
         self.mirror = ObsMirror.from_dict(meta["mirror"]) if meta.get("mirror") else None
         #: the training run's DIAYN and SAC settings (None in files written before they were recorded)
         self.training: dict | None = meta.get("training")
+        #: features the discriminator saw relative to the episode's start ("" if none or not recorded)
+        self.relative_features: str = (self.training or {}).get("diayn", {}).get("relative_features", "")
         #: skills the policy network itself is conditioned on (half of n_skills for a mirrored set)
         self.n_policy_skills = self.n_skills // 2 if self.mirror else self.n_skills
         self.log_std_min, self.log_std_max = (float(v) for v in meta["log_std_bounds"])

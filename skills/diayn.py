@@ -157,7 +157,7 @@ class DIAYN:
         """Start fresh episodes everywhere (seeded from the seed and the step count) with new skills."""
         self.obs, _ = self.env.reset(seed=self.seed * 1_000_003 + self.total_steps)
         if self.disc_relative is not None:
-            self.episode_start = self.normalise(self.obs)[:, self.disc_columns]  #: for relative_features
+            self.episode_start = self.disc_features(self.obs)  #: for relative_features
         self.skills = self.rng.integers(self.config.n_skills, size=self.env.num_envs)
         self._returns = np.zeros(self.env.num_envs)
         self._lengths = np.zeros(self.env.num_envs, dtype=np.int64)
@@ -176,9 +176,13 @@ class DIAYN:
         one_hot = nn.functional.one_hot(torch.as_tensor(skills), self.config.n_skills).float()
         return torch.cat([self.normalise(obs), one_hot], dim=1)
 
+    def disc_features(self, obs: np.ndarray) -> torch.Tensor:
+        """The discriminator's feature columns of the normalised ``obs``."""
+        return self.normalise(obs)[:, self.disc_columns]
+
     def disc_input(self, obs: np.ndarray) -> torch.Tensor:
         """The discriminator's view of ``obs``: its feature columns, relative ones minus the episode's start."""
-        x = self.normalise(obs)[:, self.disc_columns]
+        x = self.disc_features(obs)
         return x if self.disc_relative is None else x - self.disc_relative * self.episode_start
 
     def disc_log_probs(self, disc_input: torch.Tensor) -> torch.Tensor:
@@ -220,7 +224,7 @@ class DIAYN:
                 self._returns[done], self._lengths[done] = 0.0, 0
                 self.skills = np.where(done, self.rng.integers(cfg.n_skills, size=n_envs), self.skills)
                 if self.disc_relative is not None:
-                    self.episode_start[torch.from_numpy(done)] = self.normalise(next_obs[done])[:, self.disc_columns]
+                    self.episode_start[torch.from_numpy(done)] = self.disc_features(next_obs[done])
             self.obs = next_obs
         out = {"episodes": float(len(finished_returns))}
         if finished_returns:

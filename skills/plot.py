@@ -49,7 +49,7 @@ def draw_repertoire(skills: SkillSet, ax: plt.Axes, n_rollouts: int = 5, seed: i
         ax.add_patch(plt.Rectangle((-h, -h), 2 * h, 2 * h, fill=False, color="k", lw=1.5))
         ax.set(xlim=(-1.05 * h, 1.05 * h), ylim=(-1.05 * h, 1.05 * h), aspect="equal", xlabel="x", ylabel="y")
     prior = f", prior {skills.prior} (beta {skills.beta:g})" if skills.prior else ""
-    relative = (skills.training or {}).get("diayn", {}).get("relative_features", "")
+    relative = skills.relative_features
     features = skills.features + (f" ({relative} relative to the start)" if relative else "")
     ax.set_title(f"{skills.preset}: DIAYN on {features}{prior}, {skills.steps:,} steps", fontsize=10)
     ax.legend(fontsize=7, ncol=2, loc="best")
