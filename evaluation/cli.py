@@ -93,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, OSError) as err:
         print(f"plan-bench: error: {err}", file=sys.stderr)
         return 2
-    tables = format_tables(result.results, result.config)
+    tables = format_tables(result.results, result.config, result.comparisons)
     print(tables)
     write_outputs(result, tables, args, specs, config)
     return 0

@@ -17,7 +17,7 @@ from tqdm import tqdm
 
 from evaluation.primitive_sets import PrimitiveSpec
 from evaluation.scenarios import episode_seed, make_scenario
-from evaluation.stats import wilson_interval
+from evaluation.stats import mean_interval, paired_comparison, wilson_interval
 from planner import vehicle
 from planner.primitives import PrimitiveSet
 from planner.search import PlanConfig, plan
@@ -27,15 +27,17 @@ TIMING_FIELDS = ("t_primitives", "t_collision", "t_search", "us_per_sample", "us
 
 @dataclass
 class BenchmarkResult:
-    """What one benchmark run produced: shared settings, one summary and episode list per set."""
+    """What one benchmark run produced: shared settings, one summary and episode list per set,
+    and a paired comparison of every two sets (``a`` ran before ``b``)."""
 
     config: dict
     results: list[dict] = field(default_factory=list)
     episodes: dict[str, list[dict]] = field(default_factory=dict)
+    comparisons: list[dict] = field(default_factory=list)
 
     def to_json(self) -> dict:
-        """The JSON document of REFERENCE section 9 (episodes are written to CSV instead)."""
-        return {"config": self.config, "results": self.results}
+        """The JSON document of REFERENCE section 9, plus the comparisons (episodes go to CSV)."""
+        return {"config": self.config, "results": self.results, "comparisons": self.comparisons}
 
 
 def run_episode(primitives: PrimitiveSet, run_seed: int, episode: int, config: PlanConfig) -> dict:
@@ -102,8 +104,9 @@ def by_lane_distance(records: list[dict]) -> dict[str, dict]:
 def summarise(name: str, spec: PrimitiveSpec, n_primitives: int, records: list[dict], wall_s: float) -> dict:
     """The result record of one primitive set: REFERENCE section 9's fields and more.
 
-    Beyond the contract: the success interval, the planner's whole time per
-    sample, where the set came from, and the outcome per lane distance.
+    Beyond the contract: the intervals of success and of samples per solved
+    episode, the planner's whole time per sample, where the set came from, and
+    the outcome per lane distance.
     """
     outcome = _outcome(records)
     total_samples = max(sum(r["samples"] for r in records), 1)
@@ -116,6 +119,7 @@ def summarise(name: str, spec: PrimitiveSpec, n_primitives: int, records: list[d
         "n_primitives": n_primitives,
         **outcome,
         "success_ci95": [low, high],
+        "samples_ci95": mean_interval([r["samples"] for r in records if r["success"]]),
         "us_per_sample": 1e6 * t_prim / total_samples,
         "us_per_sample_total": 1e6 * t_all / total_samples,
         "wall_s": wall_s,
@@ -168,4 +172,7 @@ def run_benchmark(
             name, k = f"{primitives.name} ({k})", k + 1
         out.results.append(summarise(name, spec, primitives.n_primitives, records, wall))
         out.episodes[name] = records
+    names = list(out.episodes)
+    out.comparisons = [{"a": a, "b": b, **paired_comparison(out.episodes[a], out.episodes[b])}
+                       for i, a in enumerate(names) for b in names[i + 1:]]
     return out

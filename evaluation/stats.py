@@ -1,8 +1,19 @@
-"""Small statistics for benchmark tables."""
+"""Small statistics for benchmark tables: intervals, and paired comparisons of two sets.
+
+Every primitive set plans on the same seeded scenarios, so two sets are best
+compared episode by episode: the paired difference removes the spread that
+comes from some scenarios simply being harder than others.
+"""
 
 from __future__ import annotations
 
 import math
+
+import numpy as np
+from scipy import stats
+
+#: resamples of every bootstrap interval; its seed is fixed so that tables are reproducible
+BOOTSTRAP_RESAMPLES = 4999
 
 
 def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[float, float]:
@@ -16,3 +27,52 @@ def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[f
     centre = (p + z**2 / (2 * trials)) / denom
     half = z * math.sqrt(p * (1 - p) / trials + z**2 / (4 * trials**2)) / denom
     return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def mean_interval(values: np.ndarray | list[float], seed: int = 0) -> list[float] | None:
+    """95 % bootstrap (BCa) interval ``[low, high]`` of the mean of ``values`` (a list, as it
+    goes into the JSON records); None for fewer than two values.
+
+    Samples per episode are heavy-tailed (a few episodes take hundreds), so the
+    interval is bootstrapped rather than taken from a normal approximation.
+    """
+    x = np.asarray(values, dtype=float)
+    if x.ndim != 1 or not np.isfinite(x).all():
+        raise ValueError(f"values must be a 1-D array of finite numbers, got shape {x.shape}")
+    if x.size < 2:
+        return None
+    if np.all(x == x[0]):  # no spread: the bootstrap is degenerate, the interval is the point
+        return [float(x[0]), float(x[0])]
+    res = stats.bootstrap((x,), np.mean, n_resamples=BOOTSTRAP_RESAMPLES, method="BCa",
+                          rng=np.random.default_rng(seed))
+    return [float(res.confidence_interval.low), float(res.confidence_interval.high)]
+
+
+def paired_comparison(a: list[dict], b: list[dict]) -> dict:
+    """Compare two sets' episode records on the same scenarios: success, then samples.
+
+    Success: the episodes only one of them solved, and the exact McNemar p-value
+    (a two-sided binomial test on those discordant episodes). Samples: on the
+    episodes both solved, each set's mean, the mean of ``b - a`` with its 95 %
+    bootstrap interval, and on how many episodes each needed fewer.
+    """
+    if [(r["episode"], r["scenario_seed"]) for r in a] != [(r["episode"], r["scenario_seed"]) for r in b]:
+        raise ValueError("the two sets' records are not the same episodes in the same order")
+    only_a = sum(ra["success"] and not rb["success"] for ra, rb in zip(a, b))
+    only_b = sum(rb["success"] and not ra["success"] for ra, rb in zip(a, b))
+    both = [(ra["samples"], rb["samples"]) for ra, rb in zip(a, b) if ra["success"] and rb["success"]]
+    sa, sb = (np.array(s, dtype=float) for s in zip(*both)) if both else (np.zeros(0), np.zeros(0))
+    diff = sb - sa
+    return {
+        "episodes": len(a),
+        "only_a_solved": only_a,
+        "only_b_solved": only_b,
+        "success_p": stats.binomtest(only_a, only_a + only_b).pvalue if only_a + only_b else 1.0,
+        "both_solved": len(both),
+        "mean_samples_a": float(sa.mean()) if both else None,
+        "mean_samples_b": float(sb.mean()) if both else None,
+        "mean_difference": float(diff.mean()) if both else None,
+        "difference_ci95": mean_interval(diff),
+        "a_fewer": int((diff > 0).sum()),
+        "b_fewer": int((diff < 0).sum()),
+    }

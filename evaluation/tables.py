@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from evaluation.stats import wilson_interval
@@ -39,6 +40,13 @@ def _fmt_interval(record: dict) -> str:
     return f"{100 * record['success_rate']:.1f}% [{100 * low:.1f}, {100 * high:.1f}]"
 
 
+def _fmt_samples(record: dict) -> str:
+    if record["avg_samples"] is None:
+        return "-"
+    ci = record.get("samples_ci95")  # absent in records written before the interval was added
+    return f"{record['avg_samples']:.1f}" + ("" if ci is None else f" [{ci[0]:.1f}, {ci[1]:.1f}]")
+
+
 def _fmt_paper(value: float | None, fmt: str, unit: str = "") -> str:
     return "-" if value is None else format(value, fmt) + unit
 
@@ -46,16 +54,15 @@ def _fmt_paper(value: float | None, fmt: str, unit: str = "") -> str:
 def format_table(records: list[dict], title: str) -> str:
     """A markdown table of ``records`` with the paper's figures beside ours."""
     header = (
-        "| Skills | Success (95% CI) | paper | Avg samples | paper | us/sample (primitives) "
+        "| Skills | Success (95% CI) | paper | Avg samples (95% CI) | paper | us/sample (primitives) "
         "| paper | us/sample (planner total) | wall s |"
     )
     lines = [f"**{title}**", "", header, "|" + "---|" * 9]
     for r in records:
         p = paper_row(r)
-        avg = "-" if r["avg_samples"] is None else f"{r['avg_samples']:.1f}"
         lines.append(
             f"| {r['name']} | {_fmt_interval(r)} | {_fmt_paper(p and 100 * p.success_rate, '.1f', '%')} "
-            f"| {avg} | {_fmt_paper(p and p.avg_samples, '.1f')} | {r['us_per_sample']:.1f} "
+            f"| {_fmt_samples(r)} | {_fmt_paper(p and p.avg_samples, '.1f')} | {r['us_per_sample']:.1f} "
             f"| {_fmt_paper(p and p.us_per_sample, '.0f')} | {r['us_per_sample_total']:.1f} | {r['wall_s']:.1f} |"
         )
     return "\n".join(lines)
@@ -84,10 +91,34 @@ def format_distance_table(records: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def format_tables(records: list[dict], settings: dict) -> str:
+def format_comparison_table(comparisons: Sequence[dict]) -> str:
+    """Each pair of sets on the same episodes: who solved what, and samples where both solved."""
+    lines = [
+        "**Paired comparisons (not in the paper): A and B on the same episodes; samples on the "
+        "episodes both solved, B - A with its 95% bootstrap CI**",
+        "",
+        "| A | B | only A / only B solved (McNemar p) | both solved | samples A / B | B - A (95% CI) "
+        "| fewer samples: A / B |",
+        "|" + "---|" * 7,
+    ]
+    for c in comparisons:
+        if c["both_solved"]:
+            samples = f"{c['mean_samples_a']:.1f} / {c['mean_samples_b']:.1f}"
+            ci = c["difference_ci95"]
+            diff = f"{c['mean_difference']:+.1f}" + ("" if ci is None else f" [{ci[0]:+.1f}, {ci[1]:+.1f}]")
+        else:
+            samples = diff = "-"
+        lines.append(
+            f"| {c['a']} | {c['b']} | {c['only_a_solved']} / {c['only_b_solved']} ({c['success_p']:.2g}) "
+            f"| {c['both_solved']} | {samples} | {diff} | {c['a_fewer']} / {c['b_fewer']} |"
+        )
+    return "\n".join(lines)
+
+
+def format_tables(records: list[dict], settings: dict, comparisons: Sequence[dict] = ()) -> str:
     """Table 1 (one row per primitive set, min-dispersion at its smallest n) and, when several
-    min-dispersion sizes ran, Table 2; then every set by lane distance and the settings every
-    row shared."""
+    min-dispersion sizes ran, Table 2; then every set by lane distance, the paired comparisons
+    of Table 1's sets, and the settings every row shared."""
     mindisp = sorted((r for r in records if r["kind"] == "min-dispersion"), key=lambda r: r["n_primitives"])
     others = [r for r in records if r["kind"] != "min-dispersion"]
     table1 = mindisp[:1] + others
@@ -95,5 +126,9 @@ def format_tables(records: list[dict], settings: dict) -> str:
     if len(mindisp) > 1:
         parts.append(format_table(mindisp, "Table 2. The min-dispersion path sampler under different numbers of paths"))
     parts.append(format_distance_table(table1 + mindisp[1:]))
+    in_table1 = {r["name"] for r in table1}
+    pairs = [c for c in comparisons if c["a"] in in_table1 and c["b"] in in_table1]
+    if pairs:
+        parts.append(format_comparison_table(pairs))
     parts.append("Settings: " + ", ".join(f"{k}={v}" for k, v in settings.items()))
     return "\n\n".join(parts)

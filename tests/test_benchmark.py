@@ -13,8 +13,8 @@ from evaluation.primitive_sets import PrimitiveSpec
 from evaluation.runner import TIMING_FIELDS, run_benchmark
 from evaluation.scenarios import episode_seed, make_scenario
 from evaluation.schema import RESULT_SCHEMA
-from evaluation.stats import wilson_interval
-from evaluation.tables import format_tables
+from evaluation.stats import mean_interval, paired_comparison, wilson_interval
+from evaluation.tables import format_comparison_table, format_tables
 
 MD10 = PrimitiveSpec("min-dispersion", "10")
 MD50 = PrimitiveSpec("min-dispersion", "50")
@@ -116,6 +116,62 @@ def test_wilson_interval_known_values():
     assert low == pytest.approx(0.7786, abs=1e-4) and high == pytest.approx(0.9147, abs=1e-4)
     assert wilson_interval(0, 10)[0] == pytest.approx(0.0) and wilson_interval(10, 10)[1] == pytest.approx(1.0)
     assert wilson_interval(10, 10)[0] == pytest.approx(0.7225, abs=1e-4)  # n / (n + z^2)
+
+
+def test_mean_interval_covers_the_mean_and_refuses_bad_values():
+    x = np.random.default_rng(3).exponential(40.0, 400)  # heavy-tailed, like samples per episode
+    low, high = mean_interval(x)
+    assert low < x.mean() < high
+    # about the width of a normal interval, and skewed to the right like the data
+    half = 1.96 * x.std(ddof=1) / np.sqrt(x.size)
+    assert 0.8 * 2 * half < high - low < 1.25 * 2 * half
+    assert high - x.mean() > x.mean() - low
+    assert mean_interval(x) == [low, high]  # fixed seed: the same table every run
+    assert mean_interval([7.0, 7.0, 7.0]) == [7.0, 7.0] and mean_interval([5.0]) is None
+    with pytest.raises(ValueError, match="finite"):
+        mean_interval([1.0, float("nan"), 3.0])
+
+
+def _records(outcomes: list[tuple[bool, int]]) -> list[dict]:
+    return [{"episode": i, "scenario_seed": 100 + i, "success": ok, "samples": n} for i, (ok, n) in enumerate(outcomes)]
+
+
+def test_paired_comparison_counts_discordant_episodes_and_paired_samples():
+    a = _records([(True, 10), (True, 30), (False, 2000), (True, 50), (True, 20), (True, 40)])
+    b = _records([(True, 20), (True, 10), (True, 70), (False, 2000), (True, 20), (True, 10)])
+    c = paired_comparison(a, b)
+    assert (c["episodes"], c["only_a_solved"], c["only_b_solved"], c["both_solved"]) == (6, 1, 1, 4)
+    assert c["success_p"] == pytest.approx(1.0)  # one discordant episode each way
+    assert c["mean_samples_a"] == pytest.approx(25.0) and c["mean_samples_b"] == pytest.approx(15.0)
+    assert c["mean_difference"] == pytest.approx(-10.0)  # b - a over (10, -20, 0, -30)
+    assert (c["a_fewer"], c["b_fewer"]) == (1, 2)  # the tie counts for neither
+    low, high = c["difference_ci95"]
+    assert low < -10.0 < high
+    row = format_comparison_table([{"a": "A", "b": "B", **c}]).splitlines()[-1]
+    assert row == f"| A | B | 1 / 1 (1) | 4 | 25.0 / 15.0 | -10.0 [{low:+.1f}, {high:+.1f}] | 1 / 2 |"
+    # twelve episodes only b solved: exact McNemar p = 2 * 0.5 ** 12
+    lopsided = paired_comparison(_records([(False, 2000)] * 12), _records([(True, 5)] * 12))
+    assert lopsided["success_p"] == pytest.approx(2 * 0.5**12)
+    assert lopsided["both_solved"] == 0 and lopsided["mean_difference"] is None
+    with pytest.raises(ValueError, match="not the same episodes"):
+        paired_comparison(a, b[1:])
+
+
+def test_benchmark_compares_every_two_sets_on_paired_episodes():
+    result = run_benchmark([MD10, MD50, PrimitiveSpec("min-dispersion", "100")], episodes=40, seed=4)
+    assert [(c["a"], c["b"]) for c in result.comparisons] == [
+        ("min-dispersion-10", "min-dispersion-50"), ("min-dispersion-10", "min-dispersion-100"),
+        ("min-dispersion-50", "min-dispersion-100")]
+    first = result.comparisons[0]
+    ten, fifty = result.results[0], result.results[1]
+    assert ten["successes"] + first["only_b_solved"] - first["only_a_solved"] == fifty["successes"]
+    jsonschema.validate(result.to_json(), RESULT_SCHEMA)
+    low, high = ten["samples_ci95"]
+    assert low < ten["avg_samples"] < high
+    tables = format_tables(result.results, result.config, result.comparisons)
+    # Table 1 holds only the smallest min-dispersion set, so no pair of these is printed
+    assert "Paired comparisons" not in tables
+    assert f"{ten['avg_samples']:.1f} [{low:.1f}, {high:.1f}]" in tables
 
 
 @pytest.mark.parametrize(
