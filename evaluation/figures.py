@@ -18,18 +18,26 @@ from planner.plot import plot_plan  # noqa: E402
 from planner.search import PlanConfig, plan  # noqa: E402
 
 
+def _error_bars(values: np.ndarray, intervals: list[list[float] | None]) -> np.ndarray:
+    """``(2, n)`` distances from each value down and up to its interval (0 where there is none)."""
+    bounds = np.array([iv if iv is not None else [v, v] for v, iv in zip(values, intervals)], dtype=float)
+    return np.abs(bounds.T - values)
+
+
 def plot_summary(result: BenchmarkResult) -> plt.Figure:
-    """Bars of success rate (with 95 % intervals) and of average samples per solved episode."""
+    """Bars of success rate and of average samples per solved episode, both with 95 % intervals."""
     names = [r["name"] for r in result.results]
-    rate = np.array([r["success_rate"] for r in result.results])
-    ci = np.array([r["success_ci95"] for r in result.results])
-    samples = [r["avg_samples"] or 0.0 for r in result.results]
+    rate = 100 * np.array([r["success_rate"] for r in result.results])
+    rate_ci = [[100 * b for b in r["success_ci95"]] for r in result.results]
+    samples = np.array([r["avg_samples"] or 0.0 for r in result.results])
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 3.8), layout="constrained")
     x = np.arange(len(names))
-    ax1.bar(x, 100 * rate, yerr=100 * np.abs(ci.T - rate), capsize=4, color="tab:blue")
-    ax1.set(ylabel="success rate [%]", ylim=(max(0, 100 * ci[:, 0].min() - 10), 100.5), title="success (95 % CI)")
-    ax2.bar(x, samples, color="tab:orange")
-    ax2.set(ylabel="samples per solved episode", title="average samples")
+    ax1.bar(x, rate, yerr=_error_bars(rate, rate_ci), capsize=4, color="tab:blue")
+    ax1.set(ylabel="success rate [%]", ylim=(max(0, min(lo for lo, _ in rate_ci) - 10), 100.5),
+            title="success (95 % CI)")
+    ax2.bar(x, samples, yerr=_error_bars(samples, [r.get("samples_ci95") for r in result.results]),
+            capsize=4, color="tab:orange")
+    ax2.set(ylabel="samples per solved episode", title="average samples (95 % CI)")
     for ax in (ax1, ax2):
         ax.set_xticks(x, names, rotation=20, ha="right")
     cfg = result.config

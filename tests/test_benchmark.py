@@ -15,6 +15,7 @@ from evaluation.scenarios import episode_seed, make_scenario
 from evaluation.schema import RESULT_SCHEMA
 from evaluation.stats import mean_interval, paired_comparison, wilson_interval
 from evaluation.tables import format_comparison_table, format_tables
+from planner.search import PlanConfig
 
 MD10 = PrimitiveSpec("min-dispersion", "10")
 MD50 = PrimitiveSpec("min-dispersion", "50")
@@ -234,3 +235,20 @@ def test_mirrored_skill_set_runs_beside_its_original():
     assert "| 97.1% |" in rows[-2] and rows[-1].split(" | ")[2] == "-"  # no paper figure for the mirror
     with pytest.raises(ValueError, match="only skill sets"):
         PrimitiveSpec("min-dispersion", "10", mirrored=True)
+
+
+def test_summary_figure_draws_both_intervals(tmp_path):
+    from evaluation.figures import plot_summary, save_figures
+
+    result = run_benchmark([MD10, MD50], episodes=30, seed=6)
+    fig = plot_summary(result)
+    success_ax, samples_ax = fig.axes
+    for ax, key, scale in ((success_ax, "success_ci95", 100.0), (samples_ax, "samples_ci95", 1.0)):
+        bars = next(c for c in ax.containers if type(c).__name__ == "BarContainer")
+        segments = bars.errorbar.lines[2][0].get_segments()  # one vertical error line per bar
+        drawn = [sorted(seg[:, 1]) for seg in segments]
+        expected = [[scale * b for b in r[key]] for r in result.results]
+        np.testing.assert_allclose(drawn, expected)
+    paths = save_figures(result, tmp_path / "figs", [MD10, MD50], PlanConfig())
+    assert [p.name for p in paths] == ["summary.png", "example_min-dispersion-10.png", "example_min-dispersion-50.png"]
+    assert all(p.stat().st_size > 10_000 for p in paths)
