@@ -60,6 +60,19 @@ def primitive_specs(args: argparse.Namespace) -> list[PrimitiveSpec]:
     return specs
 
 
+def check_outputs(args: argparse.Namespace) -> None:
+    """Refuse output paths that cannot be written, and create their folders: now, not after a long run."""
+    for option, path in (("--json", args.json), ("--csv", args.csv), ("--markdown", args.markdown)):
+        if path is not None:
+            if path.is_dir():
+                raise ValueError(f"{option} {path} is a directory; give a file path")
+            path.parent.mkdir(parents=True, exist_ok=True)
+    if args.plots is not None:
+        if args.plots.exists() and not args.plots.is_dir():
+            raise ValueError(f"--plots {args.plots} is a file; give a directory")
+        args.plots.mkdir(parents=True, exist_ok=True)
+
+
 def write_outputs(result: BenchmarkResult, tables: str, args: argparse.Namespace,
                   specs: list[PrimitiveSpec], config: PlanConfig) -> None:
     if args.json:
@@ -84,9 +97,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.episodes < 1:
             raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
-        for path in (args.json, args.csv, args.markdown):
-            if path is not None:  # create output folders now, not after a long run
-                path.parent.mkdir(parents=True, exist_ok=True)
+        if args.seed < 0:
+            raise ValueError(f"--seed must be >= 0, got {args.seed}")
+        check_outputs(args)
         config = PlanConfig(budget=args.budget, horizon=args.horizon)
         specs = primitive_specs(args)
         result = run_benchmark(specs, args.episodes, args.seed, config, args.workers, progress=not args.quiet)

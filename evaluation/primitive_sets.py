@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from planner.fields import check_fields
 from planner.primitives import PrimitiveSet
 
 KINDS = ("skills", "min-dispersion")
@@ -27,6 +28,7 @@ class PrimitiveSpec:
     mirrored: bool = False
 
     def __post_init__(self) -> None:
+        check_fields(self)
         if self.kind not in KINDS:
             raise ValueError(f"unknown primitive kind {self.kind!r}; known: {', '.join(KINDS)}")
         if self.mirrored and self.kind != "skills":

@@ -5,7 +5,9 @@ primitives it has, how many control periods each lasts, whether it reacts to the
 state it starts from, and one batched call. Learned skills, minimum-dispersion
 path sets and a user's own primitives all implement it; the planner never knows
 which it has. ``checked_rollout`` is the one place where a set's output is
-validated, so a faulty set is refused with an error naming it.
+validated, so a faulty set is refused with an error naming it, and
+``check_rollout_inputs`` the one place where a set's input is, so that every
+set refuses the same bad calls with the same message.
 """
 
 from __future__ import annotations
@@ -50,6 +52,26 @@ def checked_rollout(primitives: PrimitiveSet, states: np.ndarray, indices: np.nd
     return paths
 
 
+def check_rollout_inputs(primitives: PrimitiveSet, states: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``rollout``'s arguments as float ``(B, 4)`` finite states and integer ``(B,)`` indices in
+    ``[0, n_primitives)``; a ``ValueError`` naming the set otherwise (a negative index would
+    otherwise silently run the last primitive)."""
+    states = np.asarray(states, dtype=float)
+    indices = np.asarray(indices)
+    if states.ndim != 2 or states.shape[1] != vehicle.STATE_DIM or indices.shape != (len(states),):
+        raise ValueError(f"primitive set {primitives.name!r}: rollout needs states (B, 4) and indices (B,), "
+                         f"got {states.shape} and {indices.shape}")
+    if not len(indices):
+        return states, indices.astype(np.int64)
+    if not np.issubdtype(indices.dtype, np.integer):
+        raise ValueError(f"primitive set {primitives.name!r}: indices must be integers, got dtype {indices.dtype}")
+    if indices.min() < 0 or indices.max() >= primitives.n_primitives:
+        raise ValueError(f"primitive set {primitives.name!r}: indices must be in [0, {primitives.n_primitives - 1}], "
+                         f"got {indices.min()}..{indices.max()}")
+    vehicle.check_finite(f"start states given to {primitives.name!r}", states)
+    return states, indices
+
+
 class OpenLoopPrimitives:
     """Primitives that replay fixed control sequences ``(P, T, 2)`` from any start state.
 
@@ -72,6 +94,7 @@ class OpenLoopPrimitives:
         self.n_primitives, self.n_steps = controls.shape[:2]
 
     def rollout(self, states: np.ndarray, indices: np.ndarray) -> np.ndarray:
+        states, indices = check_rollout_inputs(self, states, indices)
         return vehicle.rollout(states, self.controls[indices])
 
     def __repr__(self) -> str:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner import vehicle
+from planner.fields import check_fields
 
 
 @dataclass(frozen=True)
@@ -22,6 +23,7 @@ class Road:
     lane_width: float = 3.7
 
     def __post_init__(self) -> None:
+        check_fields(self)
         if self.n_lanes < 1:
             raise ValueError(f"n_lanes must be >= 1, got {self.n_lanes}")
         if not self.lane_width > 0:

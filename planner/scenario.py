@@ -29,6 +29,7 @@ import numba
 import numpy as np
 
 from planner import collision, vehicle
+from planner.fields import check_fields
 from planner.road import ROAD, Road
 from planner.traffic import TrafficConfig, TrafficScene, generate_traffic
 
@@ -61,9 +62,16 @@ class Scenario:
     road: Road = field(default=ROAD)
 
     def __post_init__(self) -> None:
+        check_fields(self)
         start = np.asarray(self.start, dtype=float)
         vehicle.check_shape("scenario start", start, (vehicle.STATE_DIM,))
         vehicle.check_finite("scenario start", start)
+        if self.traffic.road != self.road:
+            raise ValueError(f"the traffic's road {self.traffic.road} is not the scenario's road {self.road}")
+        if not vehicle.MIN_SPEED <= start[3] <= vehicle.MAX_SPEED:
+            raise ValueError(f"scenario start speed must be in [{vehicle.MIN_SPEED}, {vehicle.MAX_SPEED}] m/s, got {start[3]}")
+        if not -math.pi <= start[2] <= math.pi:
+            raise ValueError(f"scenario start heading must be in [-pi, pi] rad, got {start[2]}")
         if not 0 <= self.goal_lane < self.road.n_lanes:
             raise ValueError(f"goal_lane must be in [0, {self.road.n_lanes - 1}], got {self.goal_lane}")
         if self.road.off_road(start[1]):
@@ -106,8 +114,8 @@ class Scenario:
         road: Road = ROAD,
     ) -> "Scenario":
         """A scenario from explicit traffic states ``(N, 4)`` (heading 0) and an ego ``start`` ``(4,)``."""
-        vehicles = np.asarray(vehicles, dtype=float).reshape(-1, vehicle.STATE_DIM)
-        return cls(TrafficScene(vehicles, road=road), np.asarray(start, dtype=float), goal_lane, road)
+        return cls(TrafficScene(np.asarray(vehicles, dtype=float), road=road), np.asarray(start, dtype=float),
+                   goal_lane, road)
 
     @property
     def start_lane(self) -> int:

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner import collision, vehicle
+from planner.fields import check_fields
 from planner.primitives import PrimitiveSet, checked_rollout
 from planner.scenario import Scenario
 
@@ -69,16 +70,17 @@ class PlanConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.budget, (int, np.integer)) and self.budget >= 1):
+        check_fields(self)
+        if self.budget < 1:
             raise ValueError(f"budget must be an integer >= 1, got {self.budget!r}")
-        if not (isinstance(self.horizon, (int, np.integer)) and self.horizon >= 1):
+        if self.horizon < 1:
             raise ValueError(f"horizon must be an integer >= 1 (time steps), got {self.horizon!r}")
         if not 0.0 <= self.epsilon <= 1.0:
             raise ValueError(f"epsilon must be in [0, 1], got {self.epsilon!r}")
         if self.expand not in EXPANSIONS:
             raise ValueError(f"expand must be one of {EXPANSIONS}, got {self.expand!r}")
-        if not isinstance(self.seed, (int, np.integer)):
-            raise ValueError(f"seed must be an integer, got {self.seed!r}")
+        if self.seed < 0:
+            raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
 
 
 @dataclass(frozen=True, eq=False)

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner import vehicle
+from planner.fields import check_fields
 from planner.road import ROAD, Road
 
 
@@ -30,6 +31,7 @@ class TrafficConfig:
     clear_ahead: float = 25.0
 
     def __post_init__(self) -> None:
+        check_fields(self)
         if not self.slot_spacing > 0:
             raise ValueError(f"slot_spacing must be > 0, got {self.slot_spacing}")
         if not self.window[0] < self.window[1]:
@@ -40,6 +42,8 @@ class TrafficConfig:
             raise ValueError(f"offset_range must be (low, high), got {self.offset_range}")
         if not vehicle.MIN_SPEED <= self.speed <= vehicle.MAX_SPEED:
             raise ValueError(f"speed must be in [0, 40] m/s, got {self.speed}")
+        if not self.clear_behind >= 0 or not self.clear_ahead >= 0:
+            raise ValueError(f"clear_behind and clear_ahead must be >= 0, got {self.clear_behind}, {self.clear_ahead}")
 
 
 @dataclass(frozen=True)
@@ -51,7 +55,13 @@ class TrafficScene:
     road: Road = field(default=ROAD)
 
     def __post_init__(self) -> None:
-        initial = np.asarray(self.initial, dtype=float).reshape(-1, vehicle.STATE_DIM)
+        check_fields(self)
+        if not self.dt > 0:
+            raise ValueError(f"dt must be > 0 s, got {self.dt}")
+        initial = np.asarray(self.initial, dtype=float)
+        if initial.size == 0:  # no vehicle, in any empty shape
+            initial = initial.reshape(0, vehicle.STATE_DIM)
+        vehicle.check_shape("traffic vehicle states", initial, (None, vehicle.STATE_DIM))
         vehicle.check_finite("traffic vehicle states", initial)
         if np.any(np.abs(initial[:, 2]) > 0.0):
             raise ValueError("traffic vehicles must drive straight (heading 0)")

@@ -26,6 +26,8 @@ from __future__ import annotations
 import numpy as np
 
 from planner import vehicle
+from planner.fields import is_int
+from planner.primitives import check_rollout_inputs
 from skills.checkpoint import SkillSet
 from skills.highway import EGO_LAYOUT, EGO_MIRROR, observe_ego
 from skills.mirror import split_skills
@@ -45,8 +47,8 @@ class SkillPrimitives:
                 f"planner primitives: the planner gives ego states only, so only {HIGHWAY_ENV!r} skills "
                 "(ego observation, no traffic) are supported"
             )
-        if n_steps < 1:
-            raise ValueError(f"n_steps must be >= 1, got {n_steps}")
+        if not is_int(n_steps) or n_steps < 1:
+            raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
         if mirrored and skills.mirror:
             raise ValueError(f"{skills.source}: this set was trained with its mirror images; mirrored=True would repeat them")
         self.skills = skills
@@ -92,12 +94,7 @@ class SkillPrimitives:
 
     def rollout(self, states: np.ndarray, indices: np.ndarray) -> np.ndarray:
         """Simulate skill ``indices[b]`` from ``states[b]``: ``(B, 4), (B,) -> (B, n_steps + 1, 4)``."""
-        states = np.asarray(states, dtype=float)
-        indices = np.asarray(indices)
-        if states.ndim != 2 or states.shape[1] != vehicle.STATE_DIM or indices.shape != (len(states),):
-            raise ValueError(f"rollout needs states (B, 4) and indices (B,), got {states.shape} and {indices.shape}")
-        if len(indices) and (indices.min() < 0 or indices.max() >= self.n_primitives):
-            raise ValueError(f"primitive indices must be in [0, {self.n_primitives - 1}], got {indices.min()}..{indices.max()}")
+        states, indices = check_rollout_inputs(self, states, indices)
         paths = np.empty((len(states), self.n_steps + 1, vehicle.STATE_DIM))
         paths[:, 0] = states
         for t in range(self.n_steps):

@@ -27,6 +27,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from planner.fields import check_fields
 from skills.envs import BatchVectorEnv
 from skills.features import parse_names
 from skills.mirror import MirroredActor
@@ -66,7 +67,8 @@ class DIAYNConfig:
     mirror_skills: bool = False
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "disc_hidden", tuple(int(h) for h in self.disc_hidden))
+        object.__setattr__(self, "disc_hidden", tuple(self.disc_hidden))  # a list from JSON or a command line
+        check_fields(self)
         object.__setattr__(self, "features", ",".join(parse_names(self.features)))
         if self.relative_features:
             relative = parse_names(self.relative_features)

@@ -12,6 +12,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from planner.fields import check_fields
+
 
 @dataclass(frozen=True)
 class Feature:
@@ -30,7 +32,8 @@ class Feature:
             if isinstance(value, (list, tuple)):
                 if len(value) != self.width:
                     raise ValueError(f"feature {self.name!r}: {what} needs {self.width} values")
-                object.__setattr__(self, what, tuple(float(v) for v in value))
+                object.__setattr__(self, what, tuple(value))
+        check_fields(self)
         if np.any(np.asarray(self.scale) <= 0):
             raise ValueError(f"feature {self.name!r}: scale must be > 0")
 

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planner.fields import check_fields
 from skills.features import Feature, FeatureLayout
 
 
@@ -17,6 +18,7 @@ class GridworldConfig:
     max_steps: int = 40
 
     def __post_init__(self) -> None:
+        check_fields(self)
         if not self.half_size > 0:
             raise ValueError(f"half_size must be > 0, got {self.half_size}")
         if self.max_steps < 1:

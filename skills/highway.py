@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner import collision, vehicle
+from planner.fields import check_fields
 from planner.road import ROAD, Road
 from planner.traffic import TrafficConfig, generate_traffic
 from skills.features import Feature, FeatureLayout
@@ -82,6 +83,7 @@ class HighwayConfig:
     traffic_config: TrafficConfig = field(default_factory=TrafficConfig)
 
     def __post_init__(self) -> None:
+        check_fields(self)
         if isinstance(self.start_lane, str):
             if self.start_lane not in ("middle", "random"):
                 raise ValueError(f"start_lane must be 'middle', 'random' or a lane index, got {self.start_lane!r}")

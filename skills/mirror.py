@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from planner.fields import check_fields
 from skills.sac import Actor
 
 
@@ -46,6 +47,7 @@ class ObsMirror:
             raise ValueError(f"a mirror needs a permutation of range({n}) and {n} signs and shifts")
         if not all(s in (-1.0, 1.0) for s in self.sign + self.action_sign):
             raise ValueError("mirror signs must be +1 or -1")
+        check_fields(self)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """The mirrored observations (numpy, float32), ``(..., dim)``."""

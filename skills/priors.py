@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner import vehicle
+from planner.fields import check_fields
 from planner.road import ROAD, Road
 from skills.features import FeatureLayout
 
@@ -113,6 +114,7 @@ class PurePursuitConfig:
     accel_std: float = 1.0
 
     def __post_init__(self) -> None:
+        check_fields(self)
         for name in ("lookahead_time", "min_lookahead", "steer_std", "accel_std"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")

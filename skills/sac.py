@@ -29,6 +29,8 @@ from dataclasses import dataclass, fields
 import torch
 from torch import nn
 
+from planner.fields import check_fields
+
 LOG_2 = math.log(2.0)
 
 
@@ -53,7 +55,8 @@ class SACConfig:
     fused_adam: bool = False
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
+        object.__setattr__(self, "hidden", tuple(self.hidden))  # a list from JSON or a command line
+        check_fields(self)
         if not self.hidden or min(self.hidden) < 1:
             raise ValueError(f"hidden must be a non-empty tuple of positive widths, got {self.hidden}")
         positive = ("lr", "batch_size", "buffer_size", "init_temperature")

@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import jsonschema
 import numpy as np
@@ -185,6 +186,9 @@ def test_benchmark_compares_every_two_sets_on_paired_episodes():
         (["--episodes", "0"], "--episodes must be >= 1"),
         (["--budget", "-5", "--min-dispersion", "10"], "budget"),
         (["--min-dispersion", "7"], "min-dispersion"),
+        (["--seed", "-1"], "--seed must be >= 0"),
+        (["--json", str(Path(__file__).parent)], "is a directory"),  # refused before the run, not after it
+        (["--plots", __file__], "is a file; give a directory"),
     ],
 )
 def test_bad_input_exits_with_one_clear_line(args, message):

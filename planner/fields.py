@@ -1,0 +1,109 @@
+"""Type checks of dataclass config fields, from their annotations: one rule for every config.
+
+``check_fields(config)`` is the first line of a config's ``__post_init__``; the
+config then checks only its value ranges. It refuses what a range check cannot
+see and what would otherwise go wrong much later, or silently:
+
+* ``bool`` fields take only ``True`` / ``False`` (the string ``"false"`` is truthy);
+* ``int`` fields take only integers (not ``2.5``, not ``True``);
+* ``float`` fields take any real number but NaN and +-inf (``nan > 0`` is False, so
+  ``if not x > 0`` catches NaN, but nothing catches ``inf`` learning rates);
+* ``str`` fields take only strings; ``tuple[T, ...]`` / ``tuple[T, U]`` fields
+  take tuples whose items pass ``T`` (lists are not converted here: a config
+  that accepts lists converts them before calling ``check_fields``);
+* ``X | None`` takes ``None`` or what ``X`` takes. Other annotations (arrays,
+  objects, ``dict``) are left to the config.
+
+``coerce_text(text, annotation)`` turns a command-line string into a value of a
+field's type (``"false"`` -> ``False``, ``"1e4"`` -> ``10000`` for an ``int``),
+so that command lines and configs share these rules.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import math
+import numbers
+import types
+import typing
+
+_BOOL_WORDS = {"true": True, "false": False, "1": True, "0": False, "yes": True, "no": False}
+
+
+def check_fields(config: object) -> None:
+    """Raise ``ValueError`` naming the first field of dataclass ``config`` that is not of its annotated type."""
+    hints = typing.get_type_hints(type(config))
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        problem = _problem(value, hints[f.name])
+        if problem:
+            raise ValueError(f"{type(config).__name__}.{f.name} must be {problem}, got {value!r}")
+
+
+def is_int(value: object) -> bool:
+    """True for integers of any kind (Python, numpy), False for bools, floats and the rest."""
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
+def field_type(config_type: type, name: str) -> object:
+    """The resolved annotation of field ``name`` of dataclass ``config_type``."""
+    return typing.get_type_hints(config_type)[name]
+
+
+def coerce_text(text: str, annotation: object) -> object:
+    """``text`` from a command line as a value for a field annotated ``annotation``.
+
+    Python literals are read as such (``0.02``, ``(256, 256)``, ``None``); anything
+    else stays a string (``random``). Booleans also take true/false/yes/no/1/0 in any
+    case, and an ``int`` field takes an integral float such as ``1e4``. The result
+    is not checked here: the config's ``check_fields`` does that, with its message.
+    """
+    options = _union_args(annotation)
+    if bool in options and text.strip().lower() in _BOOL_WORDS:
+        return _BOOL_WORDS[text.strip().lower()]
+    try:
+        value = ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        return text
+    if int in options and float not in options and isinstance(value, float) and value.is_integer():
+        return int(value)
+    return value
+
+
+def _union_args(annotation: object) -> tuple:
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        return typing.get_args(annotation)
+    return (annotation,)
+
+
+def _problem(value: object, annotation: object) -> str | None:
+    """What ``value`` would have to be to match ``annotation``; None when it matches (or is not checked)."""
+    options = _union_args(annotation)
+    if len(options) > 1:
+        problems = [_problem(value, option) for option in options]
+        return None if None in problems else " or ".join(problems)
+    if annotation is type(None):
+        return None if value is None else "None"
+    if annotation is bool:
+        return None if isinstance(value, bool) else "True or False"
+    if annotation is int:
+        return None if is_int(value) else "an integer"
+    if annotation is float:
+        ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+        return None if ok else "a finite number"
+    if annotation is str:
+        return None if isinstance(value, str) else "a string"
+    if typing.get_origin(annotation) is tuple:
+        args = typing.get_args(annotation)
+        if not isinstance(value, tuple):
+            return "a tuple"
+        items = args[:1] * len(value) if len(args) == 2 and args[1] is Ellipsis else args
+        if len(items) != len(value):
+            return f"a tuple of {len(items)} items"
+        for item, item_type in zip(value, items):
+            problem = _problem(item, item_type)
+            if problem:
+                return f"a tuple of items that are each {problem}"
+        return None
+    return None

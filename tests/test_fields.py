@@ -1,0 +1,146 @@
+"""Config field checks (planner.fields) and the input checks every primitive set shares."""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from baselines.mindisp import load_min_dispersion
+from planner.fields import check_fields, coerce_text
+from planner.primitives import OpenLoopPrimitives
+from planner.road import ROAD, Road
+from planner.scenario import Scenario
+from planner.search import PlanConfig
+from planner.traffic import TrafficConfig, TrafficScene
+from skills.adapter import SkillPrimitives
+from skills.checkpoint import load_skills
+from skills.diayn import DIAYNConfig
+from skills.gridworld import GridworldConfig
+from skills.highway import HighwayConfig
+from skills.priors import PurePursuitConfig
+from skills.sac import SACConfig
+from skills.shipped import resolve_skill_file
+
+
+@dataclass
+class _Toy:
+    count: int = 1
+    rate: float = 0.5
+    flag: bool = False
+    widths: tuple[int, ...] = (1, 2)
+    pair: tuple[float, float] = (0.0, 1.0)
+    label: str | None = None
+
+
+@pytest.mark.parametrize(
+    "field, value, message",
+    [
+        ("count", 2.5, "_Toy.count must be an integer"),
+        ("count", True, "_Toy.count must be an integer"),
+        ("rate", float("nan"), "_Toy.rate must be a finite number"),
+        ("rate", float("inf"), "_Toy.rate must be a finite number"),
+        ("flag", "false", "_Toy.flag must be True or False"),
+        ("widths", (2.9,), "each an integer"),
+        ("widths", [1, 2], "_Toy.widths must be a tuple"),
+        ("pair", (0.0,), "a tuple of 2 items"),
+        ("label", 3, "_Toy.label must be a string or None"),
+    ],
+)
+def test_check_fields_refuses_values_of_the_wrong_type(field, value, message):
+    check_fields(_Toy())  # the defaults pass
+    check_fields(_Toy(count=np.int64(3), rate=np.float32(0.1), label="x"))  # numpy scalars are numbers too
+    with pytest.raises(ValueError, match=message):
+        check_fields(_Toy(**{field: value}))
+
+
+def test_coerce_text_reads_command_line_values_by_field_type():
+    assert coerce_text("false", bool) is False and coerce_text("TRUE", bool) is True
+    assert coerce_text("1e4", int) == 10000 and isinstance(coerce_text("1e4", int), int)
+    assert coerce_text("1e4", float) == 1e4 and coerce_text("2.5", int) == 2.5  # left for check_fields to refuse
+    assert coerce_text("(256, 256)", tuple[int, ...]) == (256, 256)
+    assert coerce_text("random", str | int) == "random" and coerce_text("2", str | int) == 2
+    assert coerce_text("None", str | None) is None
+    assert coerce_text("false", str) == "false"  # only bool fields read words as booleans
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: SACConfig(lr=float("inf")),
+        lambda: SACConfig(target_entropy=float("nan")),
+        lambda: SACConfig(hidden=(2.9,)),
+        lambda: SACConfig(fused_adam="false"),
+        lambda: DIAYNConfig(learning_starts=float("inf")),  # what --set diayn.learning_starts=1e400 gives
+        lambda: DIAYNConfig(n_skills=2.5),
+        lambda: DIAYNConfig(beta=float("inf")),
+        lambda: DIAYNConfig(mirror_skills="false"),
+        lambda: HighwayConfig(max_steps=float("nan")),
+        lambda: HighwayConfig(start_lane=2.7),
+        lambda: GridworldConfig(half_size=float("inf")),
+        lambda: PurePursuitConfig(steer_std=float("nan")),
+        lambda: TrafficConfig(window=(-float("inf"), float("inf"))),
+        lambda: TrafficConfig(clear_ahead=-50.0),
+        lambda: Road(n_lanes=2.5),
+        lambda: PlanConfig(budget=True),
+        lambda: PlanConfig(seed=-1),
+    ],
+)
+def test_configs_refuse_non_finite_and_mistyped_fields(make):
+    with pytest.raises(ValueError):
+        make()
+
+
+def test_traffic_scene_checks_its_time_step_and_shape():
+    car = [[50.0, ROAD.lane_center(1), 0.0, 21.0]]
+    for dt in (float("nan"), 0.0, -0.2):
+        with pytest.raises(ValueError, match="dt"):
+            TrafficScene(np.array(car), dt=dt)
+    with pytest.raises(ValueError, match=r"traffic vehicle states must have shape \(N, 4\)"):
+        TrafficScene(np.array([[50.0, 5.55, 0.0]] * 4))  # (x, y, v) rows: not silently re-cut into 4-wide rows
+    assert TrafficScene(np.zeros(0)).n_vehicles == 0 and TrafficScene(np.array(car)).n_vehicles == 1
+    with pytest.raises(ValueError, match=r"must have shape \(N, 4\)"):
+        Scenario.from_vehicles([[50.0, 5.55, 0.0]] * 4, [0.0, ROAD.lane_center(2), 0.0, 21.0], 3)
+
+
+def test_scenario_refuses_impossible_starts():
+    y = ROAD.lane_center(1)
+    for start, message in (([0.0, y, 0.0, -21.0], "speed"), ([0.0, y, 0.0, 500.0], "speed"),
+                           ([0.0, y, 2 * np.pi, 21.0], "heading")):
+        with pytest.raises(ValueError, match=message):
+            Scenario.from_vehicles([], start, 3)
+    with pytest.raises(ValueError, match="road"):
+        Scenario(TrafficScene.empty(), np.array([0.0, y, 0.0, 21.0]), 1, Road(n_lanes=4))
+    with pytest.raises(ValueError, match="goal_lane must be an integer"):
+        Scenario(TrafficScene.empty(), np.array([0.0, y, 0.0, 21.0]), 2.5)
+
+
+@pytest.fixture(scope="module")
+def primitive_sets():
+    steer = np.zeros((3, 10, 2))
+    return [OpenLoopPrimitives("toy", steer), load_min_dispersion(10),
+            SkillPrimitives(load_skills(resolve_skill_file("diayn")))]
+
+
+@pytest.mark.parametrize(
+    "states, indices, message",
+    [
+        (np.zeros((1, 4)) + [0, 5.55, 0, 21], np.array([-1]), "indices must be in"),
+        (np.zeros((1, 4)) + [0, 5.55, 0, 21], np.array([1.0]), "indices must be integers"),
+        (np.zeros((2, 4)) + [0, 5.55, 0, 21], np.array([0]), r"rollout needs states \(B, 4\) and indices \(B,\)"),
+        (np.array([[0.0, np.nan, 0.0, 21.0]]), np.array([0]), "NaN or infinite"),
+    ],
+)
+def test_every_primitive_set_refuses_the_same_bad_rollout_calls(primitive_sets, states, indices, message):
+    for primitives in primitive_sets:
+        with pytest.raises(ValueError, match=message) as error:
+            primitives.rollout(states, indices)
+        assert repr(primitives.name) in str(error.value)
+    for primitives in primitive_sets:  # and an index one past the end
+        with pytest.raises(ValueError, match="indices must be in"):
+            primitives.rollout(states[:1] * 0 + [0, 5.55, 0, 21], np.array([primitives.n_primitives]))
+
+
+@pytest.mark.parametrize("n_steps", [float("nan"), 2.5, 0, True])
+def test_skill_primitives_need_a_whole_number_of_steps(n_steps):
+    with pytest.raises(ValueError, match="n_steps must be an integer >= 1"):
+        SkillPrimitives(load_skills(resolve_skill_file("diayn")), n_steps=n_steps)
