@@ -70,6 +70,8 @@ class DiagonalPrior(GaussianPrior):
 
     def __init__(self, layout: FeatureLayout, speed: float = 0.5, std: float = 0.2) -> None:
         super().__init__(layout)
+        if not (math.isfinite(speed) and math.isfinite(std) and std > 0):
+            raise ValueError(f"the diagonal prior needs a finite speed and a finite std > 0, got {speed}, {std}")
         self.speed, self.std = speed, std
 
     def mean_std(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -90,6 +90,16 @@ def test_configs_refuse_non_finite_and_mistyped_fields(make):
         make()
 
 
+def test_diagonal_prior_needs_a_positive_std():
+    from skills.gridworld import GridworldCore
+    from skills.priors import DiagonalPrior
+
+    layout = GridworldCore(1).layout
+    for std in (0.0, -0.2, float("nan")):
+        with pytest.raises(ValueError, match="std > 0"):
+            DiagonalPrior(layout, std=std)
+
+
 def test_traffic_scene_checks_its_time_step_and_shape():
     car = [[50.0, ROAD.lane_center(1), 0.0, 21.0]]
     for dt in (float("nan"), 0.0, -0.2):
