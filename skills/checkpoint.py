@@ -14,19 +14,26 @@ opening a file never runs code from it:
 
 Anything wrong with a file - missing, truncated, corrupted, foreign (an
 arbitrary torch file, a Stable-Baselines3 zip), another format or version, code
-hidden in a pickle - raises ``CheckpointError`` naming the file and the problem.
+hidden in a pickle, metadata out of range (a zero normaliser scale, a setting the
+environment does not have) - raises ``CheckpointError`` naming the file and the
+problem. Corruption is caught by the zip archive's CRC-32 of every member (a
+torch file is a zip archive): flipped bytes inside the tensor data would
+otherwise load as different weights.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
+import zipfile
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 import torch
 
-from planner.vehicle import ACTION_DIM
+from planner.fields import is_int
+from planner.vehicle import ACTION_DIM, check_finite
 from skills.envs import ENV_IDS, BatchVectorEnv
 from skills.features import FeatureLayout
 from skills.mirror import ObsMirror, split_skills
@@ -66,11 +73,30 @@ def save_atomic(obj: dict, path: str | os.PathLike) -> None:
     os.replace(tmp, path)
 
 
+def check_archive(path: Path) -> None:
+    """Refuse a zip archive (what ``torch.save`` writes) with a member whose CRC-32 does not match.
+
+    ``torch.load`` does not check the CRCs, so damage inside the tensor data would
+    load silently. Files that are not zip archives are left to ``torch.load``.
+    """
+    if not zipfile.is_zipfile(path):
+        return
+    try:
+        with zipfile.ZipFile(path) as archive:
+            damaged = archive.testzip()
+    except Exception as exc:  # zipfile raises several types for a broken archive
+        raise CheckpointError(f"{path}: not a readable torch file (a damaged zip archive) "
+                              f"[{type(exc).__name__}: {str(exc)[:200]}]") from None
+    if damaged is not None:
+        raise CheckpointError(f"{path}: corrupted: member {damaged!r} fails its CRC check")
+
+
 def load_checked(path: str | os.PathLike, expected_format: str) -> dict:
-    """Open ``path`` safely and check its format name and version; return the dict."""
+    """Open ``path`` safely and check its integrity, format name and version; return the dict."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{path}: no such file")
+    check_archive(path)
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many types here; all mean "not a usable file"
@@ -147,6 +173,31 @@ class SkillSet:
             raise bad(f"policy output width {width}, expected {2 * ACTION_DIM} (mean and log std of {ACTION_DIM} actions)")
         if not all(np.all(np.isfinite(w)) and np.all(np.isfinite(b)) for w, b in self.layers):
             raise bad("policy weights contain NaN or infinite values")
+        if not (np.all(np.isfinite(self.obs_offset)) and np.all(np.isfinite(self.obs_scale))):
+            raise bad(f"normaliser holds NaN or infinite values (offset {self.obs_offset}, scale {self.obs_scale})")
+        if not np.all(self.obs_scale > 0):
+            raise bad(f"normaliser scale must be > 0 in every column, got {self.obs_scale}")
+        if not (np.isfinite(self.log_std_min) and np.isfinite(self.log_std_max) and self.log_std_min < self.log_std_max):
+            raise bad(f"log_std_bounds must be finite with min < max, got {[self.log_std_min, self.log_std_max]}")
+        self._check_env_kwargs(bad)
+
+    def _check_env_kwargs(self, bad: Callable[[str], CheckpointError]) -> None:
+        """Refuse environment settings the environment would reject later, in a rollout or a plot.
+
+        Names are checked against the fields of the environment's config dataclass
+        (read off a default environment), values by building one environment
+        (well under a millisecond).
+        """
+        config = ENV_IDS[self.env_id][1](1).core.config
+        known = [f.name for f in dataclasses.fields(config)]
+        unknown = sorted(repr(k) for k in self.env_kwargs if k not in known)
+        if unknown:
+            raise bad(f"unknown environment setting {', '.join(unknown)} in env_kwargs for {self.env_id!r} "
+                      f"(the settings of {type(config).__name__} are {', '.join(known)})")
+        try:
+            self.make_env(1)
+        except (TypeError, ValueError) as exc:
+            raise bad(f"env_kwargs {self.env_kwargs} rejected by {self.env_id!r}: {exc}") from None
 
     # -- acting -------------------------------------------------------------------------------------
     def policy_input(self, obs: np.ndarray, skills: np.ndarray) -> np.ndarray:
@@ -171,13 +222,26 @@ class SkillSet:
         self, obs: np.ndarray, skill: int | np.ndarray, deterministic: bool = True,
         rng: np.random.Generator | None = None,
     ) -> np.ndarray:
-        """Normalised actions ``(B, 2)`` for observations ``(B, obs_dim)`` (or one ``(obs_dim,)``)."""
+        """Normalised actions ``(B, 2)`` for observations ``(B, obs_dim)`` (or one ``(obs_dim,)``).
+
+        ``skill`` is one integer for all rows or ``B`` integers. Bad inputs raise
+        ``ValueError`` rather than giving NaN actions or running another skill.
+        """
         obs = np.asarray(obs, dtype=np.float32)
+        if obs.ndim not in (1, 2) or obs.shape[-1] != self.layout.dim:
+            raise ValueError(f"observations must have shape ({self.layout.dim},) or (B, {self.layout.dim}) "
+                             f"({self.layout}), got {obs.shape}")
+        check_finite("observations", obs)
         single = obs.ndim == 1
         obs = np.atleast_2d(obs)
-        if obs.shape[1] != self.layout.dim:
-            raise ValueError(f"observations must have {self.layout.dim} columns ({self.layout}), got {obs.shape}")
-        skills = np.broadcast_to(np.asarray(skill, dtype=np.int64), (len(obs),))
+        skills = np.asarray(skill)
+        if not np.issubdtype(skills.dtype, np.integer):
+            got = repr(skill) if skills.ndim == 0 else f"an array of {skills.dtype}"
+            raise ValueError(f"skill indices must be integers, got {got}")
+        if skills.ndim > 1 or (skills.ndim == 1 and skills.shape != (len(obs),)):
+            raise ValueError(f"skill indices must be one integer or one per observation ({len(obs)}), "
+                             f"got shape {skills.shape}")
+        skills = np.broadcast_to(skills.astype(np.int64), (len(obs),))
         if np.any((skills < 0) | (skills >= self.n_skills)):
             raise ValueError(f"skill indices must be in [0, {self.n_skills - 1}], got {np.unique(skills).tolist()}")
         flip = None
@@ -204,6 +268,8 @@ class SkillSet:
         Returns ``states (n_skills, n_per_skill, T + 1, state_dim)``, holding the
         last state after an episode ends, and ``lengths (n_skills, n_per_skill)``.
         """
+        if not is_int(n_per_skill) or n_per_skill < 0:
+            raise ValueError(f"n_per_skill must be an integer >= 0, got {n_per_skill!r}")
         n = self.n_skills * n_per_skill
         env = self.make_env(n)
         rng = np.random.default_rng(seed)

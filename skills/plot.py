@@ -6,7 +6,9 @@
 A repertoire shows every skill in its own colour: several stochastic rollouts
 (thin) and the deterministic one (thick), on the highway with its lane lines or
 in the gridworld box. Curves show the episode return of the pseudo-reward and
-the discriminator accuracy against environment steps, from ``metrics.csv``.
+the discriminator accuracy against environment steps, from ``metrics.csv``, with
+the chance level ``1 / n_skills`` of the run (from its ``skills.pt`` or
+``checkpoint.pt``; left out when the run directory holds neither).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from planner.road import ROAD
-from skills.checkpoint import SkillSet, load_skills
+from skills.checkpoint import TRAIN_FORMAT, CheckpointError, SkillSet, load_checked, load_skills
 from skills.shipped import resolve_skill_file
 
 
@@ -55,27 +57,78 @@ def draw_repertoire(skills: SkillSet, ax: plt.Axes, n_rollouts: int = 5, seed: i
     ax.legend(fontsize=7, ncol=2, loc="best")
 
 
-def read_metrics(run: str | Path) -> dict[str, np.ndarray]:
-    """A run's metrics CSV (``RUN_DIR/metrics.csv``, or the CSV file itself) as float columns (empty cells NaN)."""
-    path = Path(run) if Path(run).suffix == ".csv" else Path(run) / "metrics.csv"
+#: metrics.csv columns the curves need
+CURVE_COLUMNS = ("steps", "episode_return", "disc_accuracy")
+
+
+def metrics_path(run: str | Path) -> Path:
+    """``RUN_DIR/metrics.csv``, or ``run`` itself when it names a CSV file."""
+    return Path(run) if Path(run).suffix == ".csv" else Path(run) / "metrics.csv"
+
+
+def read_metrics(run: str | Path, required: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
+    """A run's metrics CSV (``RUN_DIR/metrics.csv``, or the CSV file itself) as float columns (empty cells NaN).
+
+    ``ValueError`` names the file and the ``required`` column it lacks, or the cell that is not a number.
+    """
+    path = metrics_path(run)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such metrics file")
-    with path.open(newline="") as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
+    try:
+        with path.open(newline="") as f:
+            reader = csv.DictReader(f)
+            names = list(reader.fieldnames or [])
+            columns: dict[str, list[float]] = {name: [] for name in names}
+            for row in reader:
+                for name in names:
+                    cell = row[name]
+                    try:
+                        columns[name].append(float(cell) if cell else np.nan)
+                    except ValueError:
+                        raise ValueError(f"{path}, line {reader.line_num}: column {name!r} holds {cell!r}, "
+                                         f"not a number") from None
+    except (csv.Error, UnicodeDecodeError) as err:
+        raise ValueError(f"{path}: not a CSV file ({err})") from None
+    if not any(columns.values()):
         raise ValueError(f"{path}: no iterations logged yet")
-    return {k: np.array([float(r[k]) if r[k] else np.nan for r in rows]) for k in rows[0]}
+    missing = [name for name in required if name not in columns]
+    if missing:
+        raise ValueError(f"{path}: no column {', '.join(map(repr, missing))} (it has {', '.join(names)})")
+    return {name: np.array(values) for name, values in columns.items()}
 
 
-def draw_curves(run_dir: str | Path, axes: tuple[plt.Axes, plt.Axes]) -> None:
-    m = read_metrics(run_dir)
+def run_n_skills(run_dir: str | Path) -> int | None:
+    """How many skills a run trains; None if ``run_dir`` holds neither ``skills.pt`` nor ``checkpoint.pt``.
+
+    From the exported skill file, else from the checkpoint's discriminator (one output per
+    skill), so that a run still training gets its chance line too.
+    """
+    run_dir = Path(run_dir)
+    skills_file, checkpoint = run_dir / "skills.pt", run_dir / "checkpoint.pt"
+    if skills_file.is_file():
+        return load_skills(skills_file).n_skills
+    if not checkpoint.is_file():
+        return None
+    state = load_checked(checkpoint, TRAIN_FORMAT)
+    try:
+        return int(list(state["diayn"]["discriminator"].values())[-1].shape[0])
+    except (KeyError, TypeError, AttributeError, IndexError):
+        raise CheckpointError(f"{checkpoint}: no discriminator to count the skills from") from None
+
+
+def draw_curves(run: str | Path, axes: tuple[plt.Axes, plt.Axes]) -> None:
+    """Episode return and discriminator accuracy against steps, with the run's chance accuracy if it is known."""
+    m = read_metrics(run, CURVE_COLUMNS)
+    path = metrics_path(run)
     steps = m["steps"]
     axes[0].plot(steps, m["episode_return"])
-    axes[0].set(xlabel="environment steps", ylabel="episode return (pseudo-reward)", title=f"{Path(run_dir).name}: return")
+    axes[0].set(xlabel="environment steps", ylabel="episode return (pseudo-reward)", title=f"{path.parent.name}: return")
     axes[1].plot(steps, m["disc_accuracy"])
-    axes[1].axhline(1.0 / 10, color="grey", ls=":", label="chance (10 skills)")
     axes[1].set(xlabel="environment steps", ylabel="discriminator accuracy", ylim=(0, 1), title="discriminator accuracy")
-    axes[1].legend(fontsize=8)
+    n_skills = run_n_skills(path.parent)
+    if n_skills is not None:
+        axes[1].axhline(1.0 / n_skills, color="grey", ls=":", label=f"chance ({n_skills} skills)")
+        axes[1].legend(fontsize=8)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -98,10 +151,11 @@ def main(argv: list[str] | None = None) -> None:
             highway = skills.env_id.startswith("skillplan/Highway")
             fig, ax = plt.subplots(figsize=(12, 4.5) if highway else (6.5, 6.5))
             draw_repertoire(skills, ax, args.rollouts, args.seed)
-    except (ValueError, FileNotFoundError) as err:
+        fig.tight_layout()
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(args.out, dpi=110)
+    except (ValueError, OSError) as err:
         sys.exit(f"skill-plot: error: {err}")
-    fig.tight_layout()
-    fig.savefig(args.out, dpi=110)
     print(f"wrote {args.out}")
 
 

@@ -1,6 +1,7 @@
 """Skill files: round trip, safe loading, and one clear error for every bad file."""
 
 import pickle
+import struct
 import zipfile
 from dataclasses import replace
 
@@ -148,3 +149,87 @@ def test_crafted_pickle_does_not_run(tmp_path):
         assert not marker.exists()
     pickle.loads(pickle.dumps(_Payload(marker)))  # the payload does work when unpickled unsafely
     assert marker.exists()
+
+
+def test_flipped_tensor_bytes_fail_the_crc_check(tmp_path):
+    """200 flipped bytes inside the tensor data of a shipped file: torch.load alone takes them as weights."""
+    from skills.shipped import resolve_skill_file
+
+    shipped = resolve_skill_file("diayn")
+    with zipfile.ZipFile(shipped) as archive:
+        member = max(archive.infolist(), key=lambda info: info.file_size)  # the largest weight matrix
+    raw = bytearray(shipped.read_bytes())
+    name_len, extra_len = struct.unpack("<HH", raw[member.header_offset + 26 : member.header_offset + 30])
+    start = member.header_offset + 30 + name_len + extra_len + 1000
+    raw[start : start + 200] = bytes(b ^ 0xFF for b in raw[start : start + 200])
+    damaged = tmp_path / "diayn.pt"
+    damaged.write_bytes(bytes(raw))
+    assert torch.load(damaged, weights_only=True)["format"] == SKILLS_FORMAT  # loads, with other weights
+    _expect_error(damaged, "corrupted", member.filename, "CRC")
+    assert load_skills(shipped).n_skills == 10  # the intact file still loads
+
+
+@pytest.mark.parametrize("change, words", [
+    (lambda d: {"obs_scale": torch.zeros_like(d["obs_scale"])}, ("normaliser scale must be > 0",)),
+    (lambda d: {"obs_scale": -d["obs_scale"]}, ("normaliser scale must be > 0",)),
+    (lambda d: {"obs_scale": torch.full_like(d["obs_scale"], float("inf"))}, ("normaliser", "NaN or infinite")),
+    (lambda d: {"obs_offset": torch.full_like(d["obs_offset"], float("nan"))}, ("normaliser", "NaN or infinite")),
+    (lambda d: {"log_std_bounds": [float("nan"), 2.0]}, ("log_std_bounds", "finite")),
+    (lambda d: {"log_std_bounds": [2.0, -20.0]}, ("log_std_bounds", "min < max")),
+    (lambda d: {"policy": [[w * float("nan"), b] for w, b in d["policy"]]}, ("policy weights", "NaN")),
+    (lambda d: {"env_kwargs": {"lanes": 3}}, ("unknown environment setting 'lanes'", "start_lane")),
+    (lambda d: {"env_kwargs": {"start_lane": "sideways"}}, ("env_kwargs", "start_lane must be")),
+    (lambda d: {"env_kwargs": {"traffic": True}}, ("env_kwargs", "traffic")),  # fixed by the environment id
+], ids=["scale-0", "scale-negative", "scale-inf", "offset-nan", "log-std-nan", "log-std-inverted", "weights-nan",
+        "unknown-setting", "bad-setting-value", "fixed-setting"])
+def test_metadata_values_are_checked(trained, tmp_path, change, words):
+    _, path = trained
+    data = torch.load(path, weights_only=True)
+    save_atomic({**data, **change(data)}, tmp_path / "bad.pt")
+    _expect_error(tmp_path / "bad.pt", *words)
+
+
+def test_env_kwargs_the_environment_has_still_load(trained, tmp_path):
+    _, path = trained
+    data = torch.load(path, weights_only=True)
+    save_atomic({**data, "env_kwargs": {"start_lane": "random", "max_steps": 30}}, tmp_path / "random.pt")
+    assert load_skills(tmp_path / "random.pt").make_env(2).core.config.max_steps == 30
+
+
+@pytest.mark.parametrize("obs, skill, words", [
+    (lambda o: np.where(np.arange(len(o)) == 1, np.nan, o), 0, "observations contains NaN or infinite"),
+    (lambda o: np.full_like(o, np.inf), 0, "observations contains NaN or infinite"),
+    (lambda o: o[None, None], 0, "observations must have shape"),  # 3-D
+    (lambda o: o[:-1], 0, "observations must have shape"),  # wrong last dimension
+    (lambda o: o, 1.7, "skill indices must be integers, got 1.7"),
+    (lambda o: o, "3", "skill indices must be integers, got '3'"),
+    (lambda o: o, np.array([1.0, 2.0]), "skill indices must be integers, got an array of float64"),
+    (lambda o: o, True, "skill indices must be integers"),
+    (lambda o: o, 10, "skill indices must be in [0, 9]"),
+    (lambda o: o, -1, "skill indices must be in [0, 9]"),
+], ids=["obs-nan", "obs-inf", "obs-3d", "obs-short", "skill-float", "skill-str", "skills-float", "skill-bool",
+        "skill-too-big", "skill-negative"])
+def test_act_refuses_bad_observations_and_skills(trained, obs, skill, words):
+    diayn, path = trained
+    skills = load_skills(path)
+    single = diayn.env.reset(seed=0)[0][0]
+    with pytest.raises(ValueError) as info:
+        skills.act(obs(single), skill)
+    assert words in str(info.value)
+
+
+def test_act_refuses_skill_arrays_of_the_wrong_length(trained):
+    diayn, path = trained
+    skills = load_skills(path)
+    obs = diayn.env.reset(seed=0)[0][:1].repeat(4, axis=0)
+    assert skills.act(obs, np.arange(4)).shape == (4, 2)
+    for bad in (np.arange(3), np.zeros((4, 1), dtype=int)):
+        with pytest.raises(ValueError, match=r"one per observation \(4\), got shape"):
+            skills.act(obs, bad)
+
+
+@pytest.mark.parametrize("n_per_skill", [-1, 1.5, True])
+def test_rollout_refuses_a_bad_count(trained, n_per_skill):
+    _, path = trained
+    with pytest.raises(ValueError, match="n_per_skill must be an integer >= 0"):
+        load_skills(path).rollout(n_per_skill)
