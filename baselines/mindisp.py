@@ -25,7 +25,8 @@ The chosen sets are replayed open-loop (not adaptive) through
 ``planner.primitives.OpenLoopPrimitives``. Greedy insertion is prefix-stable, so
 the 10-path set is the start of the 50-path set, which is the start of the 100.
 
-Build the shipped files with ``python -m baselines.mindisp build --n 10,50,100 --seed 0``;
+Build the shipped files with ``python -m baselines.mindisp build --n 10,50,100 --seed 0 --force``
+(``--force`` because they are Table 1's baseline: without it ``build`` refuses to overwrite them);
 plot them with ``python -m baselines.mindisp plot``; print a set's end poses with
 ``python -m baselines.mindisp show 10``.
 """
@@ -41,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from planner import vehicle
+from planner.fields import check_fields
 from planner.primitives import OpenLoopPrimitives
 from planner.road import ROAD
 
@@ -71,6 +73,7 @@ class CandidateConfig:
     s_curve_steps: tuple[int, ...] = (6, 8, 10)  #: durations (periods) of the S-curve manoeuvre
 
     def __post_init__(self) -> None:
+        check_fields(self)
         if self.n_random < 0:
             raise ValueError(f"n_random must be >= 0, got {self.n_random}")
         for name in ("steer_knots", "accel_knots"):
@@ -203,7 +206,11 @@ def build_path_sets(ns: list[int], seed: int, config: CandidateConfig | None = N
     config = config or CandidateConfig()
     if not ns or min(ns) < 1:
         raise ValueError(f"every n must be >= 1, got {ns}")
+    if seed < 0:
+        raise ValueError(f"seed must be >= 0, got {seed}")
     controls = candidate_controls(config, seed)
+    if max(ns) > len(controls):  # checked before the paths are simulated and the greedy runs
+        raise ValueError(f"every n must be at most the candidate count {len(controls)}, got {max(ns)}")
     features = path_features(reference_paths(controls))
     chosen, dispersions = greedy_select(features, max(ns))
     return {
@@ -327,29 +334,45 @@ def main(argv: list[str] | None = None) -> None:
     build.add_argument("--n", type=_parse_ns, default=list(SHIPPED_N), help="set sizes, e.g. 10,50,100")
     build.add_argument("--seed", type=int, default=DEFAULT_SEED)
     build.add_argument("--out", type=Path, default=DATA_DIR, help="output folder (default: the shipped data)")
+    build.add_argument("--force", action="store_true", help="overwrite shipped sets (the Table 1 baseline)")
     plot = commands.add_parser("plot", help="plot the shipped sets")
     plot.add_argument("--n", type=_parse_ns, default=list(SHIPPED_N))
     plot.add_argument("--out", type=Path, default=Path("docs/mindisp.png"))
     show = commands.add_parser("show", help="print each path's end pose relative to the start lane")
     show.add_argument("n", type=int)
     args = parser.parse_args(argv)
+    command = commands.choices[args.command]
 
     if args.command == "build":
+        outs = {n: args.out / shipped_path(n).name for n in args.n}
+        shipped = [out for out in outs.values() if out.is_file() and out.resolve().parent == DATA_DIR.resolve()]
+        if shipped and not args.force:
+            command.error(f"{shipped[0]} is a shipped set (Table 1's baseline); pass --force to overwrite it, "
+                          f"or --out DIR to write elsewhere")
+        try:
+            path_sets = build_path_sets(args.n, args.seed)
+        except ValueError as error:
+            command.error(str(error))
         args.out.mkdir(parents=True, exist_ok=True)
-        for n, path_set in build_path_sets(args.n, args.seed).items():
-            out = args.out / shipped_path(n).name
-            save_path_set(path_set, out)
+        for n, path_set in path_sets.items():
+            save_path_set(path_set, outs[n])
             print(f"n={n:4d}  dispersion {path_set.dispersion:.3f} m  "
-                  f"({path_set.n_candidates} candidates, seed {args.seed}) -> {out}")
-    elif args.command == "plot":
-        plot_path_sets(args.n, args.out)
-        print(f"wrote {args.out}")
+                  f"({path_set.n_candidates} candidates, seed {args.seed}) -> {outs[n]}")
     else:
-        paths = reference_paths(read_path_set(shipped_path(args.n)).controls)
-        print(f"{'path':>4}  {'dy (m)':>7}  {'dy / lane':>9}  {'heading (rad)':>13}  {'v (m/s)':>7}")
-        for i, end in enumerate(paths[:, -1]):
-            dy = end[1] - REFERENCE_STATE[1]
-            print(f"{i:4d}  {dy:7.2f}  {dy / ROAD.lane_width:9.2f}  {end[2]:13.3f}  {end[3]:7.2f}")
+        try:  # a missing or corrupt set is refused before any plotting
+            for n in args.n if args.command == "plot" else [args.n]:
+                load_min_dispersion(n)
+        except ValueError as error:
+            command.error(str(error))
+        if args.command == "plot":
+            plot_path_sets(args.n, args.out)
+            print(f"wrote {args.out}")
+        else:
+            paths = reference_paths(read_path_set(shipped_path(args.n)).controls)
+            print(f"{'path':>4}  {'dy (m)':>7}  {'dy / lane':>9}  {'heading (rad)':>13}  {'v (m/s)':>7}")
+            for i, end in enumerate(paths[:, -1]):
+                dy = end[1] - REFERENCE_STATE[1]
+                print(f"{i:4d}  {dy:7.2f}  {dy / ROAD.lane_width:9.2f}  {end[2]:13.3f}  {end[3]:7.2f}")
 
 
 def build_main() -> None:

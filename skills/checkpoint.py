@@ -34,7 +34,7 @@ import torch
 
 from planner.fields import is_int
 from planner.vehicle import ACTION_DIM, check_finite
-from skills.envs import ENV_IDS, BatchVectorEnv
+from skills.envs import ENV_IDS, BatchVectorEnv, env_config_type
 from skills.features import FeatureLayout
 from skills.mirror import ObsMirror, split_skills
 
@@ -188,12 +188,12 @@ class SkillSet:
         (read off a default environment), values by building one environment
         (well under a millisecond).
         """
-        config = ENV_IDS[self.env_id][1](1).core.config
-        known = [f.name for f in dataclasses.fields(config)]
+        config_type = env_config_type(self.env_id)
+        known = [f.name for f in dataclasses.fields(config_type)]
         unknown = sorted(repr(k) for k in self.env_kwargs if k not in known)
         if unknown:
             raise bad(f"unknown environment setting {', '.join(unknown)} in env_kwargs for {self.env_id!r} "
-                      f"(the settings of {type(config).__name__} are {', '.join(known)})")
+                      f"(the settings of {config_type.__name__} are {', '.join(known)})")
         try:
             self.make_env(1)
         except (TypeError, ValueError) as exc:

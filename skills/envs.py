@@ -130,6 +130,13 @@ ENV_IDS = {
     "skillplan/HighwayTraffic-v0": (make_highway_traffic, make_highway_traffic_vec),
 }
 
+
+
+def env_config_type(env_id: str) -> type:
+    """The settings dataclass of environment ``env_id`` (what its keyword arguments build)."""
+    return type(ENV_IDS[env_id][1](1).core.config)
+
+
 for _env_id, (_single, _vector) in ENV_IDS.items():
     if _env_id not in gym.registry:
         gym.register(id=_env_id, entry_point=_single, vector_entry_point=_vector, disable_env_checker=True)

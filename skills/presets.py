@@ -16,11 +16,11 @@ one runs in ~12 minutes on one contended core; gridworld presets use 40k.
 
 from __future__ import annotations
 
-import ast
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields, is_dataclass, replace
 
+from planner.fields import check_fields, coerce_text, field_type
 from skills.diayn import DIAYNConfig
-from skills.envs import ENV_IDS, BatchVectorEnv
+from skills.envs import ENV_IDS, BatchVectorEnv, env_config_type
 from skills.sac import SACConfig
 
 GRIDWORLD, HIGHWAY, TRAFFIC = "skillplan/Gridworld-v0", "skillplan/Highway-v0", "skillplan/HighwayTraffic-v0"
@@ -39,6 +39,7 @@ class Preset:
     note: str = ""  #: what the run reproduces and how its length was chosen
 
     def __post_init__(self) -> None:
+        check_fields(self)
         if self.env_id not in ENV_IDS:
             raise ValueError(f"env_id must be one of {', '.join(ENV_IDS)}, got {self.env_id!r}")
         if self.steps < 1:
@@ -47,9 +48,10 @@ class Preset:
     def with_overrides(self, overrides: list[str]) -> "Preset":
         """This preset with ``SECTION.FIELD=VALUE`` overrides applied (sections: diayn, sac, env).
 
-        ``VALUE`` is read as a Python literal where it is one (``0.02``, ``(256, 256)``) and as a
-        string otherwise (``env.start_lane=random``). The result is named after its overrides,
-        e.g. ``highway_prior+diayn.beta=0.02``, so a resumed run must repeat them.
+        ``VALUE`` is read for the field's type (``planner.fields.coerce_text``): ``false`` is False
+        for a bool, ``1e4`` is 10000 for an int, a Python literal where it is one (``0.02``,
+        ``(256, 256)``) and a string otherwise (``env.start_lane=random``). The result is named
+        after its overrides, e.g. ``highway_prior+diayn.beta=0.02``, so a resumed run must repeat them.
         """
         preset, name = self, self.name
         for item in overrides:
@@ -58,22 +60,27 @@ class Preset:
             if not sep or not attr or section not in ("diayn", "sac", "env"):
                 raise ValueError(f"override {item!r} must look like diayn.FIELD=VALUE, sac.FIELD=VALUE or env.FIELD=VALUE")
             try:
-                value = ast.literal_eval(text)
-            except (ValueError, SyntaxError):
-                value = text
-            if section == "env":
-                preset = replace(preset, env_kwargs={**preset.env_kwargs, attr: value})
-                try:
-                    preset.make_env(1)  # the env config validates the field and its value
-                except TypeError as error:
-                    raise ValueError(f"{self.env_id} has no setting {attr!r}") from error
-            else:
-                config = getattr(preset, section)
-                if attr not in {f.name for f in fields(config)}:
-                    raise ValueError(f"{type(config).__name__} has no field {attr!r}")
-                preset = replace(preset, **{section: replace(config, **{attr: value})})
+                preset = preset._override(section, attr, text)
+            except TypeError as error:  # a config's range check met a value of another type
+                raise ValueError(f"override {item!r}: {error}") from error
             name += f"+{key}={text}"
         return replace(preset, name=name)
+
+    def _override(self, section: str, attr: str, text: str) -> "Preset":
+        """This preset with field ``attr`` of ``section`` set from its command-line text."""
+        config_type = env_config_type(self.env_id) if section == "env" else type(getattr(self, section))
+        if attr not in {f.name for f in fields(config_type)}:
+            raise ValueError(f"{self.env_id} has no setting {attr!r}" if section == "env"
+                             else f"{config_type.__name__} has no field {attr!r}")
+        annotation = field_type(config_type, attr)
+        if is_dataclass(annotation):
+            raise ValueError(f"{config_type.__name__}.{attr} is a nested config; it cannot be set from text")
+        value = coerce_text(text, annotation)
+        if section == "env":
+            preset = replace(self, env_kwargs={**self.env_kwargs, attr: value})
+            preset.make_env(1)  # the env config validates the value
+            return preset
+        return replace(self, **{section: replace(getattr(self, section), **{attr: value})})
 
     def make_env(self, num_envs: int | None = None) -> BatchVectorEnv:
         """The preset's vector environment (``num_envs`` defaults to the DIAYN config's)."""

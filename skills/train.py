@@ -11,7 +11,10 @@ The run directory ``DIR`` receives ``metrics.csv`` (one row per iteration),
 continues from ``checkpoint.pt``: networks, optimisers, replay buffer, random
 generators, step count and the CSV rows up to that checkpoint come back; only
 the steps since that checkpoint are lost, and the episodes that were in flight
-restart.
+restart. A checkpoint that is incomplete, another run's, of other shapes or
+holding NaN is refused (``CheckpointError`` naming the file) before anything is
+written; ``--resume`` with no checkpoint starts afresh, unless ``DIR`` holds an
+earlier run's ``metrics.csv``, which it refuses to overwrite.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from __future__ import annotations
 import argparse
 import csv
 import os
+import sys
 from pathlib import Path
 from typing import Callable
 
@@ -52,36 +56,88 @@ def _write_rows(path: Path, rows: list[dict], mode: str) -> None:
         writer.writerows(rows)
 
 
-def train(
-    preset: Preset, out: str | os.PathLike, steps: int | None = None, seed: int = 0, resume: bool = False,
-    checkpoint_every: int = 10, progress: bool = True, callback: Callable[[dict], None] | None = None,
-) -> SkillSet:
-    """Train ``preset`` for ``steps`` environment steps (default: the preset's) into ``out``.
+def _nonfinite(state: object, where: str) -> str | None:
+    """Where in ``state`` (nested dicts and lists) a float tensor holds NaN or inf; None if nowhere."""
+    if isinstance(state, torch.Tensor):
+        return where if state.is_floating_point() and not bool(torch.isfinite(state).all()) else None
+    if isinstance(state, dict):
+        items = state.items()
+    elif isinstance(state, (list, tuple)):
+        items = enumerate(state)
+    else:
+        return None
+    for key, value in items:
+        if found := _nonfinite(value, f"{where}.{key}"):
+            return found
+    return None
 
-    ``callback(metrics)`` runs after each iteration's CSV row and checkpoint (tests use it
-    to interrupt a run). Returns the exported ``SkillSet``.
+
+def _resume(diayn: DIAYN, ckpt_path: Path, preset: Preset, seed: int) -> None:
+    """Load ``ckpt_path`` into ``diayn``; ``CheckpointError`` names the file and what is wrong with it.
+
+    Runs before any training step or file write, so a broken checkpoint costs nothing: missing
+    entries, another run's checkpoint, NaN or infinite tensors and shape mismatches are refused.
     """
-    steps = preset.steps if steps is None else steps
-    if steps < 1 or checkpoint_every < 1:
-        raise ValueError(f"steps and checkpoint_every must be >= 1, got {steps}, {checkpoint_every}")
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    ckpt_path, csv_path = out / "checkpoint.pt", out / "metrics.csv"
-    diayn = DIAYN(preset.make_env(), preset.diayn, preset.sac, seed=seed)
+    state = load_checked(ckpt_path, TRAIN_FORMAT)
+    missing = [k for k in ("preset", "seed", "diayn") if k not in state]
+    if not missing:
+        if not isinstance(state["diayn"], dict):
+            raise CheckpointError(f"{ckpt_path}: entry 'diayn' is a {type(state['diayn']).__name__}, not a dict")
+        missing = [f"diayn.{k}" for k in diayn.state_dict() if k not in state["diayn"]]
+    if missing:
+        raise CheckpointError(f"{ckpt_path}: not a complete training checkpoint, missing {', '.join(missing)}")
+    if state["preset"] != preset.name or state["seed"] != seed:
+        raise CheckpointError(
+            f"{ckpt_path}: belongs to preset {state['preset']!r} seed {state['seed']}, "
+            f"not {preset.name!r} seed {seed}"
+        )
+    if where := _nonfinite(state["diayn"], "diayn"):
+        raise CheckpointError(f"{ckpt_path}: {where} holds NaN or infinite values")
+    try:
+        diayn.load_state_dict(state["diayn"])
+    except (KeyError, IndexError, TypeError, ValueError, RuntimeError) as exc:  # torch reports shapes as RuntimeError
+        problem = " ".join(str(exc).split())
+        raise CheckpointError(f"{ckpt_path}: does not fit this run ({type(exc).__name__}: {problem})") from None
 
+
+def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, resume: bool = False,
+           checkpoint_every: int = 10) -> DIAYN:
+    """The DIAYN of a run into ``out``, fresh or resumed from ``out/checkpoint.pt``.
+
+    Everything that can refuse the run (arguments, the preset, the checkpoint, the state of
+    ``out``) is checked before ``out`` is created or any file in it is written, so a failed
+    start leaves nothing behind.
+    """
+    if steps < 1 or checkpoint_every < 1 or seed < 0:
+        raise ValueError(f"steps and checkpoint_every must be >= 1 and seed >= 0, "
+                         f"got {steps}, {checkpoint_every}, {seed}")
+    out = Path(out)
+    ckpt_path, csv_path = out / "checkpoint.pt", out / "metrics.csv"
     if ckpt_path.exists() and not resume:
         raise FileExistsError(f"{ckpt_path} exists: pass --resume to continue that run, or choose another --out")
+    if resume and not ckpt_path.exists() and csv_path.exists():
+        raise CheckpointError(f"{ckpt_path}: no such file to resume from, but {csv_path} holds an earlier run's "
+                              f"metrics; run without --resume to overwrite them, or choose another --out")
+    diayn = DIAYN(preset.make_env(), preset.diayn, preset.sac, seed=seed)
     if resume and ckpt_path.exists():
-        state = load_checked(ckpt_path, TRAIN_FORMAT)
-        if state["preset"] != preset.name or state["seed"] != seed:
-            raise CheckpointError(
-                f"{ckpt_path}: belongs to preset {state['preset']!r} seed {state['seed']}, "
-                f"not {preset.name!r} seed {seed}"
-            )
-        diayn.load_state_dict(state["diayn"])
-        _write_rows(csv_path, _read_rows(csv_path, diayn.iteration), "w")
+        _resume(diayn, ckpt_path, preset, seed)
+        rows = _read_rows(csv_path, diayn.iteration)
     else:
-        _write_rows(csv_path, [], "w")
+        if resume:
+            print(f"skill-train: no checkpoint in {out}, starting a fresh run", file=sys.stderr)
+        rows = []
+    out.mkdir(parents=True, exist_ok=True)
+    _write_rows(csv_path, rows, "w")
+    return diayn
+
+
+def run(
+    diayn: DIAYN, preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, checkpoint_every: int = 10,
+    progress: bool = True, callback: Callable[[dict], None] | None = None,
+) -> SkillSet:
+    """Train a ``set_up`` run until ``steps`` environment steps, checkpointing into ``out``; export its skills."""
+    out = Path(out)
+    ckpt_path, csv_path = out / "checkpoint.pt", out / "metrics.csv"
 
     def save_checkpoint() -> None:
         save_atomic({"format": TRAIN_FORMAT, "version": VERSION, "preset": preset.name, "seed": seed,
@@ -108,8 +164,22 @@ def train(
     return skills
 
 
+def train(
+    preset: Preset, out: str | os.PathLike, steps: int | None = None, seed: int = 0, resume: bool = False,
+    checkpoint_every: int = 10, progress: bool = True, callback: Callable[[dict], None] | None = None,
+) -> SkillSet:
+    """Train ``preset`` for ``steps`` environment steps (default: the preset's) into ``out``.
+
+    ``callback(metrics)`` runs after each iteration's CSV row and checkpoint (tests use it
+    to interrupt a run). Returns the exported ``SkillSet``.
+    """
+    steps = preset.steps if steps is None else steps
+    diayn = set_up(preset, out, steps, seed, resume, checkpoint_every)
+    return run(diayn, preset, out, steps, seed, checkpoint_every, progress, callback)
+
+
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="skill-train", description=__doc__.splitlines()[0])
     parser.add_argument("preset", choices=sorted(PRESETS), help="training run to reproduce")
     parser.add_argument("--steps", type=int, default=None, help="environment steps (default: the preset's)")
     parser.add_argument("--seed", type=int, default=0)
@@ -120,12 +190,22 @@ def main(argv: list[str] | None = None) -> None:
                         help="override a preset field, e.g. diayn.beta=0.02 or env.start_lane=random (repeatable)")
     parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     args = parser.parse_args(argv)
-    if args.threads:
+    for flag, value in (("--steps", args.steps), ("--threads", args.threads),
+                        ("--checkpoint-every", args.checkpoint_every)):
+        if value is not None and value < 1:
+            parser.error(f"{flag} must be >= 1, got {value}")
+    if args.seed < 0:
+        parser.error(f"--seed must be >= 0, got {args.seed}")
+    if args.threads is not None:
         torch.set_num_threads(args.threads)
-    preset = get_preset(args.preset).with_overrides(args.overrides)
-    out = args.out or os.path.join("runs", preset.name)
-    skills = train(preset, out, steps=args.steps, seed=args.seed, resume=args.resume,
-                   checkpoint_every=args.checkpoint_every)
+    try:
+        preset = get_preset(args.preset).with_overrides(args.overrides)
+        out = args.out or os.path.join("runs", preset.name)
+        steps = preset.steps if args.steps is None else args.steps
+        diayn = set_up(preset, out, steps, args.seed, args.resume, args.checkpoint_every)
+    except (ValueError, TypeError, OSError) as err:  # CheckpointError is a ValueError
+        parser.error(str(err))
+    skills = run(diayn, preset, out, steps, args.seed, args.checkpoint_every)
     print(f"wrote {os.path.join(out, 'skills.pt')}: {skills}")
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -148,3 +150,41 @@ def test_mismatched_shape_or_version_is_refused(tmp_path):
     np.savez(wrong_version, **{**fields, "format_version": np.int64(99)})
     with pytest.raises(ValueError, match="format_version 99"):
         mindisp.read_path_set(wrong_version)
+
+
+@pytest.mark.parametrize("field, value", [
+    ("steer_levels", 2.5), ("n_random", float("nan")), ("accel_levels", (float("nan"),)), ("s_curve_steps", (2.5,)),
+])
+def test_candidate_config_refuses_values_of_the_wrong_type(field, value):
+    with pytest.raises(ValueError, match=f"CandidateConfig.{field} must be"):
+        mindisp.CandidateConfig(**{field: value})
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["show", "7"], r"no shipped min-dispersion set with n=7"),
+    (["plot", "--n", "10,7", "--out", "{out}/plot.png"], r"no shipped min-dispersion set with n=7"),
+    (["build", "--n", "999999", "--out", "{out}"], r"at most the candidate count"),
+    (["build", "--seed", "-1", "--out", "{out}"], r"seed must be >= 0"),
+])
+def test_cli_user_errors_are_one_line(tmp_path, capsys, argv, message):
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as exit_info:
+        mindisp.main([arg.format(out=out) for arg in argv])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and "error: " in err and "Traceback" not in err
+    assert re.search(message, err) and not out.exists()
+
+
+def test_build_refuses_to_overwrite_shipped_sets_without_force(tmp_path, monkeypatch, capsys):
+    data = tmp_path / "data"  # a stand-in for the shipped folder, so a failing test cannot damage it
+    data.mkdir()
+    shipped = data / mindisp.shipped_path(10).name
+    shipped.write_bytes(mindisp.shipped_path(10).read_bytes())
+    monkeypatch.setattr(mindisp, "DATA_DIR", data)
+    with pytest.raises(SystemExit):
+        mindisp.main(["build", "--n", "10", "--seed", "1"])
+    assert "--force" in capsys.readouterr().err and mindisp.read_path_set(shipped).seed == 0
+    mindisp.main(["build", "--n", "10", "--seed", "1", "--force"])
+    assert mindisp.read_path_set(shipped).seed == 1
+    mindisp.main(["build", "--n", "20", "--seed", "1"])  # a new file in the shipped folder needs no --force
+    assert mindisp.read_path_set(data / "min_dispersion_20.npz").n == 20

@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from skills.diayn import DIAYN
-from skills.checkpoint import TRAIN_FORMAT, CheckpointError, load_checked, load_skills
+from skills.checkpoint import TRAIN_FORMAT, CheckpointError, load_checked, load_skills, save_atomic
 from skills.presets import PRESETS, get_preset
 from skills.train import main, train
 
@@ -130,7 +130,123 @@ def test_cli_override_reaches_the_exported_file(tmp_path):
     assert (skills.beta, skills.preset) == (0.5, "gridworld+diayn.beta=0.5")
 
 
-def test_resume_refuses_different_overrides(tmp_path):
+def test_resume_refuses_different_overrides(tmp_path, capsys):
     main(["gridworld", "--steps", "400", "--out", str(tmp_path), "--set", "diayn.beta=0.5"])
-    with pytest.raises(CheckpointError, match=r"gridworld\+diayn.beta=0.5"):
+    with pytest.raises(SystemExit) as exit_info:
         main(["gridworld", "--steps", "800", "--out", str(tmp_path), "--resume"])
+    assert exit_info.value.code == 2
+    assert "checkpoint.pt: belongs to preset 'gridworld+diayn.beta=0.5'" in capsys.readouterr().err
+
+
+def test_override_values_take_the_field_type():
+    tied = get_preset("highway_prior_tied")
+    variant = tied.with_overrides(["diayn.mirror_skills=false", "sac.batch_size=1e2", "env.start_lane=0"])
+    assert variant.diayn.mirror_skills is False  # not the truthy string "false"
+    assert variant.sac.batch_size == 100 and isinstance(variant.sac.batch_size, int)
+    assert variant.env_kwargs == {"start_lane": 0}
+    assert get_preset("gridworld").with_overrides(["diayn.mirror_skills=True"]).diayn.mirror_skills is True
+
+
+@pytest.mark.parametrize("override", ["env.goal_x=abc", "env.traffic=True"])  # traffic is fixed by the env id
+def test_bad_value_of_a_known_env_setting_is_not_called_unknown(override):
+    with pytest.raises(ValueError) as error:
+        get_preset("highway_prior").with_overrides([override])
+    assert "no setting" not in str(error.value) and override.split("=")[0][4:] in str(error.value)
+
+
+def test_nested_env_config_cannot_be_set_from_text():
+    with pytest.raises(ValueError, match="traffic_config is a nested config"):
+        get_preset("traffic_prior").with_overrides(["env.traffic_config=3"])
+
+
+def test_preset_steps_must_be_an_integer():
+    with pytest.raises(ValueError, match="steps must be an integer"):
+        replace(get_preset("gridworld"), steps=2.5)
+
+
+@pytest.mark.parametrize("args", [
+    ["--set", "diayn.n_skills=abc"], ["--set", "diayn.beta=nan"], ["--set", "env.size=3"], ["--steps", "0"],
+    ["--seed", "-1"], ["--threads", "-1"], ["--checkpoint-every", "0"],
+    ["--set", "diayn.features=speed"],  # refused while building the DIAYN, after the preset
+])
+def test_cli_user_errors_are_one_line_and_leave_no_run_directory(tmp_path, capsys, args):
+    out = tmp_path / "run"
+    steps = [] if "--steps" in args else ["--steps", "100"]  # short, should a check ever let the run start
+    with pytest.raises(SystemExit) as exit_info:
+        main(["gridworld", "--out", str(out), *steps, *args])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and "skill-train: error: " in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_cli_unknown_preset_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["nope"])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and "skill-train: error: argument preset: invalid choice" in err
+
+
+@pytest.fixture
+def short_run(tmp_path):
+    """A finished 100-step run of the tiny gridworld preset: its preset and directory."""
+    preset = _tiny()
+    train(preset, tmp_path, steps=100, seed=0, progress=False)
+    return preset, tmp_path
+
+
+def _break_checkpoint(path, change):
+    state = load_checked(path, TRAIN_FORMAT)
+    change(state)
+    save_atomic(state, path)
+
+
+def _assert_refused_untouched(preset, out, match):
+    """Resuming ``out`` raises ``CheckpointError`` naming the checkpoint, and rewrites nothing."""
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    with pytest.raises(CheckpointError, match=match) as error:
+        train(preset, out, steps=200, seed=0, resume=True, progress=False)
+    assert str(out / "checkpoint.pt") in str(error.value)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+@pytest.mark.parametrize("key", ["preset", "diayn"])
+def test_resume_refuses_checkpoint_missing_entries(short_run, key):
+    preset, out = short_run
+    _break_checkpoint(out / "checkpoint.pt", lambda state: state.pop(key))
+    _assert_refused_untouched(preset, out, f"missing {key}")
+
+
+def test_resume_refuses_checkpoint_missing_a_diayn_entry(short_run):
+    preset, out = short_run
+    _break_checkpoint(out / "checkpoint.pt", lambda state: state["diayn"].pop("sac_optimizer"))
+    _assert_refused_untouched(preset, out, "missing diayn.sac_optimizer")
+
+
+def test_resume_refuses_nan_weights_before_training(short_run):
+    preset, out = short_run
+    def nan_weights(state):
+        state["diayn"]["discriminator"]["0.weight"].fill_(float("nan"))
+
+    _break_checkpoint(out / "checkpoint.pt", nan_weights)
+    _assert_refused_untouched(preset, out, r"diayn\.discriminator\.0\.weight holds NaN")
+
+
+def test_resume_refuses_other_network_shapes(short_run):
+    preset, out = short_run
+    smaller = replace(preset, sac=replace(preset.sac, hidden=(16, 16)))  # same name, other widths
+    _assert_refused_untouched(smaller, out, "does not fit this run .*size mismatch")
+
+
+def test_resume_without_checkpoint_refuses_to_overwrite_metrics(short_run):
+    preset, out = short_run
+    (out / "checkpoint.pt").unlink()
+    (out / "skills.pt").unlink()
+    before = (out / "metrics.csv").read_bytes()
+    with pytest.raises(CheckpointError, match="no such file to resume from.*metrics"):
+        train(preset, out, steps=200, seed=0, resume=True, progress=False)
+    assert (out / "metrics.csv").read_bytes() == before
+
+
+def test_resume_into_a_new_directory_starts_fresh_and_says_so(tmp_path, capsys):
+    skills = train(_tiny(), tmp_path / "new", steps=100, seed=0, resume=True, progress=False)
+    assert skills.steps == 100 and "starting a fresh run" in capsys.readouterr().err
