@@ -63,7 +63,7 @@ def check_rollout_inputs(primitives: PrimitiveSet, states: np.ndarray, indices: 
                          f"got {states.shape} and {indices.shape}")
     if not len(indices):
         return states, indices.astype(np.int64)
-    if not np.issubdtype(indices.dtype, np.integer):
+    if indices.dtype.kind not in "iu":  # signed or unsigned integers (a cheap test: this runs per expansion)
         raise ValueError(f"primitive set {primitives.name!r}: indices must be integers, got dtype {indices.dtype}")
     if indices.min() < 0 or indices.max() >= primitives.n_primitives:
         raise ValueError(f"primitive set {primitives.name!r}: indices must be in [0, {primitives.n_primitives - 1}], "

@@ -115,7 +115,7 @@ def yaw_rate(speed: float, steer_input: float) -> float:
 
 def check_finite(name: str, array: np.ndarray) -> None:
     """Raise ``ValueError`` naming ``name`` if ``array`` holds NaN or infinite values."""
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         bad = np.argwhere(~np.isfinite(np.asarray(array)))[0].tolist()
         raise ValueError(f"{name} contains NaN or infinite values (first at index {bad})")
 
