@@ -22,7 +22,7 @@ import sys
 from pathlib import Path
 
 from evaluation.primitive_sets import PrimitiveSpec, parse_min_dispersion
-from evaluation.runner import BenchmarkResult, run_benchmark
+from evaluation.runner import BenchmarkResult, check_run_settings, run_benchmark
 from evaluation.tables import format_tables
 from planner.search import PlanConfig
 
@@ -95,13 +95,10 @@ def write_outputs(result: BenchmarkResult, tables: str, args: argparse.Namespace
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        if args.episodes < 1:
-            raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
-        if args.seed < 0:
-            raise ValueError(f"--seed must be >= 0, got {args.seed}")
-        check_outputs(args)
+        check_run_settings(args.episodes, args.seed, args.workers)
         config = PlanConfig(budget=args.budget, horizon=args.horizon)
         specs = primitive_specs(args)
+        check_outputs(args)
         result = run_benchmark(specs, args.episodes, args.seed, config, args.workers, progress=not args.quiet)
     except (ValueError, OSError) as err:
         print(f"plan-bench: error: {err}", file=sys.stderr)

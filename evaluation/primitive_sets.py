@@ -7,10 +7,11 @@ primitive set once, so no network weights travel between processes.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from planner.fields import check_fields
+from planner.fields import check_fields, is_int
 from planner.primitives import PrimitiveSet
 
 KINDS = ("skills", "min-dispersion")
@@ -24,10 +25,12 @@ class PrimitiveSpec:
     """
 
     kind: str
-    value: str
+    value: str  #: a ``Path`` or an integer size is stored as its string
     mirrored: bool = False
 
     def __post_init__(self) -> None:
+        if isinstance(self.value, os.PathLike) or is_int(self.value):
+            object.__setattr__(self, "value", str(self.value))
         check_fields(self)
         if self.kind not in KINDS:
             raise ValueError(f"unknown primitive kind {self.kind!r}; known: {', '.join(KINDS)}")

@@ -129,6 +129,13 @@ def summarise(name: str, spec: PrimitiveSpec, n_primitives: int, records: list[d
     }
 
 
+def check_run_settings(episodes: int, seed: int, workers: int) -> None:
+    """Refuse run settings ``run_benchmark`` cannot use (callers check them before any long set-up)."""
+    for name, value, minimum in (("episodes", episodes, 1), ("seed", seed, 0), ("workers", workers, 1)):
+        if value < minimum:
+            raise ValueError(f"{name} must be >= {minimum}, got {value}")
+
+
 def run_benchmark(
     primitive_sets: list[PrimitiveSpec],
     episodes: int,
@@ -138,10 +145,7 @@ def run_benchmark(
     progress: bool = False,
 ) -> BenchmarkResult:
     """Plan ``episodes`` scenarios of run ``seed`` with every primitive set; return the records."""
-    if episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
-    if workers < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
+    check_run_settings(episodes, seed, workers)
     if not primitive_sets:
         raise ValueError("no primitive set to benchmark")
     settings = {"episodes": episodes, "seed": seed, "budget": config.budget, "horizon_steps": config.horizon,

@@ -43,7 +43,8 @@ def mean_interval(values: np.ndarray | list[float], seed: int = 0) -> list[float
         return None
     if np.all(x == x[0]):  # no spread: the bootstrap is degenerate, the interval is the point
         return [float(x[0]), float(x[0])]
-    res = stats.bootstrap((x,), np.mean, n_resamples=BOOTSTRAP_RESAMPLES, method="BCa",
+    # batch bounds the resample matrix (batch x n) for runs of many episodes
+    res = stats.bootstrap((x,), np.mean, n_resamples=BOOTSTRAP_RESAMPLES, batch=500, method="BCa",
                           rng=np.random.default_rng(seed))
     return [float(res.confidence_interval.low), float(res.confidence_interval.high)]
 

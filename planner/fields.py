@@ -1,16 +1,19 @@
 """Type checks of dataclass config fields, from their annotations: one rule for every config.
 
 ``check_fields(config)`` is the first line of a config's ``__post_init__``; the
-config then checks only its value ranges. It refuses what a range check cannot
-see and what would otherwise go wrong much later, or silently:
+config then checks only its value ranges. It first makes values plain (numpy
+scalars become Python ``bool`` / ``int`` / ``float``, so that a config saved in a
+skill file loads with ``weights_only=True``; lists and arrays given for tuple
+fields, as JSON and command lines give them, become tuples). It then refuses
+what a range check cannot see and what would otherwise go wrong much later, or
+silently:
 
 * ``bool`` fields take only ``True`` / ``False`` (the string ``"false"`` is truthy);
 * ``int`` fields take only integers (not ``2.5``, not ``True``);
 * ``float`` fields take any real number but NaN and +-inf (``nan > 0`` is False, so
   ``if not x > 0`` catches NaN, but nothing catches ``inf`` learning rates);
 * ``str`` fields take only strings; ``tuple[T, ...]`` / ``tuple[T, U]`` fields
-  take tuples whose items pass ``T`` (lists are not converted here: a config
-  that accepts lists converts them before calling ``check_fields``);
+  take tuples whose items pass ``T``;
 * ``X | None`` takes ``None`` or what ``X`` takes. Other annotations (arrays,
   objects, ``dict``) are left to the config.
 
@@ -23,22 +26,44 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import functools
 import math
 import numbers
 import types
 import typing
 
+import numpy as np
+
 _BOOL_WORDS = {"true": True, "false": False, "1": True, "0": False, "yes": True, "no": False}
 
 
 def check_fields(config: object) -> None:
-    """Raise ``ValueError`` naming the first field of dataclass ``config`` that is not of its annotated type."""
-    hints = typing.get_type_hints(type(config))
+    """Make the fields of dataclass ``config`` plain, then raise ``ValueError`` naming the first
+    that is not of its annotated type."""
+    hints = _hints(type(config))
     for f in dataclasses.fields(config):
-        value = getattr(config, f.name)
+        value = _plain(getattr(config, f.name), hints[f.name])
+        object.__setattr__(config, f.name, value)  # works on frozen dataclasses too, as in __post_init__
         problem = _problem(value, hints[f.name])
         if problem:
             raise ValueError(f"{type(config).__name__}.{f.name} must be {problem}, got {value!r}")
+
+
+@functools.cache
+def _hints(config_type: type) -> dict[str, object]:
+    """Resolved field annotations, once per class (configs are built per episode)."""
+    return typing.get_type_hints(config_type)
+
+
+def _plain(value: object, annotation: object) -> object:
+    """A numpy scalar as its Python value; a list or array for a tuple field as a tuple of plain items."""
+    if isinstance(value, np.generic):
+        return value.item()
+    is_tuple_field = any(typing.get_origin(option) is tuple for option in _union_args(annotation))
+    if is_tuple_field and isinstance(value, (list, tuple, np.ndarray)):
+        items = value.tolist() if isinstance(value, np.ndarray) else value
+        return tuple(v.item() if isinstance(v, np.generic) else v for v in items)
+    return value
 
 
 def is_int(value: object) -> bool:
@@ -48,7 +73,7 @@ def is_int(value: object) -> bool:
 
 def field_type(config_type: type, name: str) -> object:
     """The resolved annotation of field ``name`` of dataclass ``config_type``."""
-    return typing.get_type_hints(config_type)[name]
+    return _hints(config_type)[name]
 
 
 def coerce_text(text: str, annotation: object) -> object:

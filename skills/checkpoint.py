@@ -23,7 +23,6 @@ otherwise load as different weights.
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import zipfile
 from pathlib import Path
@@ -34,7 +33,7 @@ import torch
 
 from planner.fields import is_int
 from planner.vehicle import ACTION_DIM, check_finite
-from skills.envs import ENV_IDS, BatchVectorEnv, env_config_type
+from skills.envs import ENV_IDS, BatchVectorEnv, check_env_kwargs
 from skills.features import FeatureLayout
 from skills.mirror import ObsMirror, split_skills
 
@@ -182,22 +181,11 @@ class SkillSet:
         self._check_env_kwargs(bad)
 
     def _check_env_kwargs(self, bad: Callable[[str], CheckpointError]) -> None:
-        """Refuse environment settings the environment would reject later, in a rollout or a plot.
-
-        Names are checked against the fields of the environment's config dataclass
-        (read off a default environment), values by building one environment
-        (well under a millisecond).
-        """
-        config_type = env_config_type(self.env_id)
-        known = [f.name for f in dataclasses.fields(config_type)]
-        unknown = sorted(repr(k) for k in self.env_kwargs if k not in known)
-        if unknown:
-            raise bad(f"unknown environment setting {', '.join(unknown)} in env_kwargs for {self.env_id!r} "
-                      f"(the settings of {config_type.__name__} are {', '.join(known)})")
+        """Refuse environment settings the environment would reject later, in a rollout or a plot."""
         try:
-            self.make_env(1)
-        except (TypeError, ValueError) as exc:
-            raise bad(f"env_kwargs {self.env_kwargs} rejected by {self.env_id!r}: {exc}") from None
+            check_env_kwargs(self.env_id, self.env_kwargs)
+        except ValueError as exc:
+            raise bad(f"env_kwargs: {exc}") from None
 
     # -- acting -------------------------------------------------------------------------------------
     def policy_input(self, obs: np.ndarray, skills: np.ndarray) -> np.ndarray:

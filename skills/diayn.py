@@ -67,7 +67,6 @@ class DIAYNConfig:
     mirror_skills: bool = False
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "disc_hidden", tuple(self.disc_hidden))  # a list from JSON or a command line
         check_fields(self)
         object.__setattr__(self, "features", ",".join(parse_names(self.features)))
         if self.relative_features:

@@ -14,6 +14,7 @@ reward-free: the reward is always 0 and learners compute their own.
 
 from __future__ import annotations
 
+from dataclasses import fields
 from typing import Any, Callable
 
 import gymnasium as gym
@@ -131,10 +132,24 @@ ENV_IDS = {
 }
 
 
-
 def env_config_type(env_id: str) -> type:
     """The settings dataclass of environment ``env_id`` (what its keyword arguments build)."""
     return type(ENV_IDS[env_id][1](1).core.config)
+
+
+def check_env_kwargs(env_id: str, kwargs: dict) -> None:
+    """Refuse settings environment ``env_id`` does not have, or would reject: a ``ValueError`` now
+    rather than a ``TypeError`` in a later rollout. Building one environment checks the values."""
+    config_type = env_config_type(env_id)
+    known = [f.name for f in fields(config_type)]
+    unknown = sorted(repr(k) for k in kwargs if k not in known)
+    if unknown:
+        raise ValueError(f"unknown environment setting {', '.join(unknown)} for {env_id!r} "
+                         f"(the settings of {config_type.__name__} are {', '.join(known)})")
+    try:
+        ENV_IDS[env_id][1](1, **kwargs)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"settings {kwargs} rejected by {env_id!r}: {exc}") from None
 
 
 for _env_id, (_single, _vector) in ENV_IDS.items():

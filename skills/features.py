@@ -25,15 +25,13 @@ class Feature:
     scale: float | tuple[float, ...] = 1.0  #: one value, or one per column
 
     def __post_init__(self) -> None:
+        check_fields(self)
         if self.width < 1:
             raise ValueError(f"feature {self.name!r} needs width >= 1, got {self.width}")
         for what in ("offset", "scale"):
             value = getattr(self, what)
-            if isinstance(value, (list, tuple)):
-                if len(value) != self.width:
-                    raise ValueError(f"feature {self.name!r}: {what} needs {self.width} values")
-                object.__setattr__(self, what, tuple(value))
-        check_fields(self)
+            if isinstance(value, tuple) and len(value) != self.width:
+                raise ValueError(f"feature {self.name!r}: {what} needs {self.width} values")
         if np.any(np.asarray(self.scale) <= 0):
             raise ValueError(f"feature {self.name!r}: scale must be > 0")
 

@@ -38,16 +38,12 @@ class ObsMirror:
     action_sign: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        # Plain Python numbers, so that a skill file holding the mirror loads with weights_only=True.
-        object.__setattr__(self, "perm", tuple(int(i) for i in self.perm))
-        for name in ("sign", "shift", "action_sign"):
-            object.__setattr__(self, name, tuple(float(v) for v in getattr(self, name)))
+        check_fields(self)  # also makes the items plain Python numbers, so a skill file holding it loads weights_only
         n = len(self.perm)
         if sorted(self.perm) != list(range(n)) or len(self.sign) != n or len(self.shift) != n:
             raise ValueError(f"a mirror needs a permutation of range({n}) and {n} signs and shifts")
         if not all(s in (-1.0, 1.0) for s in self.sign + self.action_sign):
             raise ValueError("mirror signs must be +1 or -1")
-        check_fields(self)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """The mirrored observations (numpy, float32), ``(..., dim)``."""

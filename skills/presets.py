@@ -20,7 +20,7 @@ from dataclasses import dataclass, field, fields, is_dataclass, replace
 
 from planner.fields import check_fields, coerce_text, field_type
 from skills.diayn import DIAYNConfig
-from skills.envs import ENV_IDS, BatchVectorEnv, env_config_type
+from skills.envs import ENV_IDS, BatchVectorEnv, check_env_kwargs, env_config_type
 from skills.sac import SACConfig
 
 GRIDWORLD, HIGHWAY, TRAFFIC = "skillplan/Gridworld-v0", "skillplan/Highway-v0", "skillplan/HighwayTraffic-v0"
@@ -77,9 +77,9 @@ class Preset:
             raise ValueError(f"{config_type.__name__}.{attr} is a nested config; it cannot be set from text")
         value = coerce_text(text, annotation)
         if section == "env":
-            preset = replace(self, env_kwargs={**self.env_kwargs, attr: value})
-            preset.make_env(1)  # the env config validates the value
-            return preset
+            env_kwargs = {**self.env_kwargs, attr: value}
+            check_env_kwargs(self.env_id, env_kwargs)
+            return replace(self, env_kwargs=env_kwargs)
         return replace(self, **{section: replace(getattr(self, section), **{attr: value})})
 
     def make_env(self, num_envs: int | None = None) -> BatchVectorEnv:

@@ -55,7 +55,6 @@ class SACConfig:
     fused_adam: bool = False
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "hidden", tuple(self.hidden))  # a list from JSON or a command line
         check_fields(self)
         if not self.hidden or min(self.hidden) < 1:
             raise ValueError(f"hidden must be a non-empty tuple of positive widths, got {self.hidden}")

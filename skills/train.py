@@ -190,13 +190,9 @@ def main(argv: list[str] | None = None) -> None:
                         help="override a preset field, e.g. diayn.beta=0.02 or env.start_lane=random (repeatable)")
     parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     args = parser.parse_args(argv)
-    for flag, value in (("--steps", args.steps), ("--threads", args.threads),
-                        ("--checkpoint-every", args.checkpoint_every)):
-        if value is not None and value < 1:
-            parser.error(f"{flag} must be >= 1, got {value}")
-    if args.seed < 0:
-        parser.error(f"--seed must be >= 0, got {args.seed}")
-    if args.threads is not None:
+    if args.threads is not None:  # the run's other settings are checked by set_up, below
+        if args.threads < 1:
+            parser.error(f"--threads must be >= 1, got {args.threads}")
         torch.set_num_threads(args.threads)
     try:
         preset = get_preset(args.preset).with_overrides(args.overrides)

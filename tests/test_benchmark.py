@@ -183,10 +183,11 @@ def test_benchmark_compares_every_two_sets_on_paired_episodes():
         (["--skills", "no_such_shipped_name"], "no skill file"),
         (["--skills", "gridworld"], "cannot be planner primitives"),  # a checkpoint for another environment
         (["--skills", "traffic_prior"], "cannot be planner primitives"),
-        (["--episodes", "0"], "--episodes must be >= 1"),
+        (["--episodes", "0"], "episodes must be >= 1"),
         (["--budget", "-5", "--min-dispersion", "10"], "budget"),
         (["--min-dispersion", "7"], "min-dispersion"),
-        (["--seed", "-1"], "--seed must be >= 0"),
+        (["--seed", "-1"], "seed must be >= 0"),
+        (["--workers", "0"], "workers must be >= 1"),
         (["--json", str(Path(__file__).parent)], "is a directory"),  # refused before the run, not after it
         (["--plots", __file__], "is a file; give a directory"),
     ],

@@ -41,16 +41,26 @@ class _Toy:
         ("rate", float("inf"), "_Toy.rate must be a finite number"),
         ("flag", "false", "_Toy.flag must be True or False"),
         ("widths", (2.9,), "each an integer"),
-        ("widths", [1, 2], "_Toy.widths must be a tuple"),
+        ("widths", 12, "_Toy.widths must be a tuple"),
+        ("widths", [1, 2.5], "each an integer"),
         ("pair", (0.0,), "a tuple of 2 items"),
         ("label", 3, "_Toy.label must be a string or None"),
     ],
 )
 def test_check_fields_refuses_values_of_the_wrong_type(field, value, message):
     check_fields(_Toy())  # the defaults pass
-    check_fields(_Toy(count=np.int64(3), rate=np.float32(0.1), label="x"))  # numpy scalars are numbers too
     with pytest.raises(ValueError, match=message):
         check_fields(_Toy(**{field: value}))
+
+
+def test_check_fields_makes_numpy_scalars_and_lists_plain():
+    toy = _Toy(count=np.int64(3), rate=np.float32(0.25), flag=np.True_, widths=[4, np.int64(5)], pair=np.array([1.0, 2.0]))
+    check_fields(toy)
+    assert (toy.count, toy.rate, toy.flag, toy.widths, toy.pair) == (3, 0.25, True, (4, 5), (1.0, 2.0))
+    assert [type(v) for v in (toy.count, toy.rate, toy.flag, *toy.widths, *toy.pair)] == [int, float, bool, int, int,
+                                                                                            float, float]
+    assert SACConfig(hidden=[64, 64]).hidden == (64, 64)  # as JSON and --set give them
+    assert TrafficConfig(window=[-60, 100]).window == (-60, 100)
 
 
 def test_coerce_text_reads_command_line_values_by_field_type():
@@ -64,29 +74,30 @@ def test_coerce_text_reads_command_line_values_by_field_type():
 
 
 @pytest.mark.parametrize(
-    "make",
+    "make, message",
     [
-        lambda: SACConfig(lr=float("inf")),
-        lambda: SACConfig(target_entropy=float("nan")),
-        lambda: SACConfig(hidden=(2.9,)),
-        lambda: SACConfig(fused_adam="false"),
-        lambda: DIAYNConfig(learning_starts=float("inf")),  # what --set diayn.learning_starts=1e400 gives
-        lambda: DIAYNConfig(n_skills=2.5),
-        lambda: DIAYNConfig(beta=float("inf")),
-        lambda: DIAYNConfig(mirror_skills="false"),
-        lambda: HighwayConfig(max_steps=float("nan")),
-        lambda: HighwayConfig(start_lane=2.7),
-        lambda: GridworldConfig(half_size=float("inf")),
-        lambda: PurePursuitConfig(steer_std=float("nan")),
-        lambda: TrafficConfig(window=(-float("inf"), float("inf"))),
-        lambda: TrafficConfig(clear_ahead=-50.0),
-        lambda: Road(n_lanes=2.5),
-        lambda: PlanConfig(budget=True),
-        lambda: PlanConfig(seed=-1),
+        (lambda: SACConfig(lr=float("inf")), "SACConfig.lr must be a finite number"),
+        (lambda: SACConfig(target_entropy=float("nan")), "SACConfig.target_entropy must be a finite number"),
+        (lambda: SACConfig(hidden=(2.9,)), "SACConfig.hidden must be a tuple of items that are each an integer"),
+        (lambda: SACConfig(fused_adam="false"), "SACConfig.fused_adam must be True or False"),
+        # what --set diayn.learning_starts=1e400 gives
+        (lambda: DIAYNConfig(learning_starts=float("inf")), "DIAYNConfig.learning_starts must be an integer"),
+        (lambda: DIAYNConfig(n_skills=2.5), "DIAYNConfig.n_skills must be an integer"),
+        (lambda: DIAYNConfig(beta=float("inf")), "DIAYNConfig.beta must be a finite number"),
+        (lambda: DIAYNConfig(mirror_skills="false"), "DIAYNConfig.mirror_skills must be True or False"),
+        (lambda: HighwayConfig(max_steps=float("nan")), "HighwayConfig.max_steps must be an integer"),
+        (lambda: HighwayConfig(start_lane=2.7), "HighwayConfig.start_lane must be a string or an integer"),
+        (lambda: GridworldConfig(half_size=float("inf")), "GridworldConfig.half_size must be a finite number"),
+        (lambda: PurePursuitConfig(steer_std=float("nan")), "PurePursuitConfig.steer_std must be a finite number"),
+        (lambda: TrafficConfig(window=(-float("inf"), float("inf"))), "TrafficConfig.window must be a tuple of items"),
+        (lambda: TrafficConfig(clear_ahead=-50.0), "clear_behind and clear_ahead must be >= 0"),
+        (lambda: Road(n_lanes=2.5), "Road.n_lanes must be an integer"),
+        (lambda: PlanConfig(budget=True), "PlanConfig.budget must be an integer"),
+        (lambda: PlanConfig(seed=-1), "seed must be an integer >= 0"),
     ],
 )
-def test_configs_refuse_non_finite_and_mistyped_fields(make):
-    with pytest.raises(ValueError):
+def test_configs_refuse_non_finite_and_mistyped_fields(make, message):
+    with pytest.raises(ValueError, match=message):
         make()
 
 
