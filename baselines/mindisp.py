@@ -196,6 +196,14 @@ class PathSet:
     n_candidates: int
     config: CandidateConfig
 
+    def __post_init__(self) -> None:
+        check_fields(self)
+        if not self.dispersion >= 0 or self.seed < 0 or self.n_candidates < len(self.controls):
+            raise ValueError(f"a path set needs dispersion >= 0, seed >= 0 and at least as many candidates as "
+                             f"paths, got {self.dispersion}, {self.seed}, {self.n_candidates} for {len(self.controls)}")
+        if len(self.indices) and (self.indices.min() < 0 or self.indices.max() >= self.n_candidates):
+            raise ValueError(f"path set indices must be in [0, {self.n_candidates - 1}]")
+
     @property
     def n(self) -> int:
         return len(self.controls)
@@ -254,8 +262,6 @@ def read_path_set(path: str | Path) -> PathSet:
             indices = np.array(data["indices"], dtype=np.int64)
             n, seed, n_candidates = int(data["n"]), int(data["seed"]), int(data["n_candidates"])
             config_dict = json.loads(str(data["config"]))
-            config_dict["accel_levels"] = tuple(config_dict["accel_levels"])
-            config_dict["s_curve_steps"] = tuple(config_dict["s_curve_steps"])
             path_set = PathSet(controls, indices, float(data["dispersion"]), seed, n_candidates,
                                CandidateConfig(**config_dict))
     except (OSError, EOFError, KeyError, TypeError, ValueError, zipfile.BadZipFile) as error:

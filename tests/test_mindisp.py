@@ -150,6 +150,12 @@ def test_mismatched_shape_or_version_is_refused(tmp_path):
     np.savez(wrong_version, **{**fields, "format_version": np.int64(99)})
     with pytest.raises(ValueError, match="format_version 99"):
         mindisp.read_path_set(wrong_version)
+    for key, bad in (("dispersion", np.float64(np.nan)), ("n_candidates", np.int64(5)),
+                     ("indices", fields["indices"] * 0 - 1)):
+        damaged = tmp_path / f"bad_{key}.npz"
+        np.savez(damaged, **{**fields, key: bad})
+        with pytest.raises(ValueError, match="corrupt"):
+            mindisp.read_path_set(damaged)
 
 
 @pytest.mark.parametrize("field, value", [
