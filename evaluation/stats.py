@@ -61,8 +61,9 @@ def paired_comparison(a: list[dict], b: list[dict]) -> dict:
         raise ValueError("the two sets' records are not the same episodes in the same order")
     only_a = sum(ra["success"] and not rb["success"] for ra, rb in zip(a, b))
     only_b = sum(rb["success"] and not ra["success"] for ra, rb in zip(a, b))
-    both = [(ra["samples"], rb["samples"]) for ra, rb in zip(a, b) if ra["success"] and rb["success"]]
-    sa, sb = (np.array(s, dtype=float) for s in zip(*both)) if both else (np.zeros(0), np.zeros(0))
+    both = np.array([(ra["samples"], rb["samples"]) for ra, rb in zip(a, b) if ra["success"] and rb["success"]],
+                    dtype=float).reshape(-1, 2)
+    sa, sb = both.T
     diff = sb - sa
     return {
         "episodes": len(a),
@@ -70,9 +71,9 @@ def paired_comparison(a: list[dict], b: list[dict]) -> dict:
         "only_b_solved": only_b,
         "success_p": stats.binomtest(only_a, only_a + only_b).pvalue if only_a + only_b else 1.0,
         "both_solved": len(both),
-        "mean_samples_a": float(sa.mean()) if both else None,
-        "mean_samples_b": float(sb.mean()) if both else None,
-        "mean_difference": float(diff.mean()) if both else None,
+        "mean_samples_a": float(sa.mean()) if len(both) else None,
+        "mean_samples_b": float(sb.mean()) if len(both) else None,
+        "mean_difference": float(diff.mean()) if len(both) else None,
         "difference_ci95": mean_interval(diff),
         "a_fewer": int((diff > 0).sum()),
         "b_fewer": int((diff < 0).sum()),

@@ -26,7 +26,7 @@ from __future__ import annotations
 import os
 import zipfile
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -178,11 +178,7 @@ class SkillSet:
             raise bad(f"normaliser scale must be > 0 in every column, got {self.obs_scale}")
         if not (np.isfinite(self.log_std_min) and np.isfinite(self.log_std_max) and self.log_std_min < self.log_std_max):
             raise bad(f"log_std_bounds must be finite with min < max, got {[self.log_std_min, self.log_std_max]}")
-        self._check_env_kwargs(bad)
-
-    def _check_env_kwargs(self, bad: Callable[[str], CheckpointError]) -> None:
-        """Refuse environment settings the environment would reject later, in a rollout or a plot."""
-        try:
+        try:  # settings the environment would reject later, in a rollout or a plot
             check_env_kwargs(self.env_id, self.env_kwargs)
         except ValueError as exc:
             raise bad(f"env_kwargs: {exc}") from None

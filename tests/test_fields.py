@@ -156,9 +156,14 @@ def test_every_primitive_set_refuses_the_same_bad_rollout_calls(primitive_sets, 
         with pytest.raises(ValueError, match=message) as error:
             primitives.rollout(states, indices)
         assert repr(primitives.name) in str(error.value)
-    for primitives in primitive_sets:  # and an index one past the end
+
+
+def test_every_primitive_set_refuses_an_index_one_past_its_last(primitive_sets):
+    start = np.array([[0.0, 5.55, 0.0, 21.0]])
+    for primitives in primitive_sets:
+        primitives.rollout(start, np.array([primitives.n_primitives - 1]))  # the last one runs
         with pytest.raises(ValueError, match="indices must be in"):
-            primitives.rollout(states[:1] * 0 + [0, 5.55, 0, 21], np.array([primitives.n_primitives]))
+            primitives.rollout(start, np.array([primitives.n_primitives]))
 
 
 @pytest.mark.parametrize("n_steps", [float("nan"), 2.5, 0, True])
