@@ -7,12 +7,50 @@ leaves ``[0, width]``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from planner import vehicle
 from planner.fields import check_fields
+
+
+# The lane formulas, compiled so that compiled loops (``skills.highway.observe_ego``)
+# share them with ``Road``'s methods; ``center_of`` and ``line_margin`` take
+# scalars or arrays of any shape.
+
+
+@numba.njit(cache=True)
+def lane_at(y: float, lane_width: float, n_lanes: int) -> int:
+    """The lane containing ``y``, lanes numbered from the right; off the road, the edge lane."""
+    return min(max(int(math.floor(y / lane_width)), 0), n_lanes - 1)
+
+
+@numba.njit(cache=True)
+def _lanes_at(y: np.ndarray, lane_width: float, n_lanes: int) -> np.ndarray:
+    out = np.empty(len(y), dtype=np.int64)
+    for i in range(len(y)):
+        out[i] = lane_at(y[i], lane_width, n_lanes)
+    return out
+
+
+@numba.njit(cache=True)
+def center_of(lane: np.ndarray, lane_width: float) -> np.ndarray:
+    """Lateral position of the centre line of ``lane``."""
+    return (lane + 0.5) * lane_width
+
+
+@numba.njit(cache=True)
+def line_margin(heading: np.ndarray, lane_width: float) -> np.ndarray:
+    """Distance from the body's edges to its lane's lines when centred in the lane.
+
+    The body's lateral half-extent grows with heading, ``(L/2)|sin| + (W/2)|cos|``,
+    so a car turned across its lane reads closer to the lines.
+    """
+    half = 0.5 * vehicle.LENGTH * np.abs(np.sin(heading)) + 0.5 * vehicle.WIDTH * np.abs(np.cos(heading))
+    return 0.5 * lane_width - half
 
 
 @dataclass(frozen=True)
@@ -36,12 +74,12 @@ class Road:
 
     def lane_index(self, y: np.ndarray) -> np.ndarray:
         """Lane containing lateral position ``y``; positions off the road map to the edge lane."""
-        lane = np.floor(np.asarray(y) / self.lane_width).astype(np.int64)
-        return np.clip(lane, 0, self.n_lanes - 1)
+        y = np.asarray(y, dtype=float)
+        return _lanes_at(y.ravel(), self.lane_width, self.n_lanes).reshape(y.shape)[()]
 
     def lane_center(self, lane: np.ndarray) -> np.ndarray:
         """Lateral position of the centre line of ``lane``."""
-        return (np.asarray(lane) + 0.5) * self.lane_width
+        return center_of(np.asarray(lane), self.lane_width)
 
     def lane_offset(self, y: np.ndarray, lane: np.ndarray | None = None) -> np.ndarray:
         """Signed offset of ``y`` from its lane's centre line (positive to the left).
@@ -56,13 +94,10 @@ class Road:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Distances from the body's left and right edges to its lane's left and right lines.
 
-        The body's lateral half-extent grows with heading, ``(L/2)|sin| + (W/2)|cos|``,
-        so a car turned across its lane reads closer to the lines. Negative means
-        the body already crosses that line.
+        Negative means the body already crosses that line (``line_margin``).
         """
         offset = self.lane_offset(y, lane)
-        half = 0.5 * vehicle.LENGTH * np.abs(np.sin(heading)) + 0.5 * vehicle.WIDTH * np.abs(np.cos(heading))
-        margin = 0.5 * self.lane_width - half
+        margin = line_margin(np.asarray(heading, dtype=float), self.lane_width)
         return margin - offset, margin + offset
 
     def off_road(self, y: np.ndarray) -> np.ndarray:

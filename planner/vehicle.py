@@ -15,6 +15,9 @@ exact arc removes that step's heading lag at the same cost.
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 
 DT = 0.2  #: control period, s (5 Hz)
@@ -30,42 +33,80 @@ ACTION_DIM = 2
 
 
 def step(states: np.ndarray, actions: np.ndarray, dt: float = DT) -> np.ndarray:
-    """Advance ``(B, 4)`` states by one period under ``(B, 2)`` normalised actions.
+    """Advance ``(..., 4)`` states by one period under ``(..., 2)`` normalised actions.
 
-    Actions outside ``[-1, 1]`` are clipped, as the actuators saturate. Inputs are
-    not validated here (this is the planner's hot path); environments and the
-    primitive interface validate at their boundaries.
+    Leading dimensions broadcast. Actions outside ``[-1, 1]`` are clipped, as the
+    actuators saturate. Inputs are not validated here (this is the planner's hot
+    path); environments and the primitive interface validate at their boundaries.
+
+    The arithmetic runs in one compiled loop (``_step``): for the planner's
+    batches of about ten rows, a dozen numpy calls cost twenty times more than
+    the work. The loop repeats numpy's arithmetic operation for operation, in
+    the types numpy would use (float32 actions give float32 accelerations and
+    curvatures), so it gives the bits the array version gave and skill files
+    retrain bit for bit. ``tan`` is numpy's: its last bit differs from that of
+    the C library's ``tan``, which compiled code calls.
     """
-    x, y, theta, v0 = states[..., 0], states[..., 1], states[..., 2], states[..., 3]
-    u = np.clip(actions, -1.0, 1.0)
-    accel = MAX_ACCEL * u[..., 0]
-    curvature = np.tan(MAX_STEER * u[..., 1]) / WHEELBASE
+    states = np.asarray(states, dtype=float)
+    actions = np.asarray(actions)
+    if actions.dtype not in (np.float32, np.float64):
+        actions = actions.astype(float)
+    lead = states.shape[:-1]
+    if actions.shape[:-1] != lead:
+        lead = np.broadcast_shapes(lead, actions.shape[:-1])
+        states, actions = np.broadcast_to(states, (*lead, STATE_DIM)), np.broadcast_to(actions, (*lead, ACTION_DIM))
+    flat_states, flat_actions = states.reshape(-1, STATE_DIM), actions.reshape(-1, ACTION_DIM)
+    # The constants in the actions' type, as numpy casts a Python float meeting a float32 array.
+    const = np.array([MAX_ACCEL, MAX_STEER, WHEELBASE, dt, 0.5, -1.0, 1.0], dtype=actions.dtype)
+    steer = _steer_angles(flat_actions, const)
+    out = np.empty((len(flat_states), STATE_DIM))
+    _step(flat_states, flat_actions, np.tan(steer), const, float(dt), out)
+    return out.reshape(*lead, STATE_DIM)
 
-    v_free = v0 + accel * dt
-    v1 = np.clip(v_free, MIN_SPEED, MAX_SPEED)
-    arc = 0.5 * (v0 + v1) * dt  # exact while the speed ramps freely
-    clamped = v1 != v_free
-    if clamped.any():
-        arc = np.where(clamped, _clamped_arc(v0, v1, accel, dt), arc)
 
-    turn = curvature * arc
-    mid_heading = theta + 0.5 * turn
-    chord = arc * np.sinc(turn / (2.0 * np.pi))  # 2 sin(turn/2) / k, exact at k = 0
-    out = np.empty(np.broadcast_shapes(states.shape, (*u.shape[:-1], STATE_DIM)))
-    out[..., 0] = x + chord * np.cos(mid_heading)
-    out[..., 1] = y + chord * np.sin(mid_heading)
-    out[..., 2] = theta + turn
-    out[..., 3] = v1
+@numba.njit(cache=True)
+def _clip(u, low, high):  # np.clip's result, NaN passing through
+    return low if u < low else (high if u > high else u)
+
+
+@numba.njit(cache=True)
+def _steer_angles(actions: np.ndarray, const: np.ndarray) -> np.ndarray:
+    """``MAX_STEER * clip(u[:, 1])`` in the actions' type."""
+    out = np.empty(len(actions), dtype=actions.dtype)
+    for i in range(len(actions)):
+        out[i] = const[1] * _clip(actions[i, 1], const[5], const[6])
     return out
 
 
-def _clamped_arc(v0: np.ndarray, v1: np.ndarray, accel: np.ndarray, dt: float) -> np.ndarray:
-    """Distance travelled in one period when the speed reaches a clamp part-way through."""
-    # Time spent accelerating before the clamp bites.
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t_free = np.where(accel != 0.0, (v1 - v0) / accel, dt)
-    t_free = np.clip(t_free, 0.0, dt)
-    return v0 * t_free + 0.5 * accel * t_free**2 + v1 * (dt - t_free)
+@numba.njit(cache=True)
+def _step(states, actions, tan_steer, const, dt, out):
+    max_accel, wheelbase, dt_typed, half = const[0], const[2], const[3], const[4]
+    for i in range(len(states)):
+        x, y, theta, v0 = states[i, 0], states[i, 1], states[i, 2], states[i, 3]
+        accel = max_accel * _clip(actions[i, 0], const[5], const[6])
+        curvature = tan_steer[i] / wheelbase  # tan(MAX_STEER * u[1]) / WHEELBASE
+        v_free = v0 + accel * dt_typed
+        v1 = _clip(v_free, MIN_SPEED, MAX_SPEED)
+        if v1 != v_free:  # the speed reaches a clamp part-way through the period
+            t_free = (v1 - v0) / accel if accel != 0.0 else dt  # time spent accelerating
+            t_free = _clip(t_free, 0.0, dt)
+            arc = v0 * t_free + half * accel * t_free**2 + v1 * (dt - t_free)
+        else:
+            arc = 0.5 * (v0 + v1) * dt  # exact while the speed ramps freely
+        turn = curvature * arc
+        mid_heading = theta + 0.5 * turn
+        # chord = arc * sinc(turn / 2 pi) = 2 sin(turn / 2) / k, exact at k = 0; np.sinc's own steps.
+        z = np.pi * _nonzero(turn / (2.0 * np.pi))
+        chord = arc * (math.sin(z) / z)
+        out[i, 0] = x + chord * math.cos(mid_heading)
+        out[i, 1] = y + chord * math.sin(mid_heading)
+        out[i, 2] = theta + turn
+        out[i, 3] = v1
+
+
+@numba.njit(cache=True)
+def _nonzero(z):  # np.sinc replaces 0 by 1e-20
+    return z if z != 0.0 else 1.0e-20
 
 
 def rollout(states: np.ndarray, controls: np.ndarray, dt: float = DT) -> np.ndarray:

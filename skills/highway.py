@@ -11,11 +11,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from planner import collision, vehicle
 from planner.fields import check_fields
-from planner.road import ROAD, Road
+from planner.road import ROAD, Road, center_of, lane_at, line_margin
 from planner.traffic import TrafficConfig, generate_traffic
 from skills.features import Feature, FeatureLayout
 from skills.mirror import ObsMirror
@@ -98,18 +99,31 @@ class HighwayConfig:
 
 
 def observe_ego(states: np.ndarray, road: Road = ROAD) -> np.ndarray:
-    """Ego features (``EGO_LAYOUT``) of ``(..., 4)`` vehicle states, as float32."""
+    """Ego features (``EGO_LAYOUT``) of ``(..., 4)`` vehicle states, as float32.
+
+    One compiled loop over the rows (the planner calls this every period on
+    about ten rows) built from ``planner.road``'s lane formulas.
+    """
+    states = np.asarray(states, dtype=float)
     vehicle.check_finite("vehicle states to observe", states)
-    y, heading, speed = states[..., 1], states[..., 2], states[..., 3]
-    lane = road.lane_index(y)
+    if road.n_lanes != EGO_LAYOUT.dim - 6:
+        raise ValueError(f"the ego observation has {EGO_LAYOUT.dim - 6} lane columns, the road {road.n_lanes} lanes")
     obs = np.empty((*states.shape[:-1], EGO_LAYOUT.dim), dtype=np.float32)
-    obs[..., 0] = y
-    obs[..., 1] = heading
-    obs[..., 2] = speed
-    obs[..., 3] = road.lane_offset(y, lane)
-    obs[..., 4], obs[..., 5] = road.line_distances(y, heading, lane)
-    obs[..., 6:] = lane[..., None] == np.arange(road.n_lanes)
+    _observe_ego(states.reshape(-1, vehicle.STATE_DIM), road.lane_width, road.n_lanes, obs.reshape(-1, EGO_LAYOUT.dim))
     return obs
+
+
+@numba.njit(cache=True)
+def _observe_ego(states: np.ndarray, lane_width: float, n_lanes: int, out: np.ndarray) -> None:
+    for i in range(len(states)):
+        y, heading = states[i, 1], states[i, 2]
+        lane = lane_at(y, lane_width, n_lanes)
+        offset = y - center_of(lane, lane_width)
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = y, heading, states[i, 3], offset
+        margin = line_margin(heading, lane_width)
+        out[i, 4], out[i, 5] = margin - offset, margin + offset  # Road.line_distances
+        for k in range(n_lanes):  # one-hot lane
+            out[i, 6 + k] = 1.0 if k == lane else 0.0
 
 
 def observe_neighbours(

@@ -6,7 +6,7 @@ import pytest
 import shapely
 from gymnasium.utils.env_checker import check_env
 
-from planner.road import ROAD
+from planner.road import ROAD, Road
 from skills.envs import ENV_IDS, BatchVectorEnv, SingleEnv
 from skills.highway import NEIGHBOUR_SLOTS, SENSING_RANGE, observe_ego, observe_neighbours
 
@@ -41,6 +41,23 @@ def test_highway_start_observation():
     lanes = {int(gym.make("skillplan/Highway-v0", start_lane="random").reset(seed=s)[1]["lane"]) for s in range(40)}
     assert lanes == set(range(5))
     assert gym.make("skillplan/Highway-v0", start_lane=0).reset(seed=0)[1]["lane"] == 0
+
+
+def test_ego_observation_is_the_roads_lane_geometry_at_any_shape():
+    rng = np.random.default_rng(0)
+    states = np.stack([rng.uniform(0, 100, (3, 50)), rng.uniform(-1, 19.5, (3, 50)), rng.normal(0, 0.5, (3, 50)),
+                       rng.uniform(0, 40, (3, 50))], axis=-1)
+    obs = observe_ego(states)
+    y, heading = states[..., 1], states[..., 2]
+    lane = ROAD.lane_index(y)
+    assert obs.shape == (3, 50, 11) and obs.dtype == np.float32
+    np.testing.assert_array_equal(obs[..., :3], states[..., 1:].astype(np.float32))
+    np.testing.assert_array_equal(obs[..., 3], ROAD.lane_offset(y).astype(np.float32))
+    left, right = ROAD.line_distances(y, heading)
+    np.testing.assert_array_equal(obs[..., 4:6], np.stack([left, right], -1).astype(np.float32))
+    np.testing.assert_array_equal(obs[..., 6:], np.eye(5, dtype=np.float32)[lane])
+    with pytest.raises(ValueError, match="lane columns"):
+        observe_ego(states, Road(n_lanes=4))
 
 
 def run_episode(env, action):

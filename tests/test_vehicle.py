@@ -99,3 +99,19 @@ def test_rollout_equals_repeated_steps(start_speed):
     for t in range(10):
         expected.append(vehicle.step(expected[-1], controls[:, t]))
     np.testing.assert_allclose(paths, np.stack(expected, axis=1), rtol=0, atol=1e-9)
+
+
+def test_float32_actions_keep_numpys_float32_arithmetic():
+    # Skill policies emit float32 actions; numpy computes the acceleration and the
+    # curvature from them in float32, and retraining a shipped skill file bit for
+    # bit depends on the compiled step doing the same.
+    rng = np.random.default_rng(3)
+    states = np.column_stack([np.zeros(64), rng.uniform(0, 18.5, 64), rng.normal(0, 0.1, 64), rng.uniform(5, 35, 64)])
+    actions = rng.uniform(-1, 1, (64, 2)).astype(np.float32)
+    out = vehicle.step(states, actions)
+    accel = np.float32(vehicle.MAX_ACCEL) * actions[:, 0]
+    v1 = states[:, 3] + accel * np.float32(vehicle.DT)
+    curvature = np.tan(np.float32(vehicle.MAX_STEER) * actions[:, 1]) / np.float32(vehicle.WHEELBASE)
+    np.testing.assert_array_equal(out[:, 3], v1)
+    np.testing.assert_array_equal(out[:, 2], states[:, 2] + curvature * (0.5 * (states[:, 3] + v1) * vehicle.DT))
+    assert not np.array_equal(out, vehicle.step(states, actions.astype(np.float64)))
