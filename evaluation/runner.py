@@ -19,6 +19,7 @@ from evaluation.primitive_sets import PrimitiveSpec
 from evaluation.scenarios import episode_seed, make_scenario
 from evaluation.stats import mean_interval, paired_comparison, wilson_interval
 from planner import vehicle
+from planner.fields import is_int
 from planner.primitives import PrimitiveSet
 from planner.search import PlanConfig, plan
 
@@ -132,6 +133,8 @@ def summarise(name: str, spec: PrimitiveSpec, n_primitives: int, records: list[d
 def check_run_settings(episodes: int, seed: int, workers: int) -> None:
     """Refuse run settings ``run_benchmark`` cannot use (callers check them before any long set-up)."""
     for name, value, minimum in (("episodes", episodes, 1), ("seed", seed, 0), ("workers", workers, 1)):
+        if not is_int(value):
+            raise ValueError(f"{name} must be an integer, got {value!r}")
         if value < minimum:
             raise ValueError(f"{name} must be >= {minimum}, got {value}")
 
@@ -148,6 +151,9 @@ def run_benchmark(
     check_run_settings(episodes, seed, workers)
     if not primitive_sets:
         raise ValueError("no primitive set to benchmark")
+    for spec in primitive_sets:
+        if not isinstance(spec, PrimitiveSpec):
+            raise ValueError(f"run_benchmark takes PrimitiveSpec entries, e.g. PrimitiveSpec('skills', 'diayn'); got {spec!r}")
     settings = {"episodes": episodes, "seed": seed, "budget": config.budget, "horizon_steps": config.horizon,
                 "epsilon": config.epsilon, "expand": config.expand, "dt": vehicle.DT}
     out = BenchmarkResult(config=settings)

@@ -82,8 +82,10 @@ class OpenLoopPrimitives:
     adaptive = False
 
     def __init__(self, name: str, controls: np.ndarray) -> None:
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"a primitive set's name must be a non-empty string, got {name!r}")
         controls = np.asarray(controls, dtype=float)
-        vehicle.check_shape(f"controls of {name!r}", controls, (None, None, vehicle.ACTION_DIM))
+        vehicle.check_shape(f"controls of {name!r}", controls, ("P", "T", vehicle.ACTION_DIM))
         vehicle.check_finite(f"controls of {name!r}", controls)
         if len(controls) == 0 or controls.shape[1] == 0:
             raise ValueError(f"primitive set {name!r} needs at least one primitive of at least one step")

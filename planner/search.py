@@ -117,12 +117,11 @@ class PlanResult:
 
 def check_primitive_set(primitives: PrimitiveSet) -> None:
     """Refuse an object that does not declare the primitive interface, naming it."""
-    name = getattr(primitives, "name", repr(primitives))
     if not isinstance(primitives, PrimitiveSet):
-        raise ValueError(
-            f"primitive set {name!r} lacks the PrimitiveSet interface "
-            "(name, n_primitives, n_steps, adaptive, rollout)"
-        )
+        name = getattr(primitives, "name", None)
+        what = f"primitive set {name!r}" if isinstance(name, str) else f"a {type(primitives).__name__}"
+        raise ValueError(f"{what} lacks the PrimitiveSet interface (name, n_primitives, n_steps, adaptive, rollout)")
+    name = primitives.name
     for attr in ("n_primitives", "n_steps"):
         value = getattr(primitives, attr)
         if not (isinstance(value, (int, np.integer)) and value >= 1):
@@ -137,6 +136,8 @@ def _invalid(paths: np.ndarray, start_step: int, scenario: Scenario) -> np.ndarr
 
 def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = PlanConfig()) -> PlanResult:
     """Search a collision-free path of primitives from ``scenario.start`` to its goal lane."""
+    if not isinstance(scenario, Scenario):
+        raise ValueError(f"plan(scenario, primitives, config): scenario must be a Scenario, got a {type(scenario).__name__}")
     check_primitive_set(primitives)
     n_prims, n_steps = int(primitives.n_primitives), int(primitives.n_steps)
     if config.horizon < n_steps:

@@ -65,6 +65,13 @@ class TrafficScene:
         vehicle.check_finite("traffic vehicle states", initial)
         if np.any(np.abs(initial[:, 2]) > 0.0):
             raise ValueError("traffic vehicles must drive straight (heading 0)")
+        off = np.flatnonzero(self.road.off_road(initial[:, 1]))
+        if len(off):
+            raise ValueError(f"traffic vehicle {off[0]} is off the road: y={initial[off[0], 1]} outside [0, {self.road.width}]")
+        bad_speed = np.flatnonzero((initial[:, 3] < vehicle.MIN_SPEED) | (initial[:, 3] > vehicle.MAX_SPEED))
+        if len(bad_speed):
+            raise ValueError(f"traffic vehicle {bad_speed[0]} has speed {initial[bad_speed[0], 3]}, "
+                             f"outside [{vehicle.MIN_SPEED}, {vehicle.MAX_SPEED}] m/s")
         object.__setattr__(self, "initial", initial)
 
     @classmethod

@@ -161,10 +161,13 @@ def check_finite(name: str, array: np.ndarray) -> None:
         raise ValueError(f"{name} contains NaN or infinite values (first at index {bad})")
 
 
-def check_shape(name: str, array: np.ndarray, shape: tuple[int | None, ...]) -> None:
-    """Raise ``ValueError`` unless ``array`` has ``shape`` (``None`` matches any size)."""
+def check_shape(name: str, array: np.ndarray, shape: tuple[int | str | None, ...]) -> None:
+    """Raise ``ValueError`` unless ``array`` has ``shape``.
+
+    A name (``"T"``) or ``None`` (shown as ``N``) matches any size.
+    """
     ok = array.ndim == len(shape) and all(
-        want is None or got == want for got, want in zip(array.shape, shape)
+        not isinstance(want, (int, np.integer)) or got == want for got, want in zip(array.shape, shape)
     )
     if not ok:
         want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"

@@ -41,6 +41,10 @@ class SkillPrimitives:
     adaptive = True
 
     def __init__(self, skills: SkillSet, n_steps: int = 10, name: str | None = None, mirrored: bool = False) -> None:
+        if not isinstance(skills, SkillSet):
+            raise ValueError(f"SkillPrimitives needs a SkillSet, got a {type(skills).__name__} "
+                             "(load one with skills.checkpoint.load_skills(path); shipped sets: "
+                             "load_skills(skills.shipped.resolve_skill_file(name)))")
         if skills.env_id != HIGHWAY_ENV or skills.layout != EGO_LAYOUT:
             raise ValueError(
                 f"{skills.source}: skills trained in {skills.env_id!r} (observation {skills.layout}) cannot be "

@@ -9,6 +9,7 @@ from planner.primitives import PrimitiveSet, checked_rollout
 from skills.adapter import SkillPrimitives
 from skills.checkpoint import load_skills
 from skills.highway import observe_ego
+from skills.shipped import resolve_skill_file
 
 
 @pytest.fixture
@@ -53,6 +54,8 @@ def test_refuses_traffic_and_gridworld_skills_and_bad_input(skills_of):
         SkillPrimitives(skills_of("traffic_prior"))
     with pytest.raises(ValueError, match="Gridworld"):
         SkillPrimitives(skills_of("gridworld"))
+    with pytest.raises(ValueError, match="needs a SkillSet, got a PosixPath.*load_skills"):
+        SkillPrimitives(resolve_skill_file("diayn"))
     prims = SkillPrimitives(skills_of("highway_prior"))
     with pytest.raises(ValueError, match="indices"):
         prims.rollout(_starts(2), np.array([0, 10]))

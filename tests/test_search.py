@@ -164,8 +164,14 @@ def test_faulty_primitive_sets_are_refused_by_name(fault, message):
 
 def test_objects_without_the_interface_and_short_horizons_are_refused():
     scenario = Scenario.from_vehicles(np.zeros((0, 4)), start_state(0), goal_lane=2)
-    with pytest.raises(ValueError, match="PrimitiveSet interface"):
+    with pytest.raises(ValueError, match="a object lacks the PrimitiveSet interface"):
         plan(scenario, object())
+    # Arguments swapped: one line naming the types, not the objects' reprs.
+    with pytest.raises(ValueError, match="scenario must be a Scenario, got a OpenLoopPrimitives") as caught:
+        plan(keep_left_right(), scenario)
+    assert "\n" not in str(caught.value)
+    with pytest.raises(ValueError, match="^a Scenario lacks the PrimitiveSet interface"):
+        plan(scenario, scenario)
     with pytest.raises(ValueError, match="horizon=5 .*keep-left-right"):
         plan(scenario, keep_left_right(), PlanConfig(horizon=5))
 
@@ -202,3 +208,18 @@ def test_plot_draws_one_line_per_segment():
     assert len(ax.lines) == lane_lines + len(result.primitives) + 1  # + the start marker
     assert len(ax.patches) > 2 * vehicle.STATE_DIM  # traffic and ego footprints
     assert "reached the goal lane" in ax.get_title()
+
+
+@pytest.mark.parametrize(
+    "name, controls, message",
+    [
+        ("x", np.zeros((10, 2)), r"controls of 'x' must have shape \(P, T, 2\), got \(10, 2\)"),
+        (3, np.zeros((1, 10, 2)), "name must be a non-empty string, got 3"),
+        ("", np.zeros((1, 10, 2)), "name must be a non-empty string"),
+        ("x", np.zeros((0, 10, 2)), "at least one primitive of at least one step"),
+        ("x", np.full((1, 10, 2), 1.5), r"normalised to \[-1, 1\]"),
+    ],
+)
+def test_bad_open_loop_primitives_are_refused(name, controls, message):
+    with pytest.raises(ValueError, match=message):
+        OpenLoopPrimitives(name, controls)
