@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_fields
+from planner.fields import check_fields, is_int, positive_ints
 from planner.primitives import OpenLoopPrimitives
 from planner.road import ROAD
 
@@ -282,6 +282,8 @@ def load_min_dispersion(n_or_path: int | str | Path) -> OpenLoopPrimitives:
     """
     if isinstance(n_or_path, (str, Path)):
         path = Path(n_or_path)
+    elif not is_int(n_or_path):
+        raise ValueError(f"n must be an integer, got {n_or_path!r}")
     else:
         n = int(n_or_path)
         if n < 1:
@@ -298,21 +300,17 @@ def load_min_dispersion(n_or_path: int | str | Path) -> OpenLoopPrimitives:
 
 
 def _parse_ns(text: str) -> list[int]:
-    try:
-        ns = [int(part) for part in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--n must be comma-separated integers, got {text!r}") from None
-    if min(ns) < 1:
-        raise argparse.ArgumentTypeError(f"--n values must be >= 1, got {text!r}")
+    ns = positive_ints(text)
+    if not ns:
+        raise argparse.ArgumentTypeError(f"needs at least one size, got {text!r}")
     return ns
 
 
-def plot_path_sets(ns: list[int], out: Path) -> None:
-    """Plot each shipped set's paths from the reference state over the lane lines."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+def plot_path_sets(ns: list[int], out: Path) -> Path:
+    """Plot each shipped set's paths from the reference state over the lane lines; the path written."""
     import matplotlib.pyplot as plt
+
+    from planner.plot import save_figure
 
     fig, axes = plt.subplots(len(ns), 1, figsize=(8, 2.6 * len(ns)), sharex=True, squeeze=False)
     for ax, n in zip(axes[:, 0], ns):
@@ -327,20 +325,45 @@ def plot_path_sets(ns: list[int], out: Path) -> None:
         ax.set_ylim(-0.5, ROAD.width + 0.5)
     axes[-1, 0].set_xlabel("x (m)")
     fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
+    written = save_figure(fig, out, dpi=120)
     plt.close(fig)
+    return written
+
+
+BUILD_HELP = "build min-dispersion sets and write them as .npz"
+
+
+def _add_build_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of the ``build`` command (``mindisp build`` and ``mindisp-build``)."""
+    parser.add_argument("--n", type=_parse_ns, default=list(SHIPPED_N), help="set sizes, e.g. 10,50,100")
+    parser.add_argument("--seed", type=int, default=DEFAULT_SEED)
+    parser.add_argument("--out", type=Path, default=DATA_DIR, help="output folder (default: the shipped data)")
+    parser.add_argument("--force", action="store_true", help="overwrite shipped sets (the Table 1 baseline)")
+
+
+def _build(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
+    """The ``build`` command; its user errors are ``parser``'s usage errors."""
+    outs = {n: args.out / shipped_path(n).name for n in args.n}
+    shipped = [out for out in outs.values() if out.is_file() and out.resolve().parent == DATA_DIR.resolve()]
+    if shipped and not args.force:
+        parser.error(f"{shipped[0]} is a shipped set (Table 1's baseline); pass --force to overwrite it, "
+                     f"or --out DIR to write elsewhere")
+    try:
+        path_sets = build_path_sets(args.n, args.seed)
+    except ValueError as error:
+        parser.error(str(error))
+    args.out.mkdir(parents=True, exist_ok=True)
+    for n, path_set in path_sets.items():
+        save_path_set(path_set, outs[n])
+        print(f"n={n:4d}  dispersion {path_set.dispersion:.3f} m  "
+              f"({path_set.n_candidates} candidates, seed {args.seed}) -> {outs[n]}")
 
 
 def main(argv: list[str] | None = None) -> None:
     """``build`` the shipped sets, ``plot`` them, or ``show`` one set's end poses."""
-    parser = argparse.ArgumentParser(prog="python -m baselines.mindisp", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
-    build = commands.add_parser("build", help="build min-dispersion sets and write them as .npz")
-    build.add_argument("--n", type=_parse_ns, default=list(SHIPPED_N), help="set sizes, e.g. 10,50,100")
-    build.add_argument("--seed", type=int, default=DEFAULT_SEED)
-    build.add_argument("--out", type=Path, default=DATA_DIR, help="output folder (default: the shipped data)")
-    build.add_argument("--force", action="store_true", help="overwrite shipped sets (the Table 1 baseline)")
+    _add_build_arguments(commands.add_parser("build", help=BUILD_HELP))
     plot = commands.add_parser("plot", help="plot the shipped sets")
     plot.add_argument("--n", type=_parse_ns, default=list(SHIPPED_N))
     plot.add_argument("--out", type=Path, default=Path("docs/mindisp.png"))
@@ -350,20 +373,7 @@ def main(argv: list[str] | None = None) -> None:
     command = commands.choices[args.command]
 
     if args.command == "build":
-        outs = {n: args.out / shipped_path(n).name for n in args.n}
-        shipped = [out for out in outs.values() if out.is_file() and out.resolve().parent == DATA_DIR.resolve()]
-        if shipped and not args.force:
-            command.error(f"{shipped[0]} is a shipped set (Table 1's baseline); pass --force to overwrite it, "
-                          f"or --out DIR to write elsewhere")
-        try:
-            path_sets = build_path_sets(args.n, args.seed)
-        except ValueError as error:
-            command.error(str(error))
-        args.out.mkdir(parents=True, exist_ok=True)
-        for n, path_set in path_sets.items():
-            save_path_set(path_set, outs[n])
-            print(f"n={n:4d}  dispersion {path_set.dispersion:.3f} m  "
-                  f"({path_set.n_candidates} candidates, seed {args.seed}) -> {outs[n]}")
+        _build(args, command)
     else:
         try:  # a missing or corrupt set is refused before any plotting
             for n in args.n if args.command == "plot" else [args.n]:
@@ -371,8 +381,7 @@ def main(argv: list[str] | None = None) -> None:
         except ValueError as error:
             command.error(str(error))
         if args.command == "plot":
-            plot_path_sets(args.n, args.out)
-            print(f"wrote {args.out}")
+            print(f"wrote {plot_path_sets(args.n, args.out)}")
         else:
             paths = reference_paths(read_path_set(shipped_path(args.n)).controls)
             print(f"{'path':>4}  {'dy (m)':>7}  {'dy / lane':>9}  {'heading (rad)':>13}  {'v (m/s)':>7}")
@@ -381,11 +390,11 @@ def main(argv: list[str] | None = None) -> None:
                 print(f"{i:4d}  {dy:7.2f}  {dy / ROAD.lane_width:9.2f}  {end[2]:13.3f}  {end[3]:7.2f}")
 
 
-def build_main() -> None:
-    """Console-script entry ``mindisp-build``: the ``build`` command."""
-    import sys
-
-    main(["build", *sys.argv[1:]])
+def build_main(argv: list[str] | None = None) -> None:
+    """Console-script entry ``mindisp-build``: the ``build`` command, under its own name."""
+    parser = argparse.ArgumentParser(description=BUILD_HELP)
+    _add_build_arguments(parser)
+    _build(parser.parse_args(argv), parser)
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@
 Both run side by side in one process on comparable settings: 5 lanes, 20 other
 vehicles (ours: the appendix B.3 traffic, about 31 vehicles in the 400 m window),
 5 Hz control, continuous actions, random actions, no rendering. highway-env is
-a benchmark-only extra (``pip install skillplan[bench]``) and is imported here
+a benchmark-only extra (``pip install -e '.[bench]'``) and is imported here
 only. Each measurement is repeated and the median is reported.
 
     python -m evaluation.bench_env --num-envs 64 --repeats 5
@@ -12,6 +12,7 @@ only. Each measurement is repeated and the median is reported.
 from __future__ import annotations
 
 import argparse
+import importlib
 import statistics
 import time
 
@@ -19,6 +20,7 @@ import gymnasium as gym
 import numpy as np
 
 import skills  # noqa: F401  (registers the skillplan environments)
+from planner.fields import positive_int
 
 HIGHWAY_ENV_CONFIG = {
     "lanes_count": 5,
@@ -33,6 +35,14 @@ HIGHWAY_ENV_CONFIG = {
     "duration": 40,
     "offscreen_rendering": True,
 }
+
+
+def require_bench_extra(parser: argparse.ArgumentParser, module: str) -> None:
+    """Refuse the run in one usage line, before any timing, unless the benchmark-only ``module`` imports."""
+    try:
+        importlib.import_module(module)
+    except ImportError:
+        parser.error(f"this benchmark needs {module}, a benchmark-only extra: pip install -e '.[bench]'")
 
 
 def ours_steps_per_second(num_envs: int, n_steps: int, seed: int) -> float:
@@ -51,10 +61,7 @@ def ours_steps_per_second(num_envs: int, n_steps: int, seed: int) -> float:
 
 def highway_env_steps_per_second(env_id: str, n_steps: int, seed: int) -> float:
     """Environment steps per second of highway-env under random actions (resets included)."""
-    try:
-        import highway_env  # noqa: F401  (bench-only extra; registers highway-v0 etc.)
-    except ImportError as error:
-        raise SystemExit("this benchmark needs highway-env: pip install 'skillplan[bench]'") from error
+    import highway_env  # noqa: F401  (bench-only extra, checked by main; registers highway-v0 etc.)
 
     env = gym.make(env_id, config=HIGHWAY_ENV_CONFIG, render_mode=None)
     env.reset(seed=seed)
@@ -71,13 +78,14 @@ def highway_env_steps_per_second(env_id: str, n_steps: int, seed: int) -> float:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--num-envs", type=int, default=64, help="environments in our vector env")
-    parser.add_argument("--steps", type=int, default=500, help="vector steps per repeat (ours)")
-    parser.add_argument("--peer-steps", type=int, default=200, help="steps per repeat (highway-env)")
+    parser.add_argument("--num-envs", type=positive_int, default=64, help="environments in our vector env")
+    parser.add_argument("--steps", type=positive_int, default=500, help="vector steps per repeat (ours)")
+    parser.add_argument("--peer-steps", type=positive_int, default=200, help="steps per repeat (highway-env)")
     parser.add_argument("--peer", default="highway-fast-v0", help="highway-env id: highway-v0 or highway-fast-v0")
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=positive_int, default=5)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
+    require_bench_extra(parser, "highway_env")
 
     ours, peer = [], []
     for r in range(args.repeats):  # interleaved, so both see the same machine load

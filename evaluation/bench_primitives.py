@@ -25,6 +25,7 @@ import time
 import numpy as np
 
 from evaluation.primitive_sets import PrimitiveSpec
+from planner.fields import positive_int
 from planner.primitives import PrimitiveSet
 
 DEFAULT_SETS = ("min-dispersion:10", "min-dispersion:50", "min-dispersion:100", "skills:diayn", "skills:diayn_prior")
@@ -52,14 +53,15 @@ def parse_set(text: str) -> PrimitiveSpec:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m evaluation.bench_primitives", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sets", default=",".join(DEFAULT_SETS), help="comma-separated KIND:VALUE list")
-    parser.add_argument("--calls", type=int, default=200, help="rollout calls per timing")
-    parser.add_argument("--repeats", type=int, default=7, help="timings per figure (median reported)")
+    parser.add_argument("--calls", type=positive_int, default=200, help="rollout calls per timing")
+    parser.add_argument("--repeats", type=positive_int, default=7, help="timings per figure (median reported)")
     args = parser.parse_args(argv)
-    if args.calls < 1 or args.repeats < 1:
-        parser.error("--calls and --repeats must be >= 1")
-    sets = [parse_set(s).load() for s in args.sets.split(",")]
+    try:
+        sets = [parse_set(s).load() for s in args.sets.split(",")]
+    except (ValueError, OSError) as error:  # a missing skill file is a FileNotFoundError
+        parser.error(str(error))
     print(f"us per sample (10-step rollout), median of {args.repeats} x {args.calls} calls")
     print(f"{'set':>20}  {'batched':>9}  {'B=1':>9}  {'batched / first set':>19}")
     reference = None

@@ -33,6 +33,8 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from evaluation.bench_env import require_bench_extra
+from planner.fields import positive_int
 from skills.diayn import DIAYN
 from skills.presets import get_preset
 
@@ -142,15 +144,16 @@ def time_updates(run, n: int) -> float:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--updates", type=int, default=200, help="gradient updates per timed repeat")
-    parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--threads", type=int, default=1, help="torch threads for both learners")
+    parser.add_argument("--updates", type=positive_int, default=200, help="gradient updates per timed repeat")
+    parser.add_argument("--repeats", type=positive_int, default=5)
+    parser.add_argument("--threads", type=positive_int, default=1, help="torch threads for both learners")
     parser.add_argument("--loop", action="store_true", help="time whole training loops, 1 update per env step")
     parser.add_argument("--variants", action="store_true",
                         help="also time torch.compile and bfloat16 autocast versions of the fused-Adam update")
     args = parser.parse_args(argv)
     if args.loop and args.variants:
         parser.error("--variants times the update alone; it does not combine with --loop")
+    require_bench_extra(parser, "stable_baselines3")
     torch.set_num_threads(args.threads)
 
     if args.loop:

@@ -53,7 +53,7 @@ def primitive_specs(args: argparse.Namespace) -> list[PrimitiveSpec]:
     """The primitive sets named on the command line, or the default comparison."""
     specs = [PrimitiveSpec("skills", s) for s in args.skills]
     specs += [PrimitiveSpec("skills", s, mirrored=True) for s in args.mirrored_skills]
-    if args.min_dispersion:
+    if args.min_dispersion is not None:  # given empty, it is refused rather than running the default comparison
         specs += parse_min_dispersion(args.min_dispersion)
     if not specs:
         specs = [PrimitiveSpec("min-dispersion", "10")] + [PrimitiveSpec("skills", s) for s in DEFAULT_SKILLS]

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from planner.fields import positive_int, positive_ints
 from planner.primitives import OpenLoopPrimitives
 from planner.scenario import Scenario
 from planner.search import PlanConfig, plan
@@ -78,21 +79,25 @@ def run_once(primitives: OpenLoopPrimitives, config: PlanConfig, scenarios: list
 
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenarios", type=int, default=50, help="random scenarios per run")
-    parser.add_argument("--repeats", type=int, default=3, help="runs; figures are medians over them")
-    parser.add_argument("--primitives", type=str, default="10,100", help="sizes of the lane-change sets ('' for none)")
+    parser.add_argument("--scenarios", type=positive_int, default=50, help="random scenarios per run")
+    parser.add_argument("--repeats", type=positive_int, default=3, help="runs; figures are medians over them")
+    parser.add_argument("--primitives", type=positive_ints, default="10,100",
+                        help="sizes of the lane-change sets ('' for none)")
     parser.add_argument("--controls", type=str, default="", help="comma-separated .npz files of open-loop sets")
     parser.add_argument("--budget", type=int, default=PlanConfig.budget)
     parser.add_argument("--horizon", type=int, default=PlanConfig.horizon)
     parser.add_argument("--epsilon", type=float, default=PlanConfig.epsilon)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
-    sets = [lane_change_primitives(np.clip(np.linspace(-1.5, 1.5, int(n)) * LANE_CHANGE_STEER, -1, 1))
-            for n in args.primitives.split(",") if n]
-    sets += [load_controls(path) for path in args.controls.split(",") if path]
+    try:  # the seed is checked by PlanConfig before any scenario is drawn from it
+        base = PlanConfig(budget=args.budget, horizon=args.horizon, epsilon=args.epsilon, seed=args.seed)
+        sets = [lane_change_primitives(np.clip(np.linspace(-1.5, 1.5, n) * LANE_CHANGE_STEER, -1, 1))
+                for n in args.primitives]
+        sets += [load_controls(path) for path in args.controls.split(",") if path]
+    except ValueError as error:
+        parser.error(str(error))
 
     scenarios = [Scenario.from_seed((args.seed, i)) for i in range(args.scenarios)]
-    base = PlanConfig(budget=args.budget, horizon=args.horizon, epsilon=args.epsilon, seed=args.seed)
     print(f"config: budget={base.budget} horizon={base.horizon} epsilon={base.epsilon} seed={args.seed} "
           f"scenarios={args.scenarios} repeats={args.repeats} (medians over repeats)")
     print(f"{'set':>20} {'expand':>6} {'success':>8} {'samples/solved':>14} {'collision us':>12} "

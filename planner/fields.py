@@ -24,6 +24,7 @@ so that command lines and configs share these rules.
 
 from __future__ import annotations
 
+import argparse
 import ast
 import dataclasses
 import functools
@@ -69,6 +70,22 @@ def _plain(value: object, annotation: object) -> object:
 def is_int(value: object) -> bool:
     """True for integers of any kind (Python, numpy), False for bools, floats and the rest."""
     return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
+def positive_int(text: str) -> int:
+    """An ``argparse`` type: the integer ``text``, refused (one usage line) unless it is >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = None
+    if value is None or value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    return value
+
+
+def positive_ints(text: str) -> list[int]:
+    """An ``argparse`` type: ``"10,100"`` -> ``[10, 100]``, ``""`` -> ``[]``; every item >= 1."""
+    return [positive_int(part) for part in text.split(",") if part]
 
 
 def field_type(config_type: type, name: str) -> object:

@@ -8,6 +8,8 @@ vehicles are when the ego passes them without the snapshots piling up.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -19,6 +21,16 @@ from matplotlib.patches import Polygon  # noqa: E402
 from planner import vehicle  # noqa: E402
 from planner.scenario import Scenario  # noqa: E402
 from planner.search import PlanResult  # noqa: E402
+
+
+def save_figure(fig: plt.Figure, out: str | Path, dpi: int = 110) -> Path:
+    """Save ``fig`` as ``out``, with ``.png`` added when it has no extension, creating its folder; the path written."""
+    path = Path(out)
+    if not path.suffix:  # matplotlib would add it silently
+        path = path.with_name(f"{path.name}.png")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    return path
 
 
 def footprint(state: np.ndarray) -> np.ndarray:

@@ -44,6 +44,8 @@ if TYPE_CHECKING:
 SKILLS_FORMAT = "skillplan-skills"
 TRAIN_FORMAT = "skillplan-train"
 VERSION = 1
+#: the file ``skill-train`` writes each format to in its run folder
+_RUN_FILES = {SKILLS_FORMAT: "skills.pt", TRAIN_FORMAT: "checkpoint.pt"}
 
 #: metadata fields of a skill file and their types
 _SKILL_FIELDS: dict[str, type | tuple[type, ...]] = {
@@ -93,6 +95,10 @@ def check_archive(path: Path) -> None:
 def load_checked(path: str | os.PathLike, expected_format: str) -> dict:
     """Open ``path`` safely and check its integrity, format name and version; return the dict."""
     path = Path(path)
+    if path.is_dir():
+        inside = path / _RUN_FILES[expected_format]
+        hint = f"; did you mean {inside}?" if inside.is_file() else ""
+        raise CheckpointError(f"{path}: a directory, not a file{hint}")
     if not path.is_file():
         raise CheckpointError(f"{path}: no such file")
     check_archive(path)
@@ -255,6 +261,10 @@ class SkillSet:
         if not is_int(n_per_skill) or n_per_skill < 0:
             raise ValueError(f"n_per_skill must be an integer >= 0, got {n_per_skill!r}")
         n = self.n_skills * n_per_skill
+        if n == 0:  # no episodes, and a vector env has at least one environment: empty arrays of the same shapes
+            core = self.make_env(1).core
+            return (np.zeros((self.n_skills, 0, core.config.max_steps + 1, core.states.shape[1])),
+                    np.zeros((self.n_skills, 0), dtype=np.int64))
         env = self.make_env(n)
         rng = np.random.default_rng(seed)
         skills = np.repeat(np.arange(self.n_skills), n_per_skill)
@@ -264,8 +274,9 @@ class SkillSet:
         max_steps = env.core.config.max_steps
         for _ in range(max_steps):
             obs, _, terminated, truncated, info = env.step(self.act(obs, skills, deterministic, rng))
-            # info["state"] is taken before the same-step autoreset, so ended rows show their last state.
-            states.append(np.where(alive[:, None], info["state"], states[-1]))
+            # The states reached: from before the same-step autoreset, which restarts the rows that ended.
+            reached = info.get("final_info", info)["state"]
+            states.append(np.where(alive[:, None], reached, states[-1]))
             lengths += alive
             alive &= ~(terminated | truncated)
         out = np.stack(states, axis=1)

@@ -8,6 +8,7 @@ to its band.
 from __future__ import annotations
 
 import argparse
+import sys
 
 import matplotlib
 
@@ -15,6 +16,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from planner.fields import positive_int
+from planner.plot import save_figure
 from planner.road import ROAD
 from skills.envs import make_gridworld_vec, make_highway_vec
 from skills.priors import DiagonalPrior, LaneKeepingPrior, RowPrior
@@ -35,8 +38,8 @@ def prior_rollout(env, prior, rng: np.random.Generator, n_steps: int, start_nois
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="priors.png", help="PNG file to write")
-    parser.add_argument("--rollouts", type=int, default=8)
+    parser.add_argument("--out", default="priors.png", help="image file to write (.png added when it has no extension)")
+    parser.add_argument("--rollouts", type=positive_int, default=8, help="rollouts per prior")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     rng = np.random.default_rng(args.seed)
@@ -56,8 +59,11 @@ def main(argv: list[str] | None = None) -> None:
         ax.plot(paths[0, :, 0], paths[0, :, 1], "ko", ms=3)
         ax.set(title=f"{title}, gridworld", xlim=(-10.5, 10.5), ylim=(-10.5, 10.5), aspect="equal")
     fig.tight_layout()
-    fig.savefig(args.out, dpi=110)
-    print(f"wrote {args.out}")
+    try:
+        out = save_figure(fig, args.out)
+    except (ValueError, OSError) as err:
+        sys.exit(f"skillplan-demo: error: {err}")
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":

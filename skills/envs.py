@@ -2,11 +2,15 @@
 
 A *core* (``GridworldCore``, ``HighwayCore``) steps ``num_envs`` environments with
 numpy, no Python loop in ``step``. ``BatchVectorEnv`` is a native
-``gymnasium.vector.VectorEnv`` over a core with same-step autoreset (the final
-observation of an ended episode is in ``infos["final_obs"]``); ``SingleEnv`` is
-a ``gymnasium.Env`` over a core of one. Environment ``i`` of a vector env seeded
+``gymnasium.vector.VectorEnv`` over a core with same-step autoreset
+(``AutoresetMode.SAME_STEP``): an ended episode restarts within the step, so
+``obs`` and ``infos`` describe the new episode, and ``infos["final_obs"]`` /
+``infos["final_info"]`` hold what it ended with. ``SingleEnv`` is a
+``gymnasium.Env`` over a core of one. Environment ``i`` of a vector env seeded
 with ``s`` is the single env seeded with ``s + i``. The environments are
-reward-free: the reward is always 0 and learners compute their own.
+reward-free: the reward is always 0 and learners compute their own. Settings
+are keyword arguments of ``make`` / ``make_vec``; ``reset`` takes no options,
+and whether there is traffic is fixed by the id.
 
     env = gymnasium.make("skillplan/Highway-v0", start_lane="random")
     envs = gymnasium.make_vec("skillplan/HighwayTraffic-v0", num_envs=64)
@@ -24,6 +28,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from planner import vehicle
+from planner.fields import is_int
 from skills.gridworld import GridworldConfig, GridworldCore
 from skills.highway import HighwayConfig, HighwayCore
 
@@ -44,8 +49,22 @@ def _check_actions(actions: Any, num_envs: int | None) -> np.ndarray:
     return actions
 
 
+def _check_options(options: dict | None) -> None:
+    """Refuse reset options: these environments define none (their settings are ``make`` arguments)."""
+    if options:
+        raise ValueError(f"unsupported reset options {', '.join(map(repr, options))}: these environments take "
+                         f"none (pass settings such as start_lane to gymnasium.make / make_vec)")
+
+
 class BatchVectorEnv(VectorEnv):
-    """A native vector environment over a batched core, with same-step autoreset."""
+    """A native vector environment over a batched core, with same-step autoreset.
+
+    When rows end, ``step`` returns the observations and info of their new
+    episodes, and adds ``final_obs`` (an array) and ``final_info`` (a dict of
+    arrays): every row as it was before the autoreset (for rows that did not
+    end, the same as ``obs`` and the info), with ``_final_obs`` and
+    ``_final_info`` marking the rows that ended.
+    """
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}
 
@@ -62,6 +81,7 @@ class BatchVectorEnv(VectorEnv):
     def reset(
         self, *, seed: int | list[int] | None = None, options: dict | None = None
     ) -> tuple[np.ndarray, dict]:
+        _check_options(options)
         if seed is not None:
             seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed)
             if len(seeds) != self.num_envs:
@@ -76,10 +96,10 @@ class BatchVectorEnv(VectorEnv):
         obs, infos = self.core.observe(), self.core.info()
         done = terminated | truncated
         if done.any():
-            infos["final_obs"] = obs.copy()
-            infos["_final_obs"] = done
+            final = {"final_obs": obs.copy(), "_final_obs": done, "final_info": infos, "_final_info": done}
             self.core.reset(done, self._rngs)
             obs[done] = self.core.observe(done)
+            infos = {**self.core.info(), **final}
         return obs, np.zeros(self.num_envs), terminated, truncated, infos
 
 
@@ -97,6 +117,7 @@ class SingleEnv(gym.Env):
         self.mirror = core.mirror
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        _check_options(options)
         super().reset(seed=seed)
         self.core.reset(np.ones(1, dtype=bool), [self.np_random])
         return self.core.observe()[0], _first(self.core.info())
@@ -111,19 +132,41 @@ def _first(info: dict[str, np.ndarray]) -> dict[str, Any]:
     return {k: v[0] for k, v in info.items()}
 
 
-def _factories(core_cls: type, config_cls: type, **fixed: Any) -> tuple[Callable, Callable]:
+#: settings each environment id fixes, so they are not keyword arguments (the id says whether there is traffic)
+_FIXED_SETTINGS: dict[str, dict[str, Any]] = {
+    "skillplan/Gridworld-v0": {},
+    "skillplan/Highway-v0": {"traffic": False},
+    "skillplan/HighwayTraffic-v0": {"traffic": True},
+}
+
+
+def _check_not_fixed(env_id: str, kwargs: dict) -> None:
+    """Refuse a setting that ``env_id`` fixes, naming the ids that offer each value of it."""
+    for name in kwargs:
+        if name in _FIXED_SETTINGS[env_id]:
+            ids = " or ".join(f"{i} ({name}={fixed[name]})" for i, fixed in _FIXED_SETTINGS.items() if name in fixed)
+            raise ValueError(f"{name!r} is fixed by the environment id, not a setting of {env_id!r}: use {ids} instead")
+
+
+def _factories(env_id: str, core_cls: type, config_cls: type) -> tuple[Callable, Callable]:
+    def config(kwargs: dict) -> Any:
+        _check_not_fixed(env_id, kwargs)
+        return config_cls(**_FIXED_SETTINGS[env_id], **kwargs)
+
     def make_single(**kwargs: Any) -> SingleEnv:
-        return SingleEnv(core_cls(1, config_cls(**fixed, **kwargs)))
+        return SingleEnv(core_cls(1, config(kwargs)))
 
     def make_vector(num_envs: int = 1, **kwargs: Any) -> BatchVectorEnv:
-        return BatchVectorEnv(core_cls(num_envs, config_cls(**fixed, **kwargs)))
+        if not is_int(num_envs) or num_envs < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        return BatchVectorEnv(core_cls(num_envs, config(kwargs)))
 
     return make_single, make_vector
 
 
-make_gridworld, make_gridworld_vec = _factories(GridworldCore, GridworldConfig)
-make_highway, make_highway_vec = _factories(HighwayCore, HighwayConfig, traffic=False)
-make_highway_traffic, make_highway_traffic_vec = _factories(HighwayCore, HighwayConfig, traffic=True)
+make_gridworld, make_gridworld_vec = _factories("skillplan/Gridworld-v0", GridworldCore, GridworldConfig)
+make_highway, make_highway_vec = _factories("skillplan/Highway-v0", HighwayCore, HighwayConfig)
+make_highway_traffic, make_highway_traffic_vec = _factories("skillplan/HighwayTraffic-v0", HighwayCore, HighwayConfig)
 
 ENV_IDS = {
     "skillplan/Gridworld-v0": (make_gridworld, make_gridworld_vec),
@@ -140,8 +183,9 @@ def env_config_type(env_id: str) -> type:
 def check_env_kwargs(env_id: str, kwargs: dict) -> None:
     """Refuse settings environment ``env_id`` does not have, or would reject: a ``ValueError`` now
     rather than a ``TypeError`` in a later rollout. Building one environment checks the values."""
+    _check_not_fixed(env_id, kwargs)
     config_type = env_config_type(env_id)
-    known = [f.name for f in fields(config_type)]
+    known = [f.name for f in fields(config_type) if f.name not in _FIXED_SETTINGS[env_id]]
     unknown = sorted(repr(k) for k in kwargs if k not in known)
     if unknown:
         raise ValueError(f"unknown environment setting {', '.join(unknown)} for {env_id!r} "

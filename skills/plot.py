@@ -14,8 +14,8 @@ the chance level ``1 / n_skills`` of the run (from its ``skills.pt`` or
 from __future__ import annotations
 
 import argparse
-import sys
 import csv
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -24,6 +24,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from planner.plot import save_figure
 from planner.road import ROAD
 from skills.checkpoint import TRAIN_FORMAT, CheckpointError, SkillSet, load_checked, load_skills
 from skills.shipped import resolve_skill_file
@@ -72,6 +73,8 @@ def read_metrics(run: str | Path, required: tuple[str, ...] = ()) -> dict[str, n
     ``ValueError`` names the file and the ``required`` column it lacks, or the cell that is not a number.
     """
     path = metrics_path(run)
+    if path != Path(run) and Path(run).is_file():
+        raise NotADirectoryError(f"{run} is a file, not a run directory or a .csv metrics file")
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such metrics file")
     try:
@@ -136,7 +139,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("checkpoint", nargs="?", help="skill file (.pt) to draw")
     parser.add_argument("--curves", metavar="RUN_DIR",
                         help="draw the return and accuracy curves of a run (its directory or metrics CSV) instead")
-    parser.add_argument("--out", required=True, help="PNG file to write")
+    parser.add_argument("--out", required=True, help="image file to write (.png added when it has no extension)")
     parser.add_argument("--rollouts", type=int, default=5, help="stochastic rollouts per skill")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
@@ -152,11 +155,10 @@ def main(argv: list[str] | None = None) -> None:
             fig, ax = plt.subplots(figsize=(12, 4.5) if highway else (6.5, 6.5))
             draw_repertoire(skills, ax, args.rollouts, args.seed)
         fig.tight_layout()
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(args.out, dpi=110)
+        out = save_figure(fig, args.out)
     except (ValueError, OSError) as err:
         sys.exit(f"skill-plot: error: {err}")
-    print(f"wrote {args.out}")
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":

@@ -108,9 +108,12 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
     ``out``) is checked before ``out`` is created or any file in it is written, so a failed
     start leaves nothing behind.
     """
-    if steps < 1 or checkpoint_every < 1 or seed < 0:
-        raise ValueError(f"steps and checkpoint_every must be >= 1 and seed >= 0, "
-                         f"got {steps}, {checkpoint_every}, {seed}")
+    if checkpoint_every < 1 or seed < 0:
+        raise ValueError(f"checkpoint_every must be >= 1 and seed >= 0, got {checkpoint_every}, {seed}")
+    per_iteration = preset.diayn.steps_per_iteration  # a run stops only at the end of an iteration
+    if steps < 1 or steps % per_iteration:
+        raise ValueError(f"steps must be a positive multiple of {per_iteration} (the steps per iteration of "
+                         f"{preset.name}), got {steps}")
     out = Path(out)
     ckpt_path, csv_path = out / "checkpoint.pt", out / "metrics.csv"
     if ckpt_path.exists() and not resume:
@@ -181,9 +184,13 @@ def train(
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="skill-train", description=__doc__.splitlines()[0])
     parser.add_argument("preset", choices=sorted(PRESETS), help="training run to reproduce")
-    parser.add_argument("--steps", type=int, default=None, help="environment steps (default: the preset's)")
+    parser.add_argument("--steps", type=int, default=None,
+                        help="environment steps, a multiple of the preset's steps per iteration "
+                             "(default: the preset's)")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", default=None, help="run directory (default: runs/PRESET)")
+    parser.add_argument("--out", default=None,
+                        help="run directory (default: runs/NAME, NAME the preset and its --set overrides, "
+                             "e.g. runs/highway_prior+diayn.beta=0.02)")
     parser.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.pt")
     parser.add_argument("--checkpoint-every", type=int, default=10, help="iterations between checkpoints")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.FIELD=VALUE",

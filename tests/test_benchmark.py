@@ -202,6 +202,12 @@ def test_bad_input_exits_with_one_clear_line(args, message):
     assert "Traceback" not in proc.stderr
 
 
+def test_empty_min_dispersion_list_is_refused_not_taken_for_the_default(capsys):
+    assert main(["--min-dispersion", "", "--episodes", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err == "plan-bench: error: --min-dispersion needs at least one size, e.g. 10,50,100\n"
+
+
 def test_corrupt_skill_file_is_refused_in_one_line(tmp_path):
     bad = tmp_path / "broken.pt"
     bad.write_bytes(b"not a checkpoint at all")

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 
+from planner.road import ROAD
 from skills.checkpoint import (SKILLS_FORMAT, CheckpointError, load_skills, save_atomic, save_skills,
                                skills_from_training)
 from skills.diayn import DIAYN
@@ -78,6 +79,25 @@ def test_rollout_shapes_and_start(trained):
         np.testing.assert_array_equal(s[n:], np.broadcast_to(s[n], s[n:].shape))
 
 
+def test_rollout_holds_the_state_each_episode_ended_in(trained):
+    """Not the next episode's start, which the vector env autoresets to in the same step."""
+    _, path = trained
+    skills = load_skills(path)
+    states, lengths = skills.rollout(n_per_skill=2, deterministic=False, seed=0)
+    k, r = np.indices(lengths.shape)
+    last = states[k, r, lengths]
+    assert np.all(last[..., 0] > 0.0)  # not back at the start, x = 0
+    ended_early = lengths < skills.make_env(1).core.config.max_steps
+    assert ended_early.any()
+    assert np.all(ROAD.off_road(last[ended_early, 1]) | (last[ended_early, 0] > 200.0))
+
+
+def test_rollout_of_no_episodes_is_empty(trained):
+    _, path = trained
+    states, lengths = load_skills(path).rollout(n_per_skill=0)
+    assert states.shape == (10, 0, 51, 4) and lengths.shape == (10, 0) and lengths.dtype == np.int64
+
+
 def _expect_error(path, *words):
     with pytest.raises(CheckpointError) as info:
         load_skills(path)
@@ -91,6 +111,10 @@ def _expect_error(path, *words):
 def test_missing_truncated_corrupted(trained, tmp_path):
     _, path = trained
     _expect_error(tmp_path / "nope.pt", "no such file")
+    _expect_error(tmp_path, "a directory, not a file")
+    assert "did you mean" not in _expect_error(tmp_path, "a directory")
+    (tmp_path / "skills.pt").write_bytes(path.read_bytes())  # a training run's folder
+    _expect_error(tmp_path, "a directory, not a file; did you mean", str(tmp_path / "skills.pt"))
     raw = path.read_bytes()
     (tmp_path / "truncated.pt").write_bytes(raw[: len(raw) // 2])
     _expect_error(tmp_path / "truncated.pt", "not a readable torch file")
@@ -179,7 +203,7 @@ def test_flipped_tensor_bytes_fail_the_crc_check(tmp_path):
     (lambda d: {"policy": [[w * float("nan"), b] for w, b in d["policy"]]}, ("policy weights", "NaN")),
     (lambda d: {"env_kwargs": {"lanes": 3}}, ("unknown environment setting 'lanes'", "start_lane")),
     (lambda d: {"env_kwargs": {"start_lane": "sideways"}}, ("env_kwargs", "start_lane must be")),
-    (lambda d: {"env_kwargs": {"traffic": True}}, ("env_kwargs", "traffic")),  # fixed by the environment id
+    (lambda d: {"env_kwargs": {"traffic": True}}, ("env_kwargs", "'traffic' is fixed", "HighwayTraffic-v0")),
 ], ids=["scale-0", "scale-negative", "scale-inf", "offset-nan", "log-std-nan", "log-std-inverted", "weights-nan",
         "unknown-setting", "bad-setting-value", "fixed-setting"])
 def test_metadata_values_are_checked(trained, tmp_path, change, words):

@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 import shapely
 from gymnasium.utils.env_checker import check_env
+from gymnasium.vector import AutoresetMode
 
 from planner.road import ROAD, Road
-from skills.envs import ENV_IDS, BatchVectorEnv, SingleEnv
+from skills.envs import ENV_IDS, BatchVectorEnv, SingleEnv, check_env_kwargs
 from skills.highway import NEIGHBOUR_SLOTS, SENSING_RANGE, observe_ego, observe_neighbours
 
 IDS = sorted(ENV_IDS)
@@ -108,14 +109,40 @@ def test_vector_env_i_matches_single_env_seeded_s_plus_i(env_id, kwargs):
         for i, env in enumerate(singles):
             single_obs, _, single_term, single_trunc, single_info = env.step(actions[i])
             assert (terminated[i], truncated[i]) == (single_term, single_trunc)
-            np.testing.assert_allclose(infos["state"][i], single_info["state"], rtol=1e-12, atol=1e-12)
             if single_term or single_trunc:  # vector autoresets in the same step
                 ends += 1
-                assert infos["_final_obs"][i]
+                assert infos["_final_obs"][i] and infos["_final_info"][i]
                 np.testing.assert_allclose(infos["final_obs"][i], single_obs, rtol=1e-6, atol=1e-6)
-                single_obs, _ = env.reset()
+                assert_info_row(infos["final_info"], i, single_info)
+                single_obs, single_info = env.reset()
+            elif "final_obs" in infos:  # another row ended: this one's final row is its current one
+                assert not (infos["_final_obs"][i] or infos["_final_info"][i])
+                np.testing.assert_array_equal(infos["final_obs"][i], obs[i])
+                assert_info_row(infos["final_info"], i, single_info)
             np.testing.assert_allclose(obs[i], single_obs, rtol=1e-6, atol=1e-6)
+            assert_info_row(infos, i, single_info)  # like obs: the new episode's where one started
     assert ends >= 2 * n
+
+
+def assert_info_row(infos, i, single_info):
+    for key, value in single_info.items():
+        np.testing.assert_allclose(infos[key][i], value, rtol=1e-12, atol=1e-12, err_msg=key)
+
+
+def test_vector_autoreset_puts_the_final_step_in_final_info():
+    """The user report: 48 straight steps end both episodes; info is the new episode's, like obs."""
+    envs = gym.make_vec("skillplan/Highway-v0", num_envs=2)
+    assert envs.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+    start_obs, start_info = envs.reset(seed=0)
+    for _ in range(47):
+        _, _, terminated, truncated, info = envs.step(np.zeros((2, 2)))
+        assert not (terminated | truncated).any() and "final_info" not in info and "final_obs" not in info
+    obs, _, terminated, _, info = envs.step(np.zeros((2, 2)))
+    assert terminated.all() and info["_final_obs"].all() and info["_final_info"].all()
+    np.testing.assert_array_equal(obs, start_obs)
+    np.testing.assert_array_equal(info["state"], start_info["state"])
+    np.testing.assert_allclose(info["final_info"]["state"][:, 0], 201.6)
+    assert info["final_obs"][:, 0] == pytest.approx(9.25)  # y of the final step: still the middle lane
 
 
 def brute_force_neighbours(ego, others, valid):
@@ -213,6 +240,39 @@ def test_bad_settings_raise_value_error_naming_them():
         gym.make("skillplan/Gridworld-v0", max_steps=0)
     with pytest.raises(ValueError, match="seeds for 3 environments"):
         gym.make_vec("skillplan/Gridworld-v0", num_envs=3).reset(seed=[1, 2])
+
+
+@pytest.mark.parametrize("env_id, value", [("skillplan/Highway-v0", True), ("skillplan/HighwayTraffic-v0", False),
+                                            ("skillplan/Highway-v0", False)])
+def test_traffic_is_fixed_by_the_env_id_not_a_setting(env_id, value):
+    hint = (r"'traffic' is fixed by the environment id.*use skillplan/Highway-v0 \(traffic=False\) or "
+            r"skillplan/HighwayTraffic-v0 \(traffic=True\) instead")
+    with pytest.raises(ValueError, match=hint):
+        gym.make(env_id, traffic=value)
+    with pytest.raises(ValueError, match=hint):
+        gym.make_vec(env_id, num_envs=2, traffic=value)
+    with pytest.raises(ValueError, match=hint):
+        check_env_kwargs(env_id, {"start_lane": 0, "traffic": value})
+    with pytest.raises(ValueError, match=r"the settings of HighwayConfig are start_lane, start_speed") as error:
+        check_env_kwargs(env_id, {"lanes": 3})
+    assert "traffic," not in str(error.value)
+
+
+@pytest.mark.parametrize("num_envs", [0, -1, 2.0, True, "2"])
+def test_make_vec_refuses_a_bad_number_of_envs(num_envs):
+    with pytest.raises(ValueError, match=f"num_envs must be an integer >= 1, got {num_envs!r}"):
+        gym.make_vec("skillplan/HighwayTraffic-v0", num_envs=num_envs)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_reset_refuses_options(env_id):
+    env, envs = gym.make(env_id).unwrapped, gym.make_vec(env_id, num_envs=2)
+    for options in (None, {}):  # no options at all is fine
+        env.reset(seed=0, options=options)
+        envs.reset(seed=0, options=options)
+    for reset in (env.reset, envs.reset):
+        with pytest.raises(ValueError, match=r"unsupported reset options 'start_lane', 'speed': .* take none"):
+            reset(seed=0, options={"start_lane": 0, "speed": 3.0})
 
 
 def test_nan_states_raise_value_error_when_observed():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import sys
 
 import numpy as np
 import pytest
@@ -118,6 +119,26 @@ def test_bad_n_is_refused(candidates):
         mindisp.main(["build", "--n", "0,10"])
 
 
+@pytest.mark.parametrize("n", [10.7, 10.0, np.float64(10.0), True])
+def test_non_integer_size_is_refused(n):
+    with pytest.raises(ValueError, match="n must be an integer"):
+        mindisp.load_min_dispersion(n)
+
+
+@pytest.mark.parametrize("main, prog, bad_argv, error", [
+    (mindisp.main, "mindisp", ["show", "7"], "mindisp show: error: no shipped min-dispersion set with n=7"),
+    (mindisp.build_main, "mindisp-build", ["--n", "0"], "mindisp-build: error: argument --n: must be an integer >= 1"),
+])
+def test_usage_and_errors_name_the_console_script(main, prog, bad_argv, error, monkeypatch, capsys):
+    monkeypatch.setattr(sys, "argv", [f"/venv/bin/{prog}"])
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    assert capsys.readouterr().out.startswith(f"usage: {prog} [-h]")
+    with pytest.raises(SystemExit):
+        main(bad_argv)
+    assert capsys.readouterr().err.splitlines()[-1].startswith(error)
+
+
 def test_missing_or_corrupt_file_is_refused(tmp_path):
     with pytest.raises(ValueError, match="does not exist"):
         mindisp.load_min_dispersion(tmp_path / "nope.npz")
@@ -194,3 +215,9 @@ def test_build_refuses_to_overwrite_shipped_sets_without_force(tmp_path, monkeyp
     assert mindisp.read_path_set(shipped).seed == 1
     mindisp.main(["build", "--n", "20", "--seed", "1"])  # a new file in the shipped folder needs no --force
     assert mindisp.read_path_set(data / "min_dispersion_20.npz").n == 20
+
+
+def test_plot_names_the_file_it_writes(tmp_path, capsys):
+    mindisp.main(["plot", "--n", "10", "--out", str(tmp_path / "figs" / "sets")])  # no extension, no folder yet
+    assert capsys.readouterr().out.strip() == f"wrote {tmp_path / 'figs' / 'sets.png'}"
+    assert (tmp_path / "figs" / "sets.png").stat().st_size > 0

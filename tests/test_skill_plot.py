@@ -69,6 +69,22 @@ def test_cli_creates_the_output_directory(small_skill_file, tmp_path):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_cli_says_when_curves_are_given_a_file_not_a_run(small_skill_file, tmp_path):
+    _, path = small_skill_file("gridworld")
+    with pytest.raises(SystemExit) as info:
+        main(["--curves", str(path), "--out", str(tmp_path / "x.png")])
+    assert str(info.value) == f"skill-plot: error: {path} is a file, not a run directory or a .csv metrics file"
+
+
+def test_cli_names_the_file_it_writes_with_its_extension(tmp_path, capsys):
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "metrics.csv").write_text("steps,episode_return,disc_accuracy\n1000,-3.0,0.12\n")
+    main(["--curves", str(tmp_path / "run"), "--out", str(tmp_path / "curves")])
+    written = tmp_path / "curves.png"  # what matplotlib writes for a name without extension
+    assert written.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and not (tmp_path / "curves").exists()
+    assert capsys.readouterr().out.strip() == f"wrote {written}"
+
+
 @pytest.mark.parametrize("csv_text, words", [
     ("iteration,episode_return,disc_accuracy\n1,-3.0,0.12\n", ("no column 'steps'", "it has iteration")),
     ("steps,episode_return,disc_accuracy\n1000,-3.0,0.12\n2000,n/a,0.4\n",

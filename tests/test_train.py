@@ -166,17 +166,33 @@ def test_preset_steps_must_be_an_integer():
 
 @pytest.mark.parametrize("args", [
     ["--set", "diayn.n_skills=abc"], ["--set", "diayn.beta=nan"], ["--set", "env.size=3"], ["--steps", "0"],
+    ["--steps", "1"], ["--steps", "600"],  # not a multiple of gridworld's 400 steps per iteration
     ["--seed", "-1"], ["--threads", "-1"], ["--checkpoint-every", "0"],
     ["--set", "diayn.features=speed"],  # refused while building the DIAYN, after the preset
 ])
 def test_cli_user_errors_are_one_line_and_leave_no_run_directory(tmp_path, capsys, args):
     out = tmp_path / "run"
-    steps = [] if "--steps" in args else ["--steps", "100"]  # short, should a check ever let the run start
+    steps = [] if "--steps" in args else ["--steps", "400"]  # one iteration, should a check ever let the run start
     with pytest.raises(SystemExit) as exit_info:
         main(["gridworld", "--out", str(out), *steps, *args])
     err = capsys.readouterr().err
     assert exit_info.value.code == 2 and "skill-train: error: " in err and "Traceback" not in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("preset, steps, per_iteration", [("gridworld", "600", 400), ("highway_prior", "1500", 1000)])
+def test_cli_steps_must_be_a_multiple_of_the_steps_per_iteration(tmp_path, capsys, preset, steps, per_iteration):
+    """A run stops at the end of an iteration: --steps 1500 would train 2000 steps while the bar shows 1500."""
+    with pytest.raises(SystemExit):
+        main([preset, "--steps", steps, "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err
+    assert f"skill-train: error: steps must be a positive multiple of {per_iteration}" in err and steps in err
+
+
+def test_cli_help_gives_the_default_run_directory_with_its_overrides(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    assert "runs/highway_prior+diayn.beta=0.02" in capsys.readouterr().out
 
 
 def test_cli_unknown_preset_is_a_usage_error(capsys):

@@ -1,0 +1,90 @@
+"""The speed benchmarks and skillplan-demo refuse bad input in one line, before any long work."""
+
+import sys
+
+import pytest
+
+from evaluation import bench_env, bench_primitives, bench_sac
+from planner import bench as planner_bench
+from skills import demo
+
+
+def usage_error(main, argv, prog, capsys, monkeypatch) -> str:
+    """The one error line of ``main(argv)`` run as the console script ``prog``, which must exit with status 2."""
+    monkeypatch.setattr(sys, "argv", [f"/venv/bin/{prog}"])
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and "Traceback" not in err, err
+    errors = [line for line in err.splitlines() if "error:" in line]
+    assert len(errors) == 1 and errors[0].startswith(f"{prog}: error: "), err
+    return errors[0]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--sets", "min-dispersion:10,skills:diyan"], "no skill file 'diyan'"),
+    (["--sets", "min-dispersion:7"], "no shipped min-dispersion set with n=7"),
+    (["--sets", "lattice:3"], "unknown primitive kind 'lattice'"),
+    (["--calls", "0"], "argument --calls: must be an integer >= 1, got '0'"),
+])
+def test_bench_primitives_refuses_bad_input(argv, message, capsys, monkeypatch):
+    assert message in usage_error(bench_primitives.main, argv, "skillplan-bench-primitives", capsys, monkeypatch)
+
+
+def test_bench_primitives_usage_names_the_console_script(capsys, monkeypatch):
+    monkeypatch.setattr(sys, "argv", ["/venv/bin/skillplan-bench-primitives"])
+    with pytest.raises(SystemExit):
+        bench_primitives.main(["--help"])
+    assert capsys.readouterr().out.startswith("usage: skillplan-bench-primitives ")
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--scenarios", "0"], "argument --scenarios: must be an integer >= 1, got '0'"),
+    (["--repeats", "-1"], "argument --repeats: must be an integer >= 1, got '-1'"),
+    (["--primitives", "10,0"], "argument --primitives: must be an integer >= 1, got '0'"),
+    (["--primitives", "ten"], "argument --primitives: must be an integer >= 1, got 'ten'"),
+    (["--controls", "/nonexistent/nope.npz"], "cannot read a 'controls' array from '/nonexistent/nope.npz'"),
+    (["--seed", "-1"], "seed must be an integer >= 0"),
+    (["--budget", "0"], "budget must be an integer >= 1"),
+])
+def test_planner_bench_refuses_bad_input(argv, message, capsys, monkeypatch):
+    assert message in usage_error(planner_bench.main, argv, "skillplan-planner-bench", capsys, monkeypatch)
+
+
+@pytest.mark.parametrize("main, module, argv", [
+    (bench_env.main, "highway_env", ["--num-envs", "1", "--steps", "1", "--peer-steps", "1", "--repeats", "1"]),
+    (bench_sac.main, "stable_baselines3", ["--updates", "1", "--repeats", "1"]),
+], ids=["bench_env", "bench_sac"])
+def test_benchmarks_without_their_peer_give_the_install_hint(main, module, argv, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, module, None)  # import fails as if the bench extra were not installed
+    line = usage_error(main, argv, "bench", capsys, monkeypatch)
+    assert f"needs {module}" in line and "pip install -e '.[bench]'" in line
+
+
+@pytest.mark.parametrize("main, argv", [
+    (bench_env.main, ["--repeats", "0"]), (bench_env.main, ["--num-envs", "0"]),
+    (bench_sac.main, ["--updates", "0"]), (bench_sac.main, ["--threads", "0"]),
+])
+def test_benchmarks_refuse_counts_below_one(main, argv, capsys, monkeypatch):
+    assert f"argument {argv[0]}: must be an integer >= 1" in usage_error(main, argv, "bench", capsys, monkeypatch)
+
+
+@pytest.mark.parametrize("rollouts", ["0", "-1"])
+def test_demo_refuses_fewer_than_one_rollout(rollouts, tmp_path, capsys, monkeypatch):
+    line = usage_error(demo.main, ["--rollouts", rollouts, "--out", str(tmp_path / "demo.png")], "skillplan-demo",
+                       capsys, monkeypatch)
+    assert "argument --rollouts: must be an integer >= 1" in line and not list(tmp_path.iterdir())
+
+
+def test_demo_creates_the_folder_and_names_the_file_it_writes(tmp_path, capsys):
+    demo.main(["--rollouts", "1", "--out", str(tmp_path / "new" / "dir" / "demo")])
+    written = tmp_path / "new" / "dir" / "demo.png"  # the extension matplotlib would have added silently
+    assert written.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert capsys.readouterr().out.strip() == f"wrote {written}"
+
+
+def test_demo_refuses_an_unwritable_output_in_one_line(tmp_path):
+    (tmp_path / "file").write_text("")
+    with pytest.raises(SystemExit) as exit_info:
+        demo.main(["--rollouts", "1", "--out", str(tmp_path / "file" / "demo.png")])  # a file as the folder
+    assert str(exit_info.value).startswith("skillplan-demo: error: ")
