@@ -202,6 +202,20 @@ def test_bad_input_exits_with_one_clear_line(args, message):
     assert "Traceback" not in proc.stderr
 
 
+@pytest.mark.parametrize(
+    "sets, kwargs, message",
+    [
+        ([MD10], {"episodes": 2.5}, "episodes must be an integer, got 2.5"),
+        ([MD10], {"episodes": 2, "workers": "2"}, "workers must be an integer, got '2'"),
+        (["diayn"], {"episodes": 2}, r"takes PrimitiveSpec entries.*got 'diayn'"),
+        ([], {"episodes": 2}, "no primitive set"),
+    ],
+)
+def test_run_benchmark_refuses_bad_arguments_by_name(sets, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        run_benchmark(sets, **kwargs)
+
+
 def test_empty_min_dispersion_list_is_refused_not_taken_for_the_default(capsys):
     assert main(["--min-dispersion", "", "--episodes", "1", "--quiet"]) == 2
     err = capsys.readouterr().err
