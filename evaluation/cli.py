@@ -24,7 +24,7 @@ from pathlib import Path
 from evaluation.primitive_sets import PrimitiveSpec, parse_min_dispersion
 from evaluation.runner import BenchmarkResult, check_run_settings, run_benchmark
 from evaluation.tables import format_tables
-from planner.search import PlanConfig
+from planner.search import EXPANSIONS, PlanConfig
 
 DEFAULT_SKILLS = ("diayn", "diayn_prior", "diayn_prior_tied")
 
@@ -41,6 +41,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--workers", type=int, default=1, help="processes (results do not depend on it)")
     parser.add_argument("--budget", type=int, default=PlanConfig.budget, help="search budget in samples")
     parser.add_argument("--horizon", type=int, default=PlanConfig.horizon, help="search horizon in 0.2 s steps")
+    parser.add_argument("--expand", choices=EXPANSIONS, default=PlanConfig.expand,
+                        help="simulate all untried primitives of a node at once, or one random one per iteration")
+    parser.add_argument("--epsilon", type=float, default=PlanConfig.epsilon,
+                        help="chance of expanding a uniformly random node instead of the best one")
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the results as JSON")
     parser.add_argument("--csv", type=Path, metavar="PATH", help="write one row per episode and primitive set")
     parser.add_argument("--markdown", type=Path, metavar="PATH", help="write the tables as markdown")
@@ -96,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         check_run_settings(args.episodes, args.seed, args.workers)
-        config = PlanConfig(budget=args.budget, horizon=args.horizon)
+        config = PlanConfig(budget=args.budget, horizon=args.horizon, epsilon=args.epsilon, expand=args.expand)
         specs = primitive_specs(args)
         check_outputs(args)
         result = run_benchmark(specs, args.episodes, args.seed, config, args.workers, progress=not args.quiet)

@@ -188,6 +188,7 @@ def test_benchmark_compares_every_two_sets_on_paired_episodes():
         (["--min-dispersion", "7"], "min-dispersion"),
         (["--seed", "-1"], "seed must be >= 0"),
         (["--workers", "0"], "workers must be >= 1"),
+        (["--epsilon", "2", "--min-dispersion", "10"], "epsilon must be in [0, 1]"),
         (["--json", str(Path(__file__).parent)], "is a directory"),  # refused before the run, not after it
         (["--plots", __file__], "is a file; give a directory"),
     ],
@@ -200,6 +201,16 @@ def test_bad_input_exits_with_one_clear_line(args, message):
     assert len(lines) == 1, proc.stderr
     assert lines[0].startswith("plan-bench: error:") and message in lines[0]
     assert "Traceback" not in proc.stderr
+
+
+def test_search_settings_reach_the_planner_and_the_report(tmp_path):
+    out = tmp_path / "r.json"
+    assert main(["--min-dispersion", "10", "--episodes", "3", "--expand", "one", "--epsilon", "0.2", "--quiet",
+                 "--json", str(out)]) == 0
+    config = json.loads(out.read_text())["config"]
+    assert (config["expand"], config["epsilon"]) == ("one", 0.2)
+    expected = run_benchmark([MD10], 3, config=PlanConfig(expand="one", epsilon=0.2))
+    assert json.loads(out.read_text())["results"][0]["avg_samples"] == expected.results[0]["avg_samples"]
 
 
 @pytest.mark.parametrize(
