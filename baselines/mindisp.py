@@ -343,6 +343,8 @@ def _add_build_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _build(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
     """The ``build`` command; its user errors are ``parser``'s usage errors."""
+    if args.out.exists() and not args.out.is_dir():
+        parser.error(f"--out {args.out} is a file; give a folder")
     outs = {n: args.out / shipped_path(n).name for n in args.n}
     shipped = [out for out in outs.values() if out.is_file() and out.resolve().parent == DATA_DIR.resolve()]
     if shipped and not args.force:
@@ -381,7 +383,10 @@ def main(argv: list[str] | None = None) -> None:
         except ValueError as error:
             command.error(str(error))
         if args.command == "plot":
-            print(f"wrote {plot_path_sets(args.n, args.out)}")
+            try:
+                print(f"wrote {plot_path_sets(args.n, args.out)}")
+            except (ValueError, OSError) as error:  # an unknown image format, a folder that cannot be made
+                command.error(str(error))
         else:
             paths = reference_paths(read_path_set(shipped_path(args.n)).controls)
             print(f"{'path':>4}  {'dy (m)':>7}  {'dy / lane':>9}  {'heading (rad)':>13}  {'v (m/s)':>7}")

@@ -74,18 +74,27 @@ def is_int(value: object) -> bool:
 
 def positive_int(text: str) -> int:
     """An ``argparse`` type: the integer ``text``, refused (one usage line) unless it is >= 1."""
+    return _int_at_least(text, 1)
+
+
+def non_negative_int(text: str) -> int:
+    """An ``argparse`` type: the integer ``text``, refused (one usage line) unless it is >= 0."""
+    return _int_at_least(text, 0)
+
+
+def _int_at_least(text: str, minimum: int) -> int:
     try:
         value = int(text)
     except ValueError:
         value = None
-    if value is None or value < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    if value is None or value < minimum:
+        raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {text!r}")
     return value
 
 
 def positive_ints(text: str) -> list[int]:
     """An ``argparse`` type: ``"10,100"`` -> ``[10, 100]``, ``""`` -> ``[]``; every item >= 1."""
-    return [positive_int(part) for part in text.split(",") if part]
+    return [positive_int(part) for part in text.split(",")] if text.strip() else []
 
 
 def field_type(config_type: type, name: str) -> object:

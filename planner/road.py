@@ -24,7 +24,7 @@ from planner.fields import check_fields
 
 @numba.njit(cache=True)
 def lane_at(y: float, lane_width: float, n_lanes: int) -> int:
-    """The lane containing ``y``, lanes numbered from the right; off the road, the edge lane."""
+    """The lane containing finite ``y``, lanes numbered from the right; off the road, the edge lane."""
     return min(max(int(math.floor(y / lane_width)), 0), n_lanes - 1)
 
 
@@ -79,7 +79,7 @@ class Road:
 
     def lane_center(self, lane: np.ndarray) -> np.ndarray:
         """Lateral position of the centre line of ``lane``."""
-        return center_of(np.asarray(lane), self.lane_width)
+        return np.asarray(center_of(np.asarray(lane), self.lane_width))[()]  # a numpy scalar for a scalar lane
 
     def lane_offset(self, y: np.ndarray, lane: np.ndarray | None = None) -> np.ndarray:
         """Signed offset of ``y`` from its lane's centre line (positive to the left).

@@ -30,6 +30,7 @@ MIN_SPEED = 0.0  #: m/s
 MAX_SPEED = 40.0  #: m/s
 STATE_DIM = 4
 ACTION_DIM = 2
+_EPS = float(np.finfo(np.float64).eps)
 
 
 def step(states: np.ndarray, actions: np.ndarray, dt: float = DT) -> np.ndarray:
@@ -41,23 +42,28 @@ def step(states: np.ndarray, actions: np.ndarray, dt: float = DT) -> np.ndarray:
 
     The arithmetic runs in one compiled loop (``_step``): for the planner's
     batches of about ten rows, a dozen numpy calls cost twenty times more than
-    the work. The loop repeats numpy's arithmetic operation for operation, in
-    the types numpy would use (float32 actions give float32 accelerations and
-    curvatures), so it gives the bits the array version gave and skill files
-    retrain bit for bit. ``tan`` is numpy's: its last bit differs from that of
-    the C library's ``tan``, which compiled code calls.
+    the work. For float64 states, float32 or float64 actions and a Python-float
+    ``dt`` (every caller's case) the loop repeats numpy's array arithmetic
+    operation for operation, in the types numpy uses (float32 actions give
+    float32 accelerations and curvatures), so it gives the bits the array code
+    gave and skill files retrain bit for bit (``tests/test_vehicle.py`` holds
+    that code's outputs). ``tan`` is numpy's: its last bit differs from that of
+    the C library's ``tan``, which compiled code calls. Other states are
+    computed as float64 and other actions as float64.
     """
     states = np.asarray(states, dtype=float)
     actions = np.asarray(actions)
     if actions.dtype not in (np.float32, np.float64):
         actions = actions.astype(float)
+    if states.shape[-1:] != (STATE_DIM,) or actions.shape[-1:] != (ACTION_DIM,):  # the loop reads unchecked
+        raise ValueError(f"vehicle.step needs states (..., 4) and actions (..., 2), got {states.shape} and {actions.shape}")
     lead = states.shape[:-1]
     if actions.shape[:-1] != lead:
         lead = np.broadcast_shapes(lead, actions.shape[:-1])
         states, actions = np.broadcast_to(states, (*lead, STATE_DIM)), np.broadcast_to(actions, (*lead, ACTION_DIM))
     flat_states, flat_actions = states.reshape(-1, STATE_DIM), actions.reshape(-1, ACTION_DIM)
     # The constants in the actions' type, as numpy casts a Python float meeting a float32 array.
-    const = np.array([MAX_ACCEL, MAX_STEER, WHEELBASE, dt, 0.5, -1.0, 1.0], dtype=actions.dtype)
+    const = np.array([MAX_ACCEL, MAX_STEER, WHEELBASE, dt, -1.0, 1.0], dtype=actions.dtype)
     steer = _steer_angles(flat_actions, const)
     out = np.empty((len(flat_states), STATE_DIM))
     _step(flat_states, flat_actions, np.tan(steer), const, float(dt), out)
@@ -74,29 +80,29 @@ def _steer_angles(actions: np.ndarray, const: np.ndarray) -> np.ndarray:
     """``MAX_STEER * clip(u[:, 1])`` in the actions' type."""
     out = np.empty(len(actions), dtype=actions.dtype)
     for i in range(len(actions)):
-        out[i] = const[1] * _clip(actions[i, 1], const[5], const[6])
+        out[i] = const[1] * _clip(actions[i, 1], const[4], const[5])
     return out
 
 
 @numba.njit(cache=True)
 def _step(states, actions, tan_steer, const, dt, out):
-    max_accel, wheelbase, dt_typed, half = const[0], const[2], const[3], const[4]
+    max_accel, wheelbase, dt_typed = const[0], const[2], const[3]
     for i in range(len(states)):
         x, y, theta, v0 = states[i, 0], states[i, 1], states[i, 2], states[i, 3]
-        accel = max_accel * _clip(actions[i, 0], const[5], const[6])
+        accel = max_accel * _clip(actions[i, 0], const[4], const[5])
         curvature = tan_steer[i] / wheelbase  # tan(MAX_STEER * u[1]) / WHEELBASE
         v_free = v0 + accel * dt_typed
         v1 = _clip(v_free, MIN_SPEED, MAX_SPEED)
         if v1 != v_free:  # the speed reaches a clamp part-way through the period
             t_free = (v1 - v0) / accel if accel != 0.0 else dt  # time spent accelerating
             t_free = _clip(t_free, 0.0, dt)
-            arc = v0 * t_free + half * accel * t_free**2 + v1 * (dt - t_free)
+            arc = v0 * t_free + 0.5 * accel * t_free**2 + v1 * (dt - t_free)  # 0.5 * accel: exact in either type
         else:
             arc = 0.5 * (v0 + v1) * dt  # exact while the speed ramps freely
         turn = curvature * arc
         mid_heading = theta + 0.5 * turn
-        # chord = arc * sinc(turn / 2 pi) = 2 sin(turn / 2) / k, exact at k = 0; np.sinc's own steps.
-        z = np.pi * _nonzero(turn / (2.0 * np.pi))
+        # chord = arc * sinc(turn / 2 pi) = 2 sin(turn / 2) / k, exact at k = 0, in np.sinc's steps.
+        z = _nonzero(np.pi * (turn / (2.0 * np.pi)))
         chord = arc * (math.sin(z) / z)
         out[i, 0] = x + chord * math.cos(mid_heading)
         out[i, 1] = y + chord * math.sin(mid_heading)
@@ -105,8 +111,8 @@ def _step(states, actions, tan_steer, const, dt, out):
 
 
 @numba.njit(cache=True)
-def _nonzero(z):  # np.sinc replaces 0 by 1e-20
-    return z if z != 0.0 else 1.0e-20
+def _nonzero(z):  # np.sinc's guard: pi x is replaced by machine epsilon where it is 0
+    return z if z != 0.0 else _EPS
 
 
 def rollout(states: np.ndarray, controls: np.ndarray, dt: float = DT) -> np.ndarray:

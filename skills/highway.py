@@ -105,16 +105,23 @@ def observe_ego(states: np.ndarray, road: Road = ROAD) -> np.ndarray:
     about ten rows) built from ``planner.road``'s lane formulas.
     """
     states = np.asarray(states, dtype=float)
+    if states.shape[-1:] != (vehicle.STATE_DIM,):  # the loop reads unchecked
+        raise ValueError(f"vehicle states to observe must have shape (..., 4), got {states.shape}")
     vehicle.check_finite("vehicle states to observe", states)
-    if road.n_lanes != EGO_LAYOUT.dim - 6:
-        raise ValueError(f"the ego observation has {EGO_LAYOUT.dim - 6} lane columns, the road {road.n_lanes} lanes")
+    if road.n_lanes != _N_LANE_COLUMNS:
+        raise ValueError(f"the ego observation has {_N_LANE_COLUMNS} lane columns, the road {road.n_lanes} lanes")
     obs = np.empty((*states.shape[:-1], EGO_LAYOUT.dim), dtype=np.float32)
     _observe_ego(states.reshape(-1, vehicle.STATE_DIM), road.lane_width, road.n_lanes, obs.reshape(-1, EGO_LAYOUT.dim))
     return obs
 
 
+_LANES = EGO_LAYOUT.columns("lane")  # the one-hot lane columns
+_FIRST_LANE_COLUMN, _N_LANE_COLUMNS = _LANES.start, _LANES.stop - _LANES.start
+
+
 @numba.njit(cache=True)
 def _observe_ego(states: np.ndarray, lane_width: float, n_lanes: int, out: np.ndarray) -> None:
+    """``EGO_FEATURES`` in order: y, heading, speed, lane offset, the two line distances, one-hot lane."""
     for i in range(len(states)):
         y, heading = states[i, 1], states[i, 2]
         lane = lane_at(y, lane_width, n_lanes)
@@ -122,8 +129,8 @@ def _observe_ego(states: np.ndarray, lane_width: float, n_lanes: int, out: np.nd
         out[i, 0], out[i, 1], out[i, 2], out[i, 3] = y, heading, states[i, 3], offset
         margin = line_margin(heading, lane_width)
         out[i, 4], out[i, 5] = margin - offset, margin + offset  # Road.line_distances
-        for k in range(n_lanes):  # one-hot lane
-            out[i, 6 + k] = 1.0 if k == lane else 0.0
+        for k in range(n_lanes):
+            out[i, _FIRST_LANE_COLUMN + k] = 1.0 if k == lane else 0.0
 
 
 def observe_neighbours(

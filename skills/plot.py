@@ -24,6 +24,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from planner.fields import non_negative_int
 from planner.plot import save_figure
 from planner.road import ROAD
 from skills.checkpoint import TRAIN_FORMAT, CheckpointError, SkillSet, load_checked, load_skills
@@ -140,7 +141,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--curves", metavar="RUN_DIR",
                         help="draw the return and accuracy curves of a run (its directory or metrics CSV) instead")
     parser.add_argument("--out", required=True, help="image file to write (.png added when it has no extension)")
-    parser.add_argument("--rollouts", type=int, default=5, help="stochastic rollouts per skill")
+    parser.add_argument("--rollouts", type=non_negative_int, default=5,
+                        help="stochastic rollouts per skill, besides the deterministic one")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     if (args.checkpoint is None) == (args.curves is None):

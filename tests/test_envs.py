@@ -59,6 +59,8 @@ def test_ego_observation_is_the_roads_lane_geometry_at_any_shape():
     np.testing.assert_array_equal(obs[..., 6:], np.eye(5, dtype=np.float32)[lane])
     with pytest.raises(ValueError, match="lane columns"):
         observe_ego(states, Road(n_lanes=4))
+    with pytest.raises(ValueError, match=r"must have shape \(..., 4\), got \(3, 50, 5\)"):  # not read past its end
+        observe_ego(np.zeros((3, 50, 5)))
 
 
 def run_episode(env, action):

@@ -170,3 +170,14 @@ def test_every_primitive_set_refuses_an_index_one_past_its_last(primitive_sets):
 def test_skill_primitives_need_a_whole_number_of_steps(n_steps):
     with pytest.raises(ValueError, match="n_steps must be an integer >= 1"):
         SkillPrimitives(load_skills(resolve_skill_file("diayn")), n_steps=n_steps)
+
+
+def test_cli_integer_types_refuse_what_they_cannot_take():
+    import argparse
+
+    from planner.fields import non_negative_int, positive_int, positive_ints
+
+    assert (positive_int("3"), non_negative_int("0"), positive_ints("10,100"), positive_ints("")) == (3, 0, [10, 100], [])
+    for parse, text in ((positive_int, "0"), (positive_int, "2.5"), (non_negative_int, "-1"), (positive_ints, "10,,100")):
+        with pytest.raises(argparse.ArgumentTypeError, match="must be an integer"):
+            parse(text)

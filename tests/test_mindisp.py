@@ -192,6 +192,8 @@ def test_candidate_config_refuses_values_of_the_wrong_type(field, value):
     (["plot", "--n", "10,7", "--out", "{out}/plot.png"], r"no shipped min-dispersion set with n=7"),
     (["build", "--n", "999999", "--out", "{out}"], r"at most the candidate count"),
     (["build", "--seed", "-1", "--out", "{out}"], r"seed must be >= 0"),
+    (["plot", "--n", "10", "--out", "{out}.foo"], r"Format 'foo' is not supported"),
+    (["build", "--n", "10", "--out", __file__], r"is a file; give a folder"),
 ])
 def test_cli_user_errors_are_one_line(tmp_path, capsys, argv, message):
     out = tmp_path / "out"

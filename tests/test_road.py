@@ -71,3 +71,10 @@ def test_geometry_is_batched_over_any_shape():
 def test_bad_road_settings_name_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):
         Road(**kwargs)
+
+
+def test_scalars_give_numpy_float64_scalars():
+    # A float32 position keeps its precision: the centre line is a float64 scalar, not a weak Python float.
+    assert type(ROAD.lane_center(2)) is np.float64 and ROAD.lane_center(2) == pytest.approx(9.25)
+    assert ROAD.lane_offset(np.float32(5.1)) == float(np.float32(5.1)) - (1 + 0.5) * 3.7
+    assert type(ROAD.lane_index(3.0)) is np.int64

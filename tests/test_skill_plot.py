@@ -62,6 +62,12 @@ def test_cli_errors_name_the_problem(args, message, tmp_path):
     assert message in str(info.value) and not (tmp_path / "x.png").exists()
 
 
+def test_cli_refuses_a_negative_number_of_rollouts_naming_the_flag(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main(["diayn", "--rollouts", "-2", "--out", str(tmp_path / "x.png")])
+    assert "argument --rollouts: must be an integer >= 0, got '-2'" in capsys.readouterr().err
+
+
 def test_cli_creates_the_output_directory(small_skill_file, tmp_path):
     _, path = small_skill_file("gridworld")
     out = tmp_path / "new" / "dir" / "rep.png"

@@ -1,5 +1,7 @@
 """The bicycle model against its closed form (REFERENCE section 3)."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -120,3 +122,32 @@ def test_float32_actions_keep_numpys_float32_arithmetic():
     np.testing.assert_array_equal(out[:, 3], v1)
     np.testing.assert_array_equal(out[:, 2], states[:, 2] + curvature * (0.5 * (states[:, 3] + v1) * vehicle.DT))
     assert not np.array_equal(out, vehicle.step(states, actions.astype(np.float64)))
+
+
+def test_step_and_observation_give_the_bits_of_the_numpy_code_shipped_skills_were_trained_with():
+    # tests/data/step_golden.npz holds inputs on a fixed grid (speed clamps reached part-way and at the
+    # start, straight and saturated steering, float32 actions, broadcasting, 3-D batches) and the outputs
+    # of the numpy implementation at commit 2187389. The compiled loops must reproduce them bit for bit:
+    # shipped skill files retrain bit for bit only then.
+    from skills.highway import observe_ego
+
+    golden = np.load(Path(__file__).parent / "data" / "step_golden.npz")
+    states, actions = golden["states"], golden["actions"]
+    f32 = actions.astype(np.float32)
+    got = {
+        "step_f64": vehicle.step(states, actions),
+        "step_f32": vehicle.step(states, f32),
+        "step_broadcast": vehicle.step(states[:1], f32),
+        "step_3d": vehicle.step(states.reshape(4, 24, 4), f32.reshape(4, 24, 2)),
+        "rollout": vehicle.rollout(states, np.repeat(f32[:, None], 10, axis=1)),
+        "observe": observe_ego(states),
+    }
+    for name, value in got.items():
+        assert value.dtype == golden[name].dtype and value.tobytes() == golden[name].tobytes(), name
+
+
+def test_step_refuses_states_or_actions_of_the_wrong_width():
+    with pytest.raises(ValueError, match=r"states \(..., 4\) and actions \(..., 2\), got \(4, 4\) and \(4, 1\)"):
+        vehicle.step(np.zeros((4, 4)), np.zeros((4, 1)))
+    with pytest.raises(ValueError, match="got \\(4, 3\\) and \\(4, 2\\)"):
+        vehicle.step(np.zeros((4, 3)), np.zeros((4, 2)))
