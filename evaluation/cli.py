@@ -29,6 +29,14 @@ from planner.search import EXPANSIONS, PlanConfig
 DEFAULT_SKILLS = ("diayn", "diayn_prior", "diayn_prior_tied")
 
 
+def cell_sizes(text: str) -> tuple[float, ...]:
+    """An ``argparse`` type: ``"4,0.5,0.05,1"`` -> ``(4.0, 0.5, 0.05, 1.0)`` (``PlanConfig`` checks them)."""
+    try:
+        return tuple(float(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be comma-separated numbers, got {text!r}") from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="plan-bench", description=__doc__.splitlines()[0])
     parser.add_argument("--skills", action="append", default=[], metavar="PATH_OR_NAME",
@@ -45,6 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="simulate all untried primitives of a node at once, or one random one per iteration")
     parser.add_argument("--epsilon", type=float, default=PlanConfig.epsilon,
                         help="chance of expanding a uniformly random node instead of the best one")
+    parser.add_argument("--lattice", type=cell_sizes, default=(), metavar="X,Y,HEADING,SPEED",
+                        help="drop children in a state cell already reached at the same time step (cell sizes "
+                             "in m, m, rad, m/s, e.g. 4,0.5,0.05,1); default: no lattice")
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the results as JSON")
     parser.add_argument("--csv", type=Path, metavar="PATH", help="write one row per episode and primitive set")
     parser.add_argument("--markdown", type=Path, metavar="PATH", help="write the tables as markdown")
@@ -100,7 +111,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         check_run_settings(args.episodes, args.seed, args.workers)
-        config = PlanConfig(budget=args.budget, horizon=args.horizon, epsilon=args.epsilon, expand=args.expand)
+        config = PlanConfig(budget=args.budget, horizon=args.horizon, epsilon=args.epsilon, expand=args.expand,
+                            lattice=args.lattice)
         specs = primitive_specs(args)
         check_outputs(args)
         result = run_benchmark(specs, args.episodes, args.seed, config, args.workers, progress=not args.quiet)

@@ -155,7 +155,8 @@ def run_benchmark(
         if not isinstance(spec, PrimitiveSpec):
             raise ValueError(f"run_benchmark takes PrimitiveSpec entries, e.g. PrimitiveSpec('skills', 'diayn'); got {spec!r}")
     settings = {"episodes": episodes, "seed": seed, "budget": config.budget, "horizon_steps": config.horizon,
-                "epsilon": config.epsilon, "expand": config.expand, "dt": vehicle.DT}
+                "epsilon": config.epsilon, "expand": config.expand, "lattice": list(config.lattice) or None,
+                "dt": vehicle.DT}
     out = BenchmarkResult(config=settings)
     # Load every set up front, so that a bad file fails before any long run starts.
     loaded = [spec.load() for spec in primitive_sets]

@@ -5,7 +5,8 @@ node - the one of lowest heuristic with probability ``1 - epsilon``, a uniformly
 random one otherwise - and forward-simulates untried primitives from it through
 ``planner.primitives.checked_rollout``: one at a time, or all its untried ones in
 one batched call. A child is kept only if none of its states collides with the
-traffic at the matching time step or leaves the road. The search stops as soon
+traffic at the matching time step or leaves the road (and, with a lattice, only
+if no node reached its state cell at that time step). The search stops as soon
 as any simulated state passes the goal test (the segment is cut there), when the
 sample budget is spent, or when no node is left to expand.
 
@@ -49,7 +50,12 @@ class PlanConfig:
     expandable node instead of the one of lowest heuristic. ``expand`` is
     ``"all"`` (all untried primitives of a node in one batched rollout) or
     ``"one"`` (one random untried primitive per iteration). ``seed`` drives the
-    random node picks and the primitive order of ``"one"``.
+    random node picks and the primitive order of ``"one"``. ``lattice`` prunes
+    the tree by state cells, as Hybrid A* does: a child whose state falls in a
+    cell of ``(x, y, heading, speed)`` that a node already reached at the same
+    time step is dropped (its sample still counts; the first node keeps the
+    cell), so primitives that converge on the same states, as lane-keeping
+    skills do, are not expanded twice. Off by default, as in the paper.
 
     Defaults were picked by measurement (``python -m planner.bench --controls
     baselines/data/min_dispersion_{10,100}.npz --scenarios 100``, with
@@ -68,6 +74,7 @@ class PlanConfig:
     epsilon: float = 0.0
     expand: str = "all"
     seed: int = 0
+    lattice: tuple[float, ...] = ()  #: cell sizes (x m, y m, heading rad, speed m/s) or () for none
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -81,6 +88,8 @@ class PlanConfig:
             raise ValueError(f"expand must be one of {EXPANSIONS}, got {self.expand!r}")
         if self.seed < 0:
             raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
+        if self.lattice and (len(self.lattice) != vehicle.STATE_DIM or min(self.lattice) <= 0):
+            raise ValueError(f"lattice must be () or 4 cell sizes > 0 (x, y, heading, speed), got {self.lattice!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,6 +137,18 @@ def check_primitive_set(primitives: PrimitiveSet) -> None:
             raise ValueError(f"primitive set {name!r} declares {attr}={value!r}, expected an integer >= 1")
 
 
+def _unseen(states: np.ndarray, step: int, cells: np.ndarray, seen: set) -> np.ndarray:
+    """True for each state whose ``(step, cell)`` is new; those cells are then marked as reached."""
+    keys = np.floor(states / cells).astype(np.int64).tolist()
+    fresh = np.zeros(len(states), dtype=bool)
+    for i, key in enumerate(keys):
+        key = (step, *key)
+        if key not in seen:
+            seen.add(key)
+            fresh[i] = True
+    return fresh
+
+
 def _invalid(paths: np.ndarray, start_step: int, scenario: Scenario) -> np.ndarray:
     """True for each ``(C, T + 1, 4)`` path that collides with traffic or leaves the road."""
     off_road = scenario.road.off_road(paths[:, 1:, 1]).any(axis=1)
@@ -171,6 +192,10 @@ def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = Plan
     open_nodes = [0]  # expandable nodes, for the uniform random pick
     is_open[0], open_pos[0] = True, 0
     hit_horizon = False
+    cells = np.asarray(config.lattice)
+    seen: set[tuple[int, ...]] = set()  # (time step, cell) of every node, when a lattice is used
+    if config.lattice:
+        _unseen(scenario.start[None], 0, cells, seen)
     n_samples = 0
     goal_node, goal_tail = 0, None  # the node the path ends at, and a cut last segment
     reason: str | None = None if scenario.is_goal(scenario.start) else "budget"
@@ -222,6 +247,8 @@ def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = Plan
                 break
 
         valid = ~invalid
+        if config.lattice:
+            valid[valid] = _unseen(paths[valid, -1], int(steps[node]) + n_steps, cells, seen)
         n_new = int(np.count_nonzero(valid))
         if n_new:
             new = slice(n_nodes, n_nodes + n_new)

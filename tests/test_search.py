@@ -223,3 +223,23 @@ def test_plot_draws_one_line_per_segment():
 def test_bad_open_loop_primitives_are_refused(name, controls, message):
     with pytest.raises(ValueError, match=message):
         OpenLoopPrimitives(name, controls)
+
+
+def test_a_lattice_drops_children_in_a_cell_already_reached():
+    # Walled off from its goal, the search expands its whole tree. Duplicated primitives double every
+    # branching; with a lattice the copies land in reached cells and are dropped, and so is a
+    # left-then-right that ends where keep-keep did.
+    scenario = Scenario.from_vehicles(np.concatenate([lane_wall(3), lane_wall(4)]), start_state(1), goal_lane=3)
+    single = keep_left_right()
+    double = OpenLoopPrimitives("doubled", np.concatenate([single.controls, single.controls]))
+    lattice = PlanConfig(lattice=(4.0, 0.5, 0.05, 1.0))
+    plain_nodes = plan(scenario, single).n_nodes
+    assert plan(scenario, double).n_nodes > 4 * plain_nodes
+    assert plan(scenario, double, lattice).n_nodes == plan(scenario, single, lattice).n_nodes < plain_nodes
+    assert plan(scenario, single, lattice).reason == "horizon"
+
+
+@pytest.mark.parametrize("lattice", [(4.0, 0.5), (4.0, 0.5, 0.0, 1.0), (4.0, -0.5, 0.05, 1.0)])
+def test_bad_lattice_cells_are_refused(lattice):
+    with pytest.raises(ValueError, match="lattice must be"):
+        PlanConfig(lattice=lattice)
