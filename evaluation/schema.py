@@ -32,7 +32,12 @@ RESULT_SCHEMA = {
             "type": "object",
             "required": ["episodes", "seed", "budget", "horizon_steps"],
             "properties": {"episodes": {"type": "integer", "minimum": 1}, "seed": {"type": "integer"},
-                           "budget": {"type": "integer", "minimum": 1}, "horizon_steps": {"type": "integer"}},
+                           "budget": {"type": "integer", "minimum": 1}, "horizon_steps": {"type": "integer"},
+                           # ours: the search variant (planner.search.PlanConfig)
+                           "epsilon": {"type": "number", "minimum": 0, "maximum": 1},
+                           "expand": {"enum": ["all", "one"]},
+                           "lattice": {"oneOf": [{"type": "null"}, {"type": "array", "minItems": 4, "maxItems": 4,
+                                                                    "items": {"type": "number", "exclusiveMinimum": 0}}]}},
         },
         "results": {
             "type": "array",

@@ -189,6 +189,9 @@ def test_benchmark_compares_every_two_sets_on_paired_episodes():
         (["--seed", "-1"], "seed must be >= 0"),
         (["--workers", "0"], "workers must be >= 1"),
         (["--epsilon", "2", "--min-dispersion", "10"], "epsilon must be in [0, 1]"),
+        (["--lattice", "1,2,3", "--min-dispersion", "10"], "lattice must be () or 4 cell sizes"),
+        (["--lattice", "0,1,1,1", "--min-dispersion", "10"], "lattice must be () or 4 cell sizes"),
+        (["--lattice", "nan,1,1,1", "--min-dispersion", "10"], "lattice"),
         (["--json", str(Path(__file__).parent)], "is a directory"),  # refused before the run, not after it
         (["--plots", __file__], "is a file; give a directory"),
     ],
@@ -206,10 +209,11 @@ def test_bad_input_exits_with_one_clear_line(args, message):
 def test_search_settings_reach_the_planner_and_the_report(tmp_path):
     out = tmp_path / "r.json"
     assert main(["--min-dispersion", "10", "--episodes", "3", "--expand", "one", "--epsilon", "0.2", "--quiet",
-                 "--json", str(out)]) == 0
+                 "--lattice", "8,1,0.1,2", "--json", str(out)]) == 0
+    jsonschema.validate(json.loads(out.read_text()), RESULT_SCHEMA)
     config = json.loads(out.read_text())["config"]
-    assert (config["expand"], config["epsilon"]) == ("one", 0.2)
-    expected = run_benchmark([MD10], 3, config=PlanConfig(expand="one", epsilon=0.2))
+    assert (config["expand"], config["epsilon"], config["lattice"]) == ("one", 0.2, [8.0, 1.0, 0.1, 2.0])
+    expected = run_benchmark([MD10], 3, config=PlanConfig(expand="one", epsilon=0.2, lattice=(8.0, 1.0, 0.1, 2.0)))
     assert json.loads(out.read_text())["results"][0]["avg_samples"] == expected.results[0]["avg_samples"]
 
 

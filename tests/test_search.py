@@ -239,7 +239,29 @@ def test_a_lattice_drops_children_in_a_cell_already_reached():
     assert plan(scenario, single, lattice).reason == "horizon"
 
 
-@pytest.mark.parametrize("lattice", [(4.0, 0.5), (4.0, 0.5, 0.0, 1.0), (4.0, -0.5, 0.05, 1.0)])
+def test_only_valid_children_take_lattice_cells():
+    # From y = 1.2 the first primitive swerves 1.4 m right and back: it leaves the road, then ends where
+    # keep-lane ends. It must not take that cell, or keep-lane would be dropped and the tree left empty.
+    swerve, keep = np.zeros((10, 2)), np.zeros((10, 2))
+    swerve[:, 1] = [-1.0, -1.0, 0.0, 1.0, 1.0, 1.0, 1.0, 0.0, -1.0, -1.0]
+    primitives = OpenLoopPrimitives("swerve-keep", np.stack([swerve, keep]))
+    scenario = Scenario.from_vehicles(np.zeros((0, 4)), [0.0, 1.2, 0.0, 21.0], goal_lane=4)  # never reached
+    for config in (PlanConfig(), PlanConfig(lattice=(8.0, 1.0, 0.1, 2.0))):
+        result = plan(scenario, primitives, config)
+        assert (result.n_nodes, result.reason) == (6, "horizon")  # keep-lane five times
+
+
+def test_lattice_cells_tell_states_apart_by_speed():
+    # Keep lane or accelerate, five times: 63 nodes as a tree; a lattice that sees only speed (x cells
+    # of 1 km) keeps one node per speed reached at each step, 1 + 2 + ... + 6 = 21.
+    keep, accelerate = np.zeros((10, 2)), np.tile([1.0, 0.0], (10, 1))
+    primitives = OpenLoopPrimitives("keep-accelerate", np.stack([keep, accelerate]))
+    scenario = Scenario.from_vehicles(np.zeros((0, 4)), start_state(2), goal_lane=4)
+    assert plan(scenario, primitives).n_nodes == 63
+    assert plan(scenario, primitives, PlanConfig(lattice=(1000.0, 1.0, 0.1, 1.0))).n_nodes == 21
+
+
+@pytest.mark.parametrize("lattice", [(4.0, 0.5), (4.0, 0.5, 0.0, 1.0), (4.0, -0.5, 0.05, 1.0), (1e-12, 1.0, 0.1, 1.0)])
 def test_bad_lattice_cells_are_refused(lattice):
     with pytest.raises(ValueError, match="lattice must be"):
         PlanConfig(lattice=lattice)
