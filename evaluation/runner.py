@@ -64,12 +64,22 @@ def run_episode(primitives: PrimitiveSet, run_seed: int, episode: int, config: P
 _worker_set: PrimitiveSet | None = None
 
 
-def _init_worker(spec: PrimitiveSpec) -> None:
+def warm_up(primitives: PrimitiveSet, config: PlanConfig) -> None:
+    """Plan one scenario untimed, so that compiled code is ready before any episode is timed.
+
+    The first call of each numba function compiles it, or loads it from the
+    cache; in a fresh install that took seconds and counted as primitive time.
+    """
+    plan(make_scenario(0, 0), primitives, config)
+
+
+def _init_worker(spec: PrimitiveSpec, config: PlanConfig) -> None:
     global _worker_set
     import torch
 
     torch.set_num_threads(1)
     _worker_set = spec.load()
+    warm_up(_worker_set, config)
 
 
 def _run_chunk(args: tuple[list[int], int, PlanConfig]) -> list[dict]:
@@ -164,6 +174,7 @@ def run_benchmark(
         bar = tqdm(total=episodes, desc=primitives.name, disable=not progress, unit="ep", leave=True)
         start = time.perf_counter()
         if workers == 1:
+            warm_up(primitives, config)
             records = []
             for i in range(episodes):
                 records.append(run_episode(primitives, seed, i, config))
@@ -172,7 +183,7 @@ def run_benchmark(
             chunk = max(1, min(25, episodes // (4 * workers)))
             jobs = [(list(range(a, min(a + chunk, episodes))), seed, config) for a in range(0, episodes, chunk)]
             records = []
-            with ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(spec,)) as pool:
+            with ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(spec, config)) as pool:
                 for part in pool.map(_run_chunk, jobs):
                     records.extend(part)
                     bar.update(len(part))

@@ -292,3 +292,14 @@ def test_summary_figure_draws_both_intervals(tmp_path):
     paths = save_figures(result, tmp_path / "figs", [MD10, MD50], PlanConfig())
     assert [p.name for p in paths] == ["summary.png", "example_min-dispersion-10.png", "example_min-dispersion-50.png"]
     assert all(p.stat().st_size > 10_000 for p in paths)
+
+
+def test_each_set_is_warmed_up_before_its_episodes_are_timed(monkeypatch):
+    # A fresh install compiles (or loads) numba code on first use; that must not count as primitive time.
+    import evaluation.runner as runner
+
+    calls, run_episode = [], runner.run_episode
+    monkeypatch.setattr(runner, "warm_up", lambda primitives, config: calls.append(primitives.name))
+    monkeypatch.setattr(runner, "run_episode", lambda *args: calls.append("episode") or run_episode(*args))
+    runner.run_benchmark([MD10, PrimitiveSpec("min-dispersion", "50")], episodes=2)
+    assert calls == ["min-dispersion-10", "episode", "episode", "min-dispersion-50", "episode", "episode"]
