@@ -197,9 +197,7 @@ def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = Plan
     is_open[0], open_pos[0] = True, 0
     hit_horizon = False
     cells = np.asarray(config.lattice)
-    seen: set[tuple[int, ...]] = set()  # (time step, cell) of every node, when a lattice is used
-    if config.lattice:
-        _unseen(scenario.start[None], 0, cells, seen)
+    seen: set[tuple[int, ...]] = set()  # (time step, cell) of every child kept, when a lattice is used
     n_samples = 0
     goal_node, goal_tail = 0, None  # the node the path ends at, and a cut last segment
     reason: str | None = None if scenario.is_goal(scenario.start) else "budget"

@@ -37,8 +37,9 @@ def step(states: np.ndarray, actions: np.ndarray, dt: float = DT) -> np.ndarray:
     """Advance ``(..., 4)`` states by one period under ``(..., 2)`` normalised actions.
 
     Leading dimensions broadcast. Actions outside ``[-1, 1]`` are clipped, as the
-    actuators saturate. Inputs are not validated here (this is the planner's hot
-    path); environments and the primitive interface validate at their boundaries.
+    actuators saturate. Only the shapes are checked here (this is the planner's
+    hot path); environments and the primitive interface check the values (NaN)
+    at their boundaries.
 
     The arithmetic runs in one compiled loop (``_step``): for the planner's
     batches of about ten rows, a dozen numpy calls cost twenty times more than

@@ -29,6 +29,7 @@ from typing import Callable
 import torch
 from tqdm import tqdm
 
+from planner.fields import positive_int
 from skills.checkpoint import TRAIN_FORMAT, VERSION, CheckpointError, SkillSet, load_checked, save_atomic, save_skills, skills_from_training
 from skills.diayn import DIAYN
 from skills.presets import PRESETS, Preset, get_preset
@@ -195,11 +196,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--checkpoint-every", type=int, default=10, help="iterations between checkpoints")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.FIELD=VALUE",
                         help="override a preset field, e.g. diayn.beta=0.02 or env.start_lane=random (repeatable)")
-    parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
+    parser.add_argument("--threads", type=positive_int, default=None, help="torch CPU threads (default: torch's)")
     args = parser.parse_args(argv)
     if args.threads is not None:  # the run's other settings are checked by set_up, below
-        if args.threads < 1:
-            parser.error(f"--threads must be >= 1, got {args.threads}")
         torch.set_num_threads(args.threads)
     try:
         preset = get_preset(args.preset).with_overrides(args.overrides)
