@@ -44,7 +44,7 @@ import numpy as np
 from planner import vehicle
 from planner.fields import check_fields, is_int, positive_ints
 from planner.primitives import OpenLoopPrimitives
-from planner.road import ROAD
+from planner.road import CRUISE_SPEED, ROAD
 
 N_STEPS = 10  #: control periods per primitive (2 s at 5 Hz)
 HEADING_SCALE = vehicle.WHEELBASE  #: metres per radian of heading difference in the path metric
@@ -53,7 +53,7 @@ DATA_DIR = Path(__file__).parent / "data"
 SHIPPED_N = (10, 50, 100)
 DEFAULT_SEED = 0
 #: The reference state: start of an episode, centre of the middle lane, heading 0, 21 m/s.
-REFERENCE_STATE = np.array([0.0, float(ROAD.lane_center(2)), 0.0, 21.0])
+REFERENCE_STATE = np.array([0.0, float(ROAD.lane_center(ROAD.n_lanes // 2)), 0.0, CRUISE_SPEED])
 
 
 @dataclass(frozen=True)
@@ -68,7 +68,7 @@ class CandidateConfig:
     n_random: int = 4000
     steer_knots: int = 4
     accel_knots: int = 3
-    steer_levels: int = 21  #: steering values in linspace(-1, 1) for arcs and S-curve amplitudes
+    steer_levels: int = 21  #: steering values in linspace(-1, 1) for arcs and S-curve amplitudes; odd, so 0 is one
     accel_levels: tuple[float, ...] = (-1.0, -0.5, 0.0, 0.5, 1.0)
     s_curve_steps: tuple[int, ...] = (6, 8, 10)  #: durations (periods) of the S-curve manoeuvre
 
@@ -79,8 +79,8 @@ class CandidateConfig:
         for name in ("steer_knots", "accel_knots"):
             if not 2 <= getattr(self, name) <= N_STEPS:
                 raise ValueError(f"{name} must be in [2, {N_STEPS}], got {getattr(self, name)}")
-        if self.steer_levels < 2:
-            raise ValueError(f"steer_levels must be >= 2, got {self.steer_levels}")
+        if self.steer_levels < 3 or self.steer_levels % 2 == 0:
+            raise ValueError(f"steer_levels must be odd and >= 3, so that straight (0) is a level, got {self.steer_levels}")
         if not self.accel_levels or any(abs(a) > 1.0 for a in self.accel_levels):
             raise ValueError(f"accel_levels must be non-empty values in [-1, 1], got {self.accel_levels}")
         if any(not 2 <= m <= N_STEPS for m in self.s_curve_steps):
@@ -107,7 +107,8 @@ def _with_accels(steer: np.ndarray, accels: tuple[float, ...]) -> np.ndarray:
 def candidate_controls(config: CandidateConfig, seed: int) -> np.ndarray:
     """All candidate control sequences, ``(N, T, 2)`` in ``[-1, 1]``; row 0 is straight at constant speed."""
     levels = np.linspace(-1.0, 1.0, config.steer_levels)
-    levels = levels[np.argsort(np.abs(levels), kind="stable")]  # 0 (straight) first when present
+    levels[config.steer_levels // 2] = 0.0  # the middle of an odd count, which linspace can miss by an ulp
+    levels = levels[np.argsort(np.abs(levels), kind="stable")]  # 0 (straight) first
 
     # Constant arcs: one steering value for the whole horizon.
     arcs = np.repeat(levels[:, None], N_STEPS, axis=1)
@@ -310,15 +311,13 @@ def plot_path_sets(ns: list[int], out: Path) -> Path:
     """Plot each shipped set's paths from the reference state over the lane lines; the path written."""
     import matplotlib.pyplot as plt
 
-    from planner.plot import save_figure
+    from planner.plot import draw_lane_lines, save_figure
 
     fig, axes = plt.subplots(len(ns), 1, figsize=(8, 2.6 * len(ns)), sharex=True, squeeze=False)
     for ax, n in zip(axes[:, 0], ns):
         path_set = read_path_set(shipped_path(n))
         paths = reference_paths(path_set.controls)
-        for line in range(ROAD.n_lanes + 1):
-            edge = line in (0, ROAD.n_lanes)
-            ax.axhline(line * ROAD.lane_width, color="k", lw=1.2 if edge else 0.6, ls="-" if edge else "--")
+        draw_lane_lines(ax)
         ax.plot(paths[:, :, 0].T, paths[:, :, 1].T, lw=0.9)
         ax.set_title(f"min-dispersion, n = {n} (dispersion {path_set.dispersion:.2f} m)")
         ax.set_ylabel("y (m)")

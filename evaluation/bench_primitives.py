@@ -15,10 +15,6 @@ last column is the ratio to min-dispersion n = 10, batched. The paper reports
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # tiny matrices: threads only spin-wait
-
 import argparse
 import time
 
@@ -27,6 +23,7 @@ import numpy as np
 from evaluation.primitive_sets import PrimitiveSpec
 from planner.fields import positive_int
 from planner.primitives import PrimitiveSet
+from planner.road import CRUISE_SPEED
 
 DEFAULT_SETS = ("min-dispersion:10", "min-dispersion:50", "min-dispersion:100", "skills:diayn", "skills:diayn_prior")
 
@@ -34,7 +31,7 @@ DEFAULT_SETS = ("min-dispersion:10", "min-dispersion:50", "min-dispersion:100", 
 def us_per_sample(primitives: PrimitiveSet, batch: int, calls: int, repeats: int, seed: int = 0) -> float:
     """Median over ``repeats`` of the time per sample (us) of ``calls`` rollouts of ``batch`` primitives."""
     rng = np.random.default_rng(seed)
-    states = np.column_stack([np.zeros(batch), rng.uniform(1.0, 17.5, batch), np.zeros(batch), np.full(batch, 21.0)])
+    states = np.column_stack([np.zeros(batch), rng.uniform(1.0, 17.5, batch), np.zeros(batch), np.full(batch, CRUISE_SPEED)])
     indices = np.arange(batch) % primitives.n_primitives
     primitives.rollout(states, indices)  # warm-up
     timings = []

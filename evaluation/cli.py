@@ -10,11 +10,6 @@ against min-dispersion n = 10.
 
 from __future__ import annotations
 
-import os
-
-# Planning multiplies tiny matrices; a multi-threaded BLAS only spin-waits on them (set before numpy loads).
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
 import argparse
 import csv
 import json

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 
 import matplotlib
@@ -13,9 +12,9 @@ import numpy as np  # noqa: E402
 
 from evaluation.primitive_sets import PrimitiveSpec  # noqa: E402
 from evaluation.runner import BenchmarkResult  # noqa: E402
-from evaluation.scenarios import episode_seed, make_scenario  # noqa: E402
+from evaluation.scenarios import plan_episode  # noqa: E402
 from planner.plot import plot_plan  # noqa: E402
-from planner.search import PlanConfig, plan  # noqa: E402
+from planner.search import PlanConfig  # noqa: E402
 
 
 def _error_bars(values: np.ndarray, intervals: list[list[float] | None]) -> np.ndarray:
@@ -48,13 +47,8 @@ def plot_summary(result: BenchmarkResult) -> plt.Figure:
 def plot_example(spec: PrimitiveSpec, run_seed: int, config: PlanConfig, episode: int = 0) -> plt.Figure:
     """One episode's plan with ``spec``'s primitives over its traffic, like the paper's Figure 9."""
     primitives = spec.load()
-    scenario = make_scenario(run_seed, episode)
-    result = plan(scenario, primitives, replace(config, seed=episode_seed(run_seed, episode) % 2**31))
-    ax = plot_plan(scenario, result)
-    outcome = "reached the goal lane" if result.success else f"failed ({result.reason})"
-    ax.set_title(f"{primitives.name}: episode {episode}, lane {scenario.start_lane} -> {scenario.goal_lane}, "
-                 f"{outcome} after {result.n_samples} samples")
-    return ax.figure
+    scenario, result = plan_episode(primitives, run_seed, episode, config)
+    return plot_plan(scenario, result, label=f"{primitives.name}, episode {episode}: ").figure
 
 
 def save_figures(result: BenchmarkResult, out_dir: Path, specs: list[PrimitiveSpec], config: PlanConfig) -> list[Path]:

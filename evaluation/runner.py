@@ -10,19 +10,20 @@ from __future__ import annotations
 import time
 from collections import defaultdict
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from tqdm import tqdm
 
 from evaluation.primitive_sets import PrimitiveSpec
-from evaluation.scenarios import episode_seed, make_scenario
+from evaluation.scenarios import episode_seed, plan_episode
 from evaluation.stats import mean_interval, paired_comparison, wilson_interval
 from planner import vehicle
 from planner.fields import is_int
 from planner.primitives import PrimitiveSet
-from planner.search import PlanConfig, plan
+from planner.search import PlanConfig
 
+#: record fields that are wall-clock measurements: they differ between runs of the same seed
 TIMING_FIELDS = ("t_primitives", "t_collision", "t_search", "us_per_sample", "us_per_sample_total", "wall_s")
 
 
@@ -43,9 +44,7 @@ class BenchmarkResult:
 
 def run_episode(primitives: PrimitiveSet, run_seed: int, episode: int, config: PlanConfig) -> dict:
     """Plan on scenario ``episode`` of run ``run_seed``; return its per-episode record."""
-    scenario = make_scenario(run_seed, episode)
-    # The search's own randomness is drawn per episode too, from the episode's seed.
-    result = plan(scenario, primitives, replace(config, seed=episode_seed(run_seed, episode) % 2**31))
+    scenario, result = plan_episode(primitives, run_seed, episode, config)
     return {
         "episode": episode,
         "scenario_seed": episode_seed(run_seed, episode),
@@ -70,7 +69,7 @@ def warm_up(primitives: PrimitiveSet, config: PlanConfig) -> None:
     The first call of each numba function compiles it, or loads it from the
     cache; in a fresh install that took seconds and counted as primitive time.
     """
-    plan(make_scenario(0, 0), primitives, config)
+    plan_episode(primitives, 0, 0, config)
 
 
 def _init_worker(spec: PrimitiveSpec, config: PlanConfig) -> None:
@@ -117,7 +116,11 @@ def summarise(name: str, spec: PrimitiveSpec, n_primitives: int, records: list[d
 
     Beyond the contract: the intervals of success and of samples per solved
     episode, the planner's whole time per sample, where the set came from, and
-    the outcome per lane distance.
+    the outcome per lane distance. ``us_per_sample`` is the time in the set's
+    ``rollout`` calls per sample; ``us_per_sample_total`` adds the planner's
+    collision checks and bookkeeping. ``wall_s`` is the elapsed time of the
+    set's whole run, worker start-up and warm-up plans included, so it depends
+    on ``workers``.
     """
     outcome = _outcome(records)
     total_samples = max(sum(r["samples"] for r in records), 1)

@@ -6,9 +6,13 @@ whatever order or process the episodes run in (REFERENCE section 8).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
+from planner.primitives import PrimitiveSet
 from planner.scenario import Scenario
+from planner.search import PlanConfig, PlanResult, plan
 
 
 def episode_seed(run_seed: int, episode: int) -> int:
@@ -21,3 +25,9 @@ def episode_seed(run_seed: int, episode: int) -> int:
 def make_scenario(run_seed: int, episode: int) -> Scenario:
     """The lane-change scenario of ``episode`` in run ``run_seed``."""
     return Scenario.from_seed(episode_seed(run_seed, episode))
+
+
+def plan_episode(primitives: PrimitiveSet, run_seed: int, episode: int, config: PlanConfig) -> tuple[Scenario, PlanResult]:
+    """The scenario of ``episode`` and its plan; the search's own randomness is seeded from the episode too."""
+    scenario = make_scenario(run_seed, episode)
+    return scenario, plan(scenario, primitives, replace(config, seed=episode_seed(run_seed, episode) % 2**31))

@@ -25,7 +25,8 @@ from planner.primitives import OpenLoopPrimitives
 from planner.scenario import Scenario
 from planner.search import PlanConfig, plan
 
-#: Steering amplitude that moves the ego one 3.7 m lane over a 2 s primitive at 21 m/s.
+#: Steering amplitude that moves the ego one 3.7 m lane over a 2 s primitive at 21 m/s
+#: (found by bisection on ``lane_change_primitives``; tests/test_search.py checks the 3.7 m).
 LANE_CHANGE_STEER = 0.6419
 
 
@@ -44,11 +45,6 @@ def lane_change_primitives(
     steer = np.concatenate([np.repeat(amplitudes, half, axis=1), np.repeat(-amplitudes, half, axis=1)], axis=1)
     controls = np.stack([np.zeros_like(steer), steer], axis=-1)
     return OpenLoopPrimitives(name or f"lane-change x{len(amplitudes)}", controls)
-
-
-def keep_left_right() -> OpenLoopPrimitives:
-    """The smallest lane-change set: keep lane, one lane left, one lane right."""
-    return lane_change_primitives([0.0, LANE_CHANGE_STEER, -LANE_CHANGE_STEER], name="keep-left-right")
 
 
 def load_controls(path: str) -> OpenLoopPrimitives:

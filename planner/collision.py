@@ -4,9 +4,11 @@ Two rectangles overlap unless one of their four edge normals separates them
 (separating-axis theorem). Everything broadcasts, so one call tests candidates x
 time steps x vehicles. Shapely is the ground truth this is tested against.
 
-The test against traffic, which always drives straight, is compiled with numba:
-for the planner's batches of about ten short paths the fixed cost of dozens of
-small numpy calls was most of its time (``python -m planner.bench``).
+``overlaps`` is the general test. Traffic always drives straight, so the planner
+(``path_collides``), the environments (``egos_collide``) and the scenario check
+share one specialisation of it (two of the four separating axes are the road's),
+compiled with numba: for the planner's batches of about ten short paths the fixed
+cost of dozens of small numpy calls was most of its time (``python -m planner.bench``).
 """
 
 from __future__ import annotations
@@ -61,37 +63,27 @@ def _overlap_straight(ax: float, ay: float, c: float, s: float, bx: float, by: f
             and abs(dx * c + dy * s) <= reach_x and abs(dy * c - dx * s) <= reach_y)
 
 
-@numba.vectorize(["boolean(float64, float64, float64, float64, float64)"], cache=True)
-def _overlaps_straight(ax: float, ay: float, theta: float, bx: float, by: float) -> bool:
-    return _overlap_straight(ax, ay, math.cos(theta), math.sin(theta), bx, by)
-
-
-def overlaps_straight(a: np.ndarray, b_xy: np.ndarray) -> np.ndarray:
-    """``overlaps(a, b)`` for footprints ``b`` at heading 0, given only their ``(..., 2)`` centres.
-
-    Traffic always drives straight, so two of the four separating axes are the
-    road's axes; this needs half the arithmetic of the general test.
-    """
-    a, b_xy = np.asarray(a, dtype=float), np.asarray(b_xy, dtype=float)
-    return _overlaps_straight(a[..., 0], a[..., 1], a[..., 2], b_xy[..., 0], b_xy[..., 1])
+@numba.njit(cache=True)
+def _hits_traffic(ax: float, ay: float, theta: float, t: float, traffic: np.ndarray, n: int) -> bool:
+    """Whether a footprint at ``(ax, ay, theta)`` overlaps one of the first ``n`` straight-driving
+    vehicles of ``traffic`` (states at time 0) at time ``t``; vehicles farther than ``REACH`` on
+    either axis are skipped before the exact test."""
+    c, s = math.cos(theta), math.sin(theta)
+    for k in range(n):
+        bx, by = traffic[k, 0] + traffic[k, 3] * t, traffic[k, 1]
+        if abs(bx - ax) <= REACH and abs(by - ay) <= REACH and _overlap_straight(ax, ay, c, s, bx, by):
+            return True
+    return False
 
 
 @numba.njit(cache=True)
 def _paths_collide(paths: np.ndarray, start_steps: np.ndarray, dt: float, traffic: np.ndarray) -> np.ndarray:
-    n_paths, n_states = paths.shape[0], paths.shape[1]
-    hit = np.zeros(n_paths, dtype=np.bool_)
-    for p in range(n_paths):
+    hit = np.zeros(paths.shape[0], dtype=np.bool_)
+    for p in range(paths.shape[0]):
         step = start_steps[p if len(start_steps) > 1 else 0]
-        for j in range(n_states):
-            t = (step + j) * dt
-            ax, ay, theta = paths[p, j, 0], paths[p, j, 1], paths[p, j, 2]
-            c, s = math.cos(theta), math.sin(theta)
-            for k in range(len(traffic)):
-                bx, by = traffic[k, 0] + traffic[k, 3] * t, traffic[k, 1]
-                if abs(bx - ax) <= REACH and abs(by - ay) <= REACH and _overlap_straight(ax, ay, c, s, bx, by):
-                    hit[p] = True
-                    break
-            if hit[p]:
+        for j in range(paths.shape[1]):
+            if _hits_traffic(paths[p, j, 0], paths[p, j, 1], paths[p, j, 2], (step + j) * dt, traffic, len(traffic)):
+                hit[p] = True
                 break
     return hit
 
@@ -100,11 +92,35 @@ def path_collides(paths: np.ndarray, start_step: int | np.ndarray, scene: Traffi
     """True for each ``(C, T + 1, 4)`` path whose any state overlaps traffic at its time.
 
     State ``j`` of path ``c`` is at time step ``start_step[c] + j`` (or ``start_step + j``).
-    This is the planner's innermost loop: compiled, it stops at a path's first hit
-    and skips, before the exact test, every vehicle farther than ``REACH`` on either axis.
+    This is the planner's innermost loop: compiled, it stops at a path's first hit.
     """
     paths = np.ascontiguousarray(paths, dtype=float)
     start_steps = np.atleast_1d(np.asarray(start_step, dtype=np.int64))
     if start_steps.ndim != 1 or len(start_steps) not in (1, len(paths)):
         raise ValueError(f"start_step must be a scalar or one per path ({len(paths)}), got shape {start_steps.shape}")
     return _paths_collide(paths, start_steps, float(scene.dt), scene.initial)
+
+
+@numba.njit(cache=True)
+def _egos_collide(egos: np.ndarray, times: np.ndarray, traffic: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    hit = np.zeros(len(egos), dtype=np.bool_)
+    for e in range(len(egos)):
+        hit[e] = _hits_traffic(egos[e, 0], egos[e, 1], egos[e, 2], times[e], traffic[e], counts[e])
+    return hit
+
+
+def egos_collide(egos: np.ndarray, times: np.ndarray, traffic: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """True for each of ``E`` egos ``(E, 4)`` that overlaps its own traffic at its time ``times[e]``.
+
+    ``traffic[e, :counts[e]]`` are ego ``e``'s straight-driving vehicles at time 0
+    (``(E, N, 4)``, padded): the vector environments' collision test, the same
+    compiled test as ``path_collides``.
+    """
+    egos, traffic = np.ascontiguousarray(egos, dtype=float), np.ascontiguousarray(traffic, dtype=float)
+    times, counts = np.asarray(times, dtype=float), np.asarray(counts, dtype=np.int64)
+    if traffic.ndim != 3 or not (len(egos) == len(times) == len(traffic) == len(counts)):
+        raise ValueError(f"need one time, traffic row and count per ego ({len(egos)}), got "
+                         f"{times.shape}, {traffic.shape}, {counts.shape}")
+    if np.any(counts > traffic.shape[1]) or np.any(counts < 0):
+        raise ValueError(f"vehicle counts must be in [0, {traffic.shape[1]}], got {counts}")
+    return _egos_collide(egos, times, traffic, counts)

@@ -19,6 +19,7 @@ from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
 from planner import vehicle  # noqa: E402
+from planner.road import ROAD, Road  # noqa: E402
 from planner.scenario import Scenario  # noqa: E402
 from planner.search import PlanResult  # noqa: E402
 
@@ -33,6 +34,13 @@ def save_figure(fig: plt.Figure, out: str | Path, dpi: int = 110) -> Path:
     return path
 
 
+def draw_lane_lines(ax: Axes, road: Road = ROAD) -> None:
+    """The road's edges (solid) and lane lines (dashed) across ``ax``."""
+    for line in range(road.n_lanes + 1):
+        edge = line in (0, road.n_lanes)
+        ax.axhline(line * road.lane_width, color="0.3", lw=1.2 if edge else 0.6, ls="-" if edge else "--")
+
+
 def footprint(state: np.ndarray) -> np.ndarray:
     """The four corners ``(4, 2)`` of the body at ``state`` ``(x, y, theta, v)``."""
     x, y, theta = state[0], state[1], state[2]
@@ -42,18 +50,20 @@ def footprint(state: np.ndarray) -> np.ndarray:
 
 
 def plot_plan(
-    scenario: Scenario, result: PlanResult, ax: Axes | None = None, n_snapshots: int = 5, window: float = 30.0
+    scenario: Scenario, result: PlanResult, ax: Axes | None = None, n_snapshots: int = 5, window: float = 30.0,
+    label: str = "",
 ) -> Axes:
-    """Draw lane lines, traffic and ego at ``n_snapshots`` times, and the path coloured by primitive."""
+    """Draw lane lines, traffic and ego at ``n_snapshots`` times, and the path coloured by primitive.
+
+    The title gives the lanes, the outcome and the samples, after ``label``.
+    """
     if ax is None:
         _, ax = plt.subplots(figsize=(12, 3.2), layout="constrained")
     road = scenario.road
     path = result.path
     x_low, x_high = path[:, 0].min() - 30.0, path[:, 0].max() + 30.0
 
-    for k in range(road.n_lanes + 1):  # road edges solid, lane lines dashed
-        style = "-" if k in (0, road.n_lanes) else "--"
-        ax.plot([x_low, x_high], [k * road.lane_width] * 2, style, color="0.4", lw=1)
+    draw_lane_lines(ax, road)
     ax.axhspan(scenario.goal_y - road.lane_width / 2, scenario.goal_y + road.lane_width / 2, color="gold", alpha=0.12)
 
     snapshot_steps = np.unique(np.linspace(0, len(path) - 1, n_snapshots).round().astype(int))
@@ -73,7 +83,7 @@ def plot_plan(
     ax.plot(*path[0, :2], "ko", ms=4)
 
     outcome = "reached the goal lane" if result.success else f"failed ({result.reason})"
-    ax.set_title(f"lane {scenario.start_lane} -> {scenario.goal_lane}: {outcome}, {result.n_samples} samples")
+    ax.set_title(f"{label}lane {scenario.start_lane} -> {scenario.goal_lane}: {outcome}, {result.n_samples} samples")
     ax.set_xlim(x_low, x_high)
     ax.set_ylim(-1.0, road.width + 1.0)
     ax.set_xlabel("x (m)")

@@ -4,7 +4,7 @@ Like OMPL's state propagator, a primitive set is small: a name, how many
 primitives it has, how many control periods each lasts, whether it reacts to the
 state it starts from, and one batched call. Learned skills, minimum-dispersion
 path sets and a user's own primitives all implement it; the planner never knows
-which it has. ``checked_rollout`` is the one place where a set's output is
+which it has. ``check_paths`` is the one place where a set's output is
 validated, so a faulty set is refused with an error naming it, and
 ``check_rollout_inputs`` the one place where a set's input is, so that every
 set refuses the same bad calls with the same message.
@@ -38,7 +38,13 @@ class PrimitiveSet(Protocol):
 
 def checked_rollout(primitives: PrimitiveSet, states: np.ndarray, indices: np.ndarray) -> np.ndarray:
     """Call ``primitives.rollout`` and refuse output of the wrong shape, start or values."""
-    paths = np.asarray(primitives.rollout(states, indices))
+    return check_paths(primitives, states, primitives.rollout(states, indices))
+
+
+def check_paths(primitives: PrimitiveSet, states: np.ndarray, paths: np.ndarray) -> np.ndarray:
+    """``paths`` returned by ``primitives`` from ``states``, refused unless ``(B, n_steps + 1, 4)``,
+    finite and starting at ``states``."""
+    paths = np.asarray(paths)
     expected = (len(states), primitives.n_steps + 1, vehicle.STATE_DIM)
     if paths.shape != expected:
         raise ValueError(

@@ -81,22 +81,16 @@ class Road:
         """Lateral position of the centre line of ``lane``."""
         return np.asarray(center_of(np.asarray(lane), self.lane_width))[()]  # a numpy scalar for a scalar lane
 
-    def lane_offset(self, y: np.ndarray, lane: np.ndarray | None = None) -> np.ndarray:
-        """Signed offset of ``y`` from its lane's centre line (positive to the left).
+    def lane_offset(self, y: np.ndarray) -> np.ndarray:
+        """Signed offset of ``y`` from its lane's centre line (positive to the left)."""
+        return np.asarray(y) - self.lane_center(self.lane_index(y))
 
-        ``lane`` may be passed when the caller already has ``lane_index(y)``.
-        """
-        lane = self.lane_index(y) if lane is None else lane
-        return np.asarray(y) - self.lane_center(lane)
-
-    def line_distances(
-        self, y: np.ndarray, heading: np.ndarray, lane: np.ndarray | None = None
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def line_distances(self, y: np.ndarray, heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Distances from the body's left and right edges to its lane's left and right lines.
 
         Negative means the body already crosses that line (``line_margin``).
         """
-        offset = self.lane_offset(y, lane)
+        offset = self.lane_offset(y)
         margin = line_margin(np.asarray(heading, dtype=float), self.lane_width)
         return margin - offset, margin + offset
 
@@ -107,3 +101,4 @@ class Road:
 
 
 ROAD = Road()  #: the paper's 5 x 3.7 m highway
+CRUISE_SPEED = 21.0  #: m/s: the ego's start speed and the traffic's speed (REFERENCE sections 2 and 5)

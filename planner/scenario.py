@@ -30,14 +30,13 @@ import numpy as np
 
 from planner import collision, vehicle
 from planner.fields import check_fields
-from planner.road import ROAD, Road
+from planner.road import CRUISE_SPEED, ROAD, Road
 from planner.traffic import TrafficConfig, TrafficScene, generate_traffic
 
 GOAL_LATERAL_TOL = 0.5  #: m, |y - goal lane centre| at the goal (paper B.4)
 GOAL_HEADING_TOL = 0.05  #: rad, |theta| at the goal (paper B.4)
 LATERAL_WEIGHT = 1.0 / GOAL_LATERAL_TOL  #: heuristic weight of lateral distance, 1/m
 HEADING_WEIGHT = 1.0 / GOAL_HEADING_TOL  #: heuristic weight of heading deviation, 1/rad
-START_SPEED = 21.0  #: m/s, the ego's speed at the start (paper 5.2.2)
 
 
 # The goal test and the heuristic as compiled ufuncs: the search calls them on a
@@ -76,7 +75,7 @@ class Scenario:
             raise ValueError(f"goal_lane must be in [0, {self.road.n_lanes - 1}], got {self.goal_lane}")
         if self.road.off_road(start[1]):
             raise ValueError(f"scenario start y={start[1]} is off the road [0, {self.road.width}]")
-        if self.traffic.n_vehicles and collision.overlaps(start, self.traffic.initial).any():
+        if collision.path_collides(start[None, None], 0, self.traffic)[0]:
             raise ValueError("scenario start collides with traffic at time step 0")
         start.setflags(write=False)
         object.__setattr__(self, "start", start)
@@ -88,7 +87,7 @@ class Scenario:
         seed: int | np.random.SeedSequence,
         traffic_config: TrafficConfig = TrafficConfig(),
         road: Road = ROAD,
-        speed: float = START_SPEED,
+        speed: float = CRUISE_SPEED,
     ) -> "Scenario":
         """A random scenario of paper B.4, every draw from one generator seeded by ``seed``.
 

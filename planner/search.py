@@ -3,8 +3,8 @@
 The tree holds states with their time step. Each iteration picks an expandable
 node - the one of lowest heuristic with probability ``1 - epsilon``, a uniformly
 random one otherwise - and forward-simulates untried primitives from it through
-``planner.primitives.checked_rollout``: one at a time, or all its untried ones in
-one batched call. A child is kept only if none of its states collides with the
+the set's ``rollout`` (its output checked by ``planner.primitives.check_paths``):
+one at a time, or all its untried ones in one batched call. A child is kept only if none of its states collides with the
 traffic at the matching time step or leaves the road (and, with a lattice, only
 if no node reached its state cell at that time step). The search stops as soon
 as any simulated state passes the goal test (the segment is cut there), when the
@@ -31,7 +31,7 @@ import numpy as np
 
 from planner import collision, vehicle
 from planner.fields import check_fields
-from planner.primitives import PrimitiveSet, checked_rollout
+from planner.primitives import PrimitiveSet, check_paths
 from planner.scenario import Scenario
 
 EXPANSIONS = ("all", "one")
@@ -103,8 +103,9 @@ class PlanResult:
     ``path[j]`` is the ego state at time step ``j``; segment ``k`` was driven by
     primitive ``primitives[k]`` and spans ``path[bounds[k] : bounds[k + 1] + 1]``.
     On failure the path leads to the tree node of lowest heuristic. Times are
-    seconds (``time.perf_counter``): primitive generation (``checked_rollout``),
-    collision and road checks, and everything else (search bookkeeping).
+    seconds (``time.perf_counter``): primitive generation (the set's ``rollout``
+    call), collision and road checks, and everything else (search bookkeeping,
+    including the check of each rollout's output).
     """
 
     success: bool
@@ -117,11 +118,6 @@ class PlanResult:
     t_primitives: float
     t_collision: float
     t_search: float
-
-    @property
-    def planner_time(self) -> float:
-        """Time the planner itself spent: collision checking plus search bookkeeping."""
-        return self.t_collision + self.t_search
 
     def segments(self) -> list[np.ndarray]:
         """The path split into its primitive segments, each ``(T_k + 1, 4)``."""
@@ -230,12 +226,14 @@ def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = Plan
                 open_nodes[open_pos[node]] = last
                 open_pos[last] = open_pos[node]
 
+        starts = states[node : node + 1].repeat(k, axis=0)
         t0 = time.perf_counter()
-        paths = checked_rollout(primitives, states[node : node + 1].repeat(k, axis=0), indices)
+        paths = primitives.rollout(starts, indices)
+        t_primitives += time.perf_counter() - t0
+        paths = check_paths(primitives, starts, paths)
         t1 = time.perf_counter()
         invalid = _invalid(paths, int(steps[node]), scenario)
         t_collision += time.perf_counter() - t1
-        t_primitives += t1 - t0
         n_samples += k
 
         goal = scenario.is_goal(paths[:, 1:])

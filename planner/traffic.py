@@ -15,7 +15,7 @@ import numpy as np
 
 from planner import vehicle
 from planner.fields import check_fields
-from planner.road import ROAD, Road
+from planner.road import CRUISE_SPEED, ROAD, Road
 
 
 @dataclass(frozen=True)
@@ -26,7 +26,7 @@ class TrafficConfig:
     window: tuple[float, float] = (-200.0, 200.0)
     p_occupied: float = 0.4
     offset_range: tuple[float, float] = (1.0, 25.0)
-    speed: float = 21.0
+    speed: float = CRUISE_SPEED
     clear_behind: float = 10.0  #: start-lane vehicles with dx in (-clear_behind, clear_ahead) are removed
     clear_ahead: float = 25.0
 
@@ -44,6 +44,23 @@ class TrafficConfig:
             raise ValueError(f"speed must be in [0, 40] m/s, got {self.speed}")
         if not self.clear_behind >= 0 or not self.clear_ahead >= 0:
             raise ValueError(f"clear_behind and clear_ahead must be >= 0, got {self.clear_behind}, {self.clear_ahead}")
+
+    def slots(self) -> np.ndarray:
+        """Candidate slot positions of one lane relative to the ego, before the lane's offset."""
+        return np.arange(*self.window, self.slot_spacing)
+
+    def max_vehicles(self, road: Road = ROAD) -> int:
+        """The most vehicles a scene can hold: every slot of every lane occupied."""
+        return road.n_lanes * len(self.slots())
+
+
+def drive_straight(initial: np.ndarray, t: np.ndarray | float) -> np.ndarray:
+    """States of straight-driving vehicles ``(..., N, 4)`` after ``t`` seconds (``t`` broadcasts
+    against the leading dimensions, with ``N`` added): ``x`` advances by ``v * t``."""
+    x = initial[..., 0] + initial[..., 3] * np.asarray(t, dtype=float)[..., None]
+    states = np.broadcast_to(initial, (*x.shape, initial.shape[-1])).copy()
+    states[..., 0] = x
+    return states
 
 
 @dataclass(frozen=True)
@@ -85,10 +102,7 @@ class TrafficScene:
 
     def states_at(self, steps: np.ndarray | int) -> np.ndarray:
         """Vehicle states at integer time step(s): shape ``(*steps.shape, N, 4)``."""
-        t = np.asarray(steps, dtype=float)[..., None] * self.dt
-        states = np.broadcast_to(self.initial, (*t.shape[:-1], *self.initial.shape)).copy()
-        states[..., 0] += self.initial[:, 3] * t
-        return states
+        return drive_straight(self.initial, np.asarray(steps, dtype=float) * self.dt)
 
 
 def generate_traffic(
@@ -102,8 +116,7 @@ def generate_traffic(
     if not 0 <= ego_lane < road.n_lanes:
         raise ValueError(f"ego_lane must be in [0, {road.n_lanes - 1}], got {ego_lane}")
     rng = np.random.default_rng(rng)
-    low, high = config.window
-    slots = np.arange(low, high, config.slot_spacing)
+    slots = config.slots()
     vehicles = []
     for lane in range(road.n_lanes):
         offset = rng.uniform(*config.offset_range)

@@ -49,8 +49,8 @@ def step(states: np.ndarray, actions: np.ndarray, dt: float = DT) -> np.ndarray:
     float32 accelerations and curvatures), so it gives the bits the array code
     gave and skill files retrain bit for bit (``tests/test_vehicle.py`` holds
     that code's outputs). ``tan`` is numpy's: its last bit differs from that of
-    the C library's ``tan``, which compiled code calls. Other states are
-    computed as float64 and other actions as float64.
+    the C library's ``tan``, which compiled code calls. States of other types
+    are cast to float64, and so are actions that are neither float32 nor float64.
     """
     states = np.asarray(states, dtype=float)
     actions = np.asarray(actions)
@@ -64,10 +64,11 @@ def step(states: np.ndarray, actions: np.ndarray, dt: float = DT) -> np.ndarray:
         states, actions = np.broadcast_to(states, (*lead, STATE_DIM)), np.broadcast_to(actions, (*lead, ACTION_DIM))
     flat_states, flat_actions = states.reshape(-1, STATE_DIM), actions.reshape(-1, ACTION_DIM)
     # The constants in the actions' type, as numpy casts a Python float meeting a float32 array.
-    const = np.array([MAX_ACCEL, MAX_STEER, WHEELBASE, dt, -1.0, 1.0], dtype=actions.dtype)
-    steer = _steer_angles(flat_actions, const)
+    typed = actions.dtype.type
+    low, high, max_accel, wheelbase, dt_typed = typed(-1.0), typed(1.0), typed(MAX_ACCEL), typed(WHEELBASE), typed(dt)
+    steer = _steer_angles(flat_actions, typed(MAX_STEER), low, high)
     out = np.empty((len(flat_states), STATE_DIM))
-    _step(flat_states, flat_actions, np.tan(steer), const, float(dt), out)
+    _step(flat_states, flat_actions, np.tan(steer), max_accel, wheelbase, dt_typed, low, high, float(dt), out)
     return out.reshape(*lead, STATE_DIM)
 
 
@@ -77,20 +78,21 @@ def _clip(u, low, high):  # np.clip's result, NaN passing through
 
 
 @numba.njit(cache=True)
-def _steer_angles(actions: np.ndarray, const: np.ndarray) -> np.ndarray:
-    """``MAX_STEER * clip(u[:, 1])`` in the actions' type."""
+def _steer_angles(actions: np.ndarray, max_steer, low, high) -> np.ndarray:
+    """``max_steer * clip(u[:, 1], low, high)`` in the actions' type."""
     out = np.empty(len(actions), dtype=actions.dtype)
     for i in range(len(actions)):
-        out[i] = const[1] * _clip(actions[i, 1], const[4], const[5])
+        out[i] = max_steer * _clip(actions[i, 1], low, high)
     return out
 
 
 @numba.njit(cache=True)
-def _step(states, actions, tan_steer, const, dt, out):
-    max_accel, wheelbase, dt_typed = const[0], const[2], const[3]
+def _step(states, actions, tan_steer, max_accel, wheelbase, dt_typed, low, high, dt, out):
+    """One period for every row. ``max_accel``, ``wheelbase``, ``dt_typed``, ``low`` and ``high`` are in
+    the actions' type (so are the acceleration and the curvature, as in numpy); ``dt`` is a float64."""
     for i in range(len(states)):
         x, y, theta, v0 = states[i, 0], states[i, 1], states[i, 2], states[i, 3]
-        accel = max_accel * _clip(actions[i, 0], const[4], const[5])
+        accel = max_accel * _clip(actions[i, 0], low, high)
         curvature = tan_steer[i] / wheelbase  # tan(MAX_STEER * u[1]) / WHEELBASE
         v_free = v0 + accel * dt_typed
         v1 = _clip(v_free, MIN_SPEED, MAX_SPEED)
@@ -120,9 +122,10 @@ def rollout(states: np.ndarray, controls: np.ndarray, dt: float = DT) -> np.ndar
     """Simulate ``(B, 4)`` start states under ``(B, T, 2)`` controls; return ``(B, T + 1, 4)``.
 
     Row 0 of each path is its start state. The result is ``step`` applied ``T``
-    times; when the speed never reaches a clamp (the usual case) the same
-    arithmetic runs over all time steps at once, with cumulative sums in place
-    of the loop, which is several times faster for open-loop primitives.
+    times, up to rounding: when the speed never reaches a clamp (the usual case)
+    the same arithmetic runs over all time steps at once, with cumulative sums in
+    place of the loop, which is several times faster for open-loop primitives.
+    Controls are computed in float64 (``step`` keeps float32 actions float32).
     """
     states = np.asarray(states, dtype=float)
     controls = np.asarray(controls, dtype=float)
@@ -154,11 +157,6 @@ def _rollout_stepwise(states: np.ndarray, controls: np.ndarray, dt: float) -> np
     for t in range(n_steps):
         paths[..., t + 1, :] = step(paths[..., t, :], controls[..., t, :], dt)
     return paths
-
-
-def yaw_rate(speed: float, steer_input: float) -> float:
-    """Yaw rate (rad/s) at ``speed`` under normalised steering ``steer_input``."""
-    return speed * np.tan(MAX_STEER * np.clip(steer_input, -1.0, 1.0)) / WHEELBASE
 
 
 def check_finite(name: str, array: np.ndarray) -> None:

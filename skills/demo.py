@@ -17,8 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from planner.fields import positive_int
-from planner.plot import save_figure
-from planner.road import ROAD
+from planner.plot import draw_lane_lines, save_figure
 from skills.envs import make_gridworld_vec, make_highway_vec
 from skills.priors import DiagonalPrior, LaneKeepingPrior, RowPrior
 
@@ -48,8 +47,7 @@ def main(argv: list[str] | None = None) -> None:
     highway = make_highway_vec(args.rollouts, start_lane="random")
     paths = prior_rollout(highway, LaneKeepingPrior(highway.layout), rng, 48, start_noise=1.2)
     ax = axes[0]
-    for line in range(ROAD.n_lanes + 1):
-        ax.axhline(line * ROAD.lane_width, color="k", lw=1.5 if line in (0, ROAD.n_lanes) else 0.6, ls="-" if line in (0, ROAD.n_lanes) else "--")
+    draw_lane_lines(ax)
     ax.plot(paths[:, :, 0], paths[:, :, 1])
     ax.set(title="lane-keeping prior (pure pursuit), highway", xlabel="x [m]", ylabel="y [m]")
     for ax, prior_cls, title in ((axes[1], DiagonalPrior, "diagonal prior"), (axes[2], RowPrior, "row prior")):

@@ -21,13 +21,13 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 import torch
 from torch import nn
 
-from planner.fields import check_fields
+from planner.fields import check_fields, plain_dict
 from skills.envs import BatchVectorEnv
 from skills.features import parse_names
 from skills.mirror import MirroredActor
@@ -96,7 +96,7 @@ class DIAYNConfig:
             raise ValueError(f"disc_hidden must be a non-empty tuple of positive widths, got {self.disc_hidden}")
 
     def to_dict(self) -> dict:
-        return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v) for f in fields(self)}
+        return plain_dict(self)
 
 
 def pseudo_reward(
@@ -290,9 +290,20 @@ class DIAYN:
     def state_dict(self) -> dict:
         """Everything needed to continue training (plain tensors and Python values only).
 
-        The replay buffer is saved whole (its filled rows). Episodes in flight are
-        not: ``load_state_dict`` starts fresh episodes, seeded from the step count.
+        The replay buffer is saved whole (its filled rows), and so are the episodes
+        in flight (environment state, observations, skills), so a resumed run is
+        the run that was not interrupted.
         """
+        env = self.env.get_state()
+        episodes = {
+            "env": {name: torch.from_numpy(value) for name, value in env["core"].items()},
+            "env_rngs": env["rngs"],
+            "obs": torch.from_numpy(np.array(self.obs)),
+            "skills": torch.from_numpy(np.array(self.skills)),
+            "returns": torch.from_numpy(self._returns.copy()),
+            "lengths": torch.from_numpy(self._lengths.copy()),
+            "episode_start": None if self.disc_relative is None else self.episode_start.clone(),
+        }
         return {
             "sac": self.sac.state_dict(),
             "sac_optimizer": self.sac.optimizer.state_dict(),
@@ -304,9 +315,12 @@ class DIAYN:
             "total_steps": self.total_steps,
             "total_updates": self.total_updates,
             "iteration": self.iteration,
+            "episodes": episodes,
         }
 
     def load_state_dict(self, state: dict) -> None:
+        """Continue from ``state_dict()``'s output. Checkpoints written before the episodes in flight
+        were saved start fresh episodes instead, seeded from the step count."""
         self.sac.load_state_dict(state["sac"])
         self.sac.optimizer.load_state_dict(state["sac_optimizer"])
         self.discriminator.load_state_dict(state["discriminator"])
@@ -317,4 +331,15 @@ class DIAYN:
         self.iteration = int(state["iteration"])
         self.rng.bit_generator.state = state["numpy_rng"]
         torch.set_rng_state(state["torch_rng"])
-        self.reset_envs()
+        episodes = state.get("episodes")
+        if episodes is None:
+            self.reset_envs()
+            return
+        self.env.set_state({"core": {name: value.numpy() for name, value in episodes["env"].items()},
+                            "rngs": episodes["env_rngs"]})
+        self.obs = episodes["obs"].numpy().copy()
+        self.skills = episodes["skills"].numpy().copy()
+        self._returns = episodes["returns"].numpy().copy()
+        self._lengths = episodes["lengths"].numpy().copy()
+        if self.disc_relative is not None:
+            self.episode_start = episodes["episode_start"].clone()

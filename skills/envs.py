@@ -102,6 +102,26 @@ class BatchVectorEnv(VectorEnv):
             infos = {**self.core.info(), **final}
         return obs, np.zeros(self.num_envs), terminated, truncated, infos
 
+    def get_state(self) -> dict:
+        """Where every episode is: the core's arrays and each environment's random generator state,
+        so that a resumed training run continues the same episodes."""
+        return {"core": {name: getattr(self.core, name).copy() for name in self.core.STATE},
+                "rngs": [rng.bit_generator.state for rng in self._rngs]}
+
+    def set_state(self, state: dict) -> None:
+        """Restore what ``get_state`` returned (from an environment with the same settings)."""
+        for name in self.core.STATE:
+            current, value = getattr(self.core, name), np.asarray(state["core"][name])
+            if value.shape != current.shape:
+                raise ValueError(f"environment state {name!r} has shape {value.shape}, this environment "
+                                 f"{current.shape}: it was saved from other settings")
+            setattr(self.core, name, value.astype(current.dtype, copy=True))
+        if len(state["rngs"]) != self.num_envs:
+            raise ValueError(f"environment state holds {len(state['rngs'])} generators for {self.num_envs} environments")
+        self._rngs = [seeding.np_random()[0] for _ in range(self.num_envs)]
+        for rng, rng_state in zip(self._rngs, state["rngs"]):
+            rng.bit_generator.state = rng_state
+
 
 class SingleEnv(gym.Env):
     """One environment over a batched core of size one."""

@@ -28,6 +28,8 @@ class GridworldConfig:
 class GridworldCore:
     """``num_envs`` point masses stepped together; no autoreset (see ``skills.envs``)."""
 
+    STATE = ("states", "steps")  #: the arrays that say where every episode is
+
     def __init__(self, num_envs: int, config: GridworldConfig = GridworldConfig()) -> None:
         self.num_envs = num_envs
         self.config = config

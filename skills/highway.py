@@ -16,8 +16,8 @@ import numpy as np
 
 from planner import collision, vehicle
 from planner.fields import check_fields
-from planner.road import ROAD, Road, center_of, lane_at, line_margin
-from planner.traffic import TrafficConfig, generate_traffic
+from planner.road import CRUISE_SPEED, ROAD, Road, center_of, lane_at, line_margin
+from planner.traffic import TrafficConfig, drive_straight, generate_traffic
 from skills.features import Feature, FeatureLayout
 from skills.mirror import ObsMirror
 
@@ -33,19 +33,21 @@ NEIGHBOUR_SLOTS = (
 )
 _SLOT_DELTA = np.array([delta for _, delta, _ in NEIGHBOUR_SLOTS])
 _SLOT_FRONT = np.array([front for _, _, front in NEIGHBOUR_SLOTS])
-MAX_VEHICLES = 80  #: slots per lane (16) x 5 lanes: traffic arrays are padded to this
 
+# Network-input normalisation: (value - offset) / scale puts each feature in about [-1, 1] on the
+# paper's road; 0.85 m is a line distance in the middle of the lane, (3.7 - 2.0) / 2.
+_HALF_LANE = ROAD.lane_width / 2
 EGO_FEATURES = [
-    Feature("y", offset=9.25, scale=9.25),
+    Feature("y", offset=ROAD.width / 2, scale=ROAD.width / 2),
     Feature("heading", scale=0.2),
-    Feature("speed", offset=21.0, scale=5.0),
-    Feature("lane_offset", scale=1.85),
-    Feature("dist_left_line", offset=0.85, scale=1.85),
-    Feature("dist_right_line", offset=0.85, scale=1.85),
-    Feature("lane", width=ROAD.n_lanes, offset=0.2, scale=0.4),
+    Feature("speed", offset=CRUISE_SPEED, scale=5.0),
+    Feature("lane_offset", scale=_HALF_LANE),
+    Feature("dist_left_line", offset=0.85, scale=_HALF_LANE),
+    Feature("dist_right_line", offset=0.85, scale=_HALF_LANE),
+    Feature("lane", width=ROAD.n_lanes, offset=1 / ROAD.n_lanes, scale=0.4),
 ]
-NEIGHBOUR_FEATURES = [
-    Feature(name, width=4, scale=(SENSING_RANGE, 7.4, 0.2, 5.0)) for name, _, _ in NEIGHBOUR_SLOTS
+NEIGHBOUR_FEATURES = [  # dx, dy (up to two lanes), heading, dv
+    Feature(name, width=4, scale=(SENSING_RANGE, 2 * ROAD.lane_width, 0.2, 5.0)) for name, _, _ in NEIGHBOUR_SLOTS
 ]
 EGO_LAYOUT = FeatureLayout(EGO_FEATURES)
 TRAFFIC_LAYOUT = FeatureLayout(EGO_FEATURES + NEIGHBOUR_FEATURES)
@@ -78,7 +80,7 @@ class HighwayConfig:
 
     traffic: bool = False
     start_lane: str | int = "middle"  #: "middle", "random", or a lane index
-    start_speed: float = 21.0
+    start_speed: float = CRUISE_SPEED
     goal_x: float = 200.0
     max_steps: int = 50
     traffic_config: TrafficConfig = field(default_factory=TrafficConfig)
@@ -164,6 +166,8 @@ def observe_neighbours(
 class HighwayCore:
     """``num_envs`` highway episodes stepped together; no autoreset (see ``skills.envs``)."""
 
+    STATE = ("states", "steps", "collided", "traffic0", "traffic_count")  #: where every episode is
+
     def __init__(self, num_envs: int, config: HighwayConfig = HighwayConfig(), road: Road = ROAD) -> None:
         self.num_envs = num_envs
         self.config = config
@@ -175,9 +179,10 @@ class HighwayCore:
         self.states = np.zeros((num_envs, vehicle.STATE_DIM))
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self.collided = np.zeros(num_envs, dtype=bool)
-        # Traffic, padded: vehicle states at step 0 and which rows are real.
-        self.traffic0 = np.zeros((num_envs, MAX_VEHICLES, vehicle.STATE_DIM))
-        self.traffic_valid = np.zeros((num_envs, MAX_VEHICLES), dtype=bool)
+        # Traffic, padded to the most vehicles a scene can hold: states at step 0 and how many are real.
+        capacity = config.traffic_config.max_vehicles(road) if config.traffic else 0
+        self.traffic0 = np.zeros((num_envs, capacity, vehicle.STATE_DIM))
+        self.traffic_count = np.zeros(num_envs, dtype=np.int64)
 
     def _start_lane(self, rng: np.random.Generator) -> int:
         if self.config.start_lane == "middle":
@@ -193,17 +198,15 @@ class HighwayCore:
             self.states[i] = (0.0, self.road.lane_center(lane), 0.0, self.config.start_speed)
             if self.config.traffic:
                 scene = generate_traffic(rngs[i], lane, config=self.config.traffic_config, road=self.road)
-                n = scene.n_vehicles
-                self.traffic0[i, :n] = scene.initial
-                self.traffic_valid[i] = np.arange(MAX_VEHICLES) < n
+                self.traffic0[i, :scene.n_vehicles] = scene.initial
+                self.traffic_count[i] = scene.n_vehicles
         self.steps[mask] = 0
         self.collided[mask] = False
 
-    def traffic_now(self) -> np.ndarray:
-        """Traffic states at each environment's current step, ``(E, MAX_VEHICLES, 4)``."""
-        now = self.traffic0.copy()
-        now[..., 0] += self.traffic0[..., 3] * (self.steps * vehicle.DT)[:, None]
-        return now
+    def traffic_now(self) -> tuple[np.ndarray, np.ndarray]:
+        """Traffic states at each environment's current step ``(E, N, 4)`` and which rows are real."""
+        valid = np.arange(self.traffic0.shape[1]) < self.traffic_count[:, None]
+        return drive_straight(self.traffic0, self.steps * vehicle.DT), valid
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Advance all environments; return ``(terminated, truncated)``."""
@@ -211,12 +214,7 @@ class HighwayCore:
         self.steps += 1
         terminated = self.road.off_road(self.states[:, 1]) | (self.states[:, 0] > self.config.goal_x)
         if self.config.traffic:
-            # Broad phase: only vehicles whose centre is within reach on both axes can touch.
-            traffic = self.traffic_now()
-            near = np.abs(traffic[..., :2] - self.states[:, None, :2]) <= collision.REACH
-            env, other = np.nonzero(self.traffic_valid & near.all(axis=2))
-            hit = collision.overlaps(self.states[env], traffic[env, other])
-            self.collided = np.bincount(env[hit], minlength=self.num_envs) > 0
+            self.collided = collision.egos_collide(self.states, self.steps * vehicle.DT, self.traffic0, self.traffic_count)
             terminated |= self.collided
         return terminated, (self.steps >= self.config.max_steps) & ~terminated
 
@@ -226,9 +224,8 @@ class HighwayCore:
         ego = observe_ego(self.states[rows], self.road)
         if not self.config.traffic:
             return ego
-        neighbours = observe_neighbours(
-            self.states[rows], self.traffic_now()[rows], self.traffic_valid[rows], self.road
-        )
+        traffic, valid = self.traffic_now()
+        neighbours = observe_neighbours(self.states[rows], traffic[rows], valid[rows], self.road)
         return np.concatenate([ego, neighbours], axis=1)
 
     def info(self) -> dict[str, np.ndarray]:

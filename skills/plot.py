@@ -25,7 +25,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from planner.fields import non_negative_int
-from planner.plot import save_figure
+from planner.plot import draw_lane_lines, save_figure
 from planner.road import ROAD
 from skills.checkpoint import TRAIN_FORMAT, CheckpointError, SkillSet, load_checked, load_skills
 from skills.shipped import resolve_skill_file
@@ -44,9 +44,7 @@ def draw_repertoire(skills: SkillSet, ax: plt.Axes, n_rollouts: int = 5, seed: i
         path = mean[k, 0, : mean_len[k, 0] + 1]
         ax.plot(path[:, 0], path[:, 1], color=colour, lw=2.2, label=f"skill {k}")
     if skills.env_id.startswith("skillplan/Highway"):
-        for line in range(ROAD.n_lanes + 1):
-            edge = line in (0, ROAD.n_lanes)
-            ax.axhline(line * ROAD.lane_width, color="k", lw=1.5 if edge else 0.6, ls="-" if edge else "--")
+        draw_lane_lines(ax)
         ax.set(xlabel="x [m]", ylabel="y [m]", ylim=(-2, ROAD.width + 2))
     else:
         h = skills.env_kwargs.get("half_size", 10.0)

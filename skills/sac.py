@@ -24,12 +24,12 @@ so DIAYN can compute it with its current discriminator.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import torch
 from torch import nn
 
-from planner.fields import check_fields
+from planner.fields import check_fields, plain_dict
 
 LOG_2 = math.log(2.0)
 
@@ -72,7 +72,7 @@ class SACConfig:
             raise ValueError(f"log_std_min must be < log_std_max, got {self.log_std_min}, {self.log_std_max}")
 
     def to_dict(self) -> dict:
-        return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v) for f in fields(self)}
+        return plain_dict(self)
 
 
 class ReplayBuffer:

@@ -9,12 +9,13 @@ The run directory ``DIR`` receives ``metrics.csv`` (one row per iteration),
 ``--checkpoint-every`` iterations and at the end) and, when training finishes,
 ``skills.pt`` (the exported skill file, see ``skills.checkpoint``). ``--resume``
 continues from ``checkpoint.pt``: networks, optimisers, replay buffer, random
-generators, step count and the CSV rows up to that checkpoint come back; only
-the steps since that checkpoint are lost, and the episodes that were in flight
-restart. A checkpoint that is incomplete, another run's, of other shapes or
+generators, the episodes in flight, step count and the CSV rows up to that
+checkpoint come back, so only the steps since that checkpoint are lost and the
+finished run is the one that was never interrupted (tested bit for bit). A checkpoint that is incomplete, another run's, of other shapes or
 holding NaN is refused (``CheckpointError`` naming the file) before anything is
-written; ``--resume`` with no checkpoint starts afresh, unless ``DIR`` holds an
-earlier run's ``metrics.csv``, which it refuses to overwrite.
+written; ``--resume`` with no checkpoint starts afresh. A folder that holds an
+earlier run's ``skills.pt`` or ``metrics.csv`` but no checkpoint is refused, with
+or without ``--resume``: its results are never overwritten.
 """
 
 from __future__ import annotations
@@ -84,7 +85,8 @@ def _resume(diayn: DIAYN, ckpt_path: Path, preset: Preset, seed: int) -> None:
     if not missing:
         if not isinstance(state["diayn"], dict):
             raise CheckpointError(f"{ckpt_path}: entry 'diayn' is a {type(state['diayn']).__name__}, not a dict")
-        missing = [f"diayn.{k}" for k in diayn.state_dict() if k not in state["diayn"]]
+        optional = ("episodes",)  # absent from checkpoints written before it was saved: episodes restart
+        missing = [f"diayn.{k}" for k in diayn.state_dict() if k not in state["diayn"] and k not in optional]
     if missing:
         raise CheckpointError(f"{ckpt_path}: not a complete training checkpoint, missing {', '.join(missing)}")
     if state["preset"] != preset.name or state["seed"] != seed:
@@ -116,15 +118,21 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
         raise ValueError(f"steps must be a positive multiple of {per_iteration} (the steps per iteration of "
                          f"{preset.name}), got {steps}")
     out = Path(out)
-    ckpt_path, csv_path = out / "checkpoint.pt", out / "metrics.csv"
+    ckpt_path, csv_path, skills_path = out / "checkpoint.pt", out / "metrics.csv", out / "skills.pt"
     if ckpt_path.exists() and not resume:
         raise FileExistsError(f"{ckpt_path} exists: pass --resume to continue that run, or choose another --out")
-    if resume and not ckpt_path.exists() and csv_path.exists():
-        raise CheckpointError(f"{ckpt_path}: no such file to resume from, but {csv_path} holds an earlier run's "
-                              f"metrics; run without --resume to overwrite them, or choose another --out")
+    if not ckpt_path.exists():
+        earlier = [p.name for p in (skills_path, csv_path) if p.exists() and p.stat().st_size > 0]
+        if earlier:  # a finished run whose checkpoint was deleted: never overwrite its results
+            problem = f"{out} holds an earlier run's {' and '.join(earlier)} and no checkpoint.pt"
+            raise (CheckpointError if resume else FileExistsError)(
+                f"{problem}{' to resume from' if resume else ''}: choose another --out, or delete them")
     diayn = DIAYN(preset.make_env(), preset.diayn, preset.sac, seed=seed)
     if resume and ckpt_path.exists():
         _resume(diayn, ckpt_path, preset, seed)
+        if diayn.total_steps > steps:
+            raise ValueError(f"{ckpt_path} is already at {diayn.total_steps} steps, more than --steps {steps}: "
+                             f"pass --steps {diayn.total_steps} or more to continue it")
         rows = _read_rows(csv_path, diayn.iteration)
     else:
         if resume:

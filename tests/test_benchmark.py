@@ -8,6 +8,7 @@ from pathlib import Path
 import jsonschema
 import numpy as np
 import pytest
+import scipy.stats
 
 from evaluation.cli import main
 from evaluation.primitive_sets import PrimitiveSpec
@@ -132,6 +133,22 @@ def test_mean_interval_covers_the_mean_and_refuses_bad_values():
     assert mean_interval([7.0, 7.0, 7.0]) == [7.0, 7.0] and mean_interval([5.0]) is None
     with pytest.raises(ValueError, match="finite"):
         mean_interval([1.0, float("nan"), 3.0])
+
+
+def test_mean_interval_is_the_bca_interval():
+    # BCa by hand (Efron 1987): bias z0 from the bootstrap, acceleration from the jackknife.
+    x = np.random.default_rng(2).lognormal(3.0, 1.0, 40)  # small and skewed: BCa and percentile differ
+    boot = x[np.random.default_rng(99).integers(0, len(x), (40000, len(x)))].mean(axis=1)
+    z0 = scipy.stats.norm.ppf((boot < x.mean()).mean())
+    jack = np.array([np.delete(x, i).mean() for i in range(len(x))])
+    d = jack.mean() - jack
+    accel = (d**3).sum() / (6 * (d**2).sum() ** 1.5)
+    z = scipy.stats.norm.ppf([0.025, 0.975])
+    bca = np.quantile(boot, scipy.stats.norm.cdf(z0 + (z0 + z) / (1 - accel * (z0 + z))))
+    percentile = np.quantile(boot, [0.025, 0.975])
+    width = bca[1] - bca[0]
+    assert np.abs(np.array(mean_interval(x)) - bca).max() < 0.03 * width
+    assert np.abs(percentile - bca).max() > 0.1 * width  # so a percentile interval would fail above
 
 
 def _records(outcomes: list[tuple[bool, int]]) -> list[dict]:

@@ -123,15 +123,33 @@ def test_path_collides_with_no_traffic_or_far_traffic_is_false():
     assert not collision.path_collides(paths, 0, TrafficScene(np.array([[30.0, 9.25, 0.0, 10.0]])))[0]
 
 
-def test_straight_specialisation_matches_general_test():
+def test_traffic_test_matches_general_test_pair_by_pair():
+    # path_collides, egos_collide and the scenario check share the straight-traffic specialisation.
     rng = np.random.default_rng(7)
-    a = np.column_stack([rng.uniform(-6, 6, 20000), rng.uniform(-4, 4, 20000),
-                         rng.uniform(-np.pi, np.pi, 20000), np.zeros(20000)])
-    b = np.zeros((20000, 4))
-    b[:, :2] = rng.uniform(-3, 3, (20000, 2))
+    n = 3000
+    b = np.zeros((n, 4))
+    b[:, :2] = np.column_stack([rng.uniform(-3, 3, n), rng.uniform(4, 14, n)])
+    a = np.column_stack([b[:, 0] + rng.uniform(-6, 6, n), b[:, 1] + rng.uniform(-4, 4, n),
+                         rng.uniform(-np.pi, np.pi, n), np.zeros(n)])
     expected = collision.overlaps(a, b)
     assert 0.2 < expected.mean() < 0.8  # both outcomes well represented
-    np.testing.assert_array_equal(collision.overlaps_straight(a, b[:, :2]), expected)
+    got = [collision.path_collides(a[i, None, None], 0, TrafficScene(b[i, None]))[0] for i in range(n)]
+    np.testing.assert_array_equal(got, expected)
+    # The environments' form: one ego per padded traffic row, at its own time (speed 0 here).
+    padded = np.concatenate([b[:, None], np.full((n, 1, 4), 1e6)], axis=1)  # a far row past the count
+    np.testing.assert_array_equal(collision.egos_collide(a, rng.uniform(0, 9, n), padded, np.ones(n, dtype=int)), expected)
+
+
+def test_egos_collide_moves_traffic_and_refuses_bad_counts():
+    ego = np.array([[30.0, 9.25, 0.0, 21.0]])
+    car = np.array([[[20.0, 9.25, 0.0, 5.0]]])  # 10 m behind at 5 m/s: level with the ego after 2 s
+    assert not collision.egos_collide(ego, [0.0], car, [1])[0]
+    assert collision.egos_collide(ego, [2.0], car, [1])[0]
+    assert not collision.egos_collide(ego, [2.0], car, [0])[0]  # not counted: padding
+    with pytest.raises(ValueError, match="counts"):
+        collision.egos_collide(ego, [2.0], car, [2])
+    with pytest.raises(ValueError, match="one time"):
+        collision.egos_collide(ego, [2.0, 1.0], car, [1])
 
 
 def test_path_collides_refuses_a_start_step_per_wrong_number_of_paths():

@@ -59,6 +59,27 @@ def test_update_reward_uses_current_discriminator_and_stored_prior():
     assert diayn.disc_columns.tolist() == env.layout.select("speed,lane").tolist() and len(diayn.disc_columns) == 6
 
 
+@pytest.mark.parametrize("make_env", [make_gridworld_vec, make_highway_vec])
+def test_only_terminations_are_stored_as_done(make_env):
+    # Gridworld episodes only truncate (40 steps); highway ones mostly terminate at x > 200 m.
+    env = make_env(4)
+    diayn = _small(env)
+    terminations = []
+    step = env.step
+
+    def recording_step(actions):
+        out = step(actions)
+        terminations.append(out[2])
+        return out
+
+    env.step = recording_step
+    episodes = diayn.collect(4 * 60)["episodes"]
+    assert episodes >= 4
+    stored = diayn.buffer.data[: diayn.buffer.size, diayn.buffer.slices["done"]][:, 0].numpy()
+    np.testing.assert_array_equal(stored, np.concatenate(terminations).astype(np.float32))
+    assert (stored.sum() == 0) == (make_env is make_gridworld_vec)
+
+
 def test_beta_warmup_ramps_the_prior_weight_into_the_reward():
     env = make_highway_vec(4)
     diayn = _small(env, features="speed,lane", prior="lane_keeping", beta=0.05, beta_warmup_steps=80)

@@ -8,6 +8,7 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode
 
 from planner.road import ROAD, Road
+from planner.traffic import TrafficConfig
 from skills.envs import ENV_IDS, BatchVectorEnv, SingleEnv, check_env_kwargs
 from skills.highway import NEIGHBOUR_SLOTS, SENSING_RANGE, observe_ego, observe_neighbours
 
@@ -175,14 +176,25 @@ def test_neighbour_observation_matches_a_brute_force_search():
         ego[:, 0] += rng.uniform(-60, 60, len(ego))
         ego[:, 1] = rng.uniform(-1, 19.5, len(ego))  # off the road too: edge lanes see placeholders
         ego[:, 3] = rng.uniform(15, 27, len(ego))
-        others = core.traffic_now()
-        got = observe_neighbours(ego, others, core.traffic_valid)
+        others, valid = core.traffic_now()
+        got = observe_neighbours(ego, others, valid)
         for e in range(len(ego)):
-            truth = brute_force_neighbours(ego[e], others[e], core.traffic_valid[e])
+            truth = brute_force_neighbours(ego[e], others[e], valid[e])
             np.testing.assert_allclose(got[e], truth, rtol=1e-5, atol=1e-4)
             found += np.sum(np.abs(truth[0::4]) < SENSING_RANGE)
         envs.step(rng.uniform(-1, 1, (16, 2)))
     assert found > 100  # most slots were filled by a real vehicle
+
+
+def test_dense_traffic_fits_the_environment():
+    # Every slot of every lane occupied: 5 lanes x 20 slots, more than the default config's 80.
+    dense = TrafficConfig(slot_spacing=20.0, p_occupied=1.0)
+    envs = gym.make_vec("skillplan/HighwayTraffic-v0", num_envs=4, start_lane="random", traffic_config=dense)
+    envs.reset(seed=0)
+    assert envs.core.traffic_count.max() > 80
+    assert envs.core.traffic0.shape[1] == dense.max_vehicles() == 100
+    obs, *_ = envs.step(np.zeros((4, 2)))
+    assert np.isfinite(obs).all()
 
 
 def test_collision_flag_matches_shapely():
@@ -191,9 +203,9 @@ def test_collision_flag_matches_shapely():
     core, rng = envs.core, np.random.default_rng(5)
     hits = 0
     for _ in range(5):
-        traffic = core.traffic_now()
+        traffic, valid = core.traffic_now()
         # Put each ego next to one of its own traffic vehicles, jittered: about half collide.
-        pick = np.array([rng.choice(np.flatnonzero(v)) for v in core.traffic_valid])
+        pick = np.array([rng.choice(np.flatnonzero(v)) for v in valid])
         start = traffic[np.arange(64), pick] + np.column_stack(
             [rng.uniform(-7, 7, 64), rng.uniform(-3, 3, 64), rng.normal(0, 0.3, 64), np.zeros(64)]
         )
@@ -201,9 +213,9 @@ def test_collision_flag_matches_shapely():
         core.states = start
         terminated, _ = core.step(np.zeros((64, 2)))
         truth = []
-        now = core.traffic_now()
+        now, valid = core.traffic_now()
         for e in range(64):
-            others = now[e][core.traffic_valid[e]]
+            others = now[e][valid[e]]
             ego = shapely.box(-2.2, -1.1, 2.2, 1.1)
             ego = shapely.affinity.translate(shapely.affinity.rotate(ego, core.states[e, 2], use_radians=True), *core.states[e, :2])
             boxes = [shapely.box(o[0] - 2.2, o[1] - 1.1, o[0] + 2.2, o[1] + 1.1) for o in others]

@@ -179,6 +179,19 @@ def test_mismatched_shape_or_version_is_refused(tmp_path):
             mindisp.read_path_set(damaged)
 
 
+@pytest.mark.parametrize("levels", [2, 20])
+def test_candidate_config_needs_a_straight_steering_level(levels):
+    with pytest.raises(ValueError, match="steer_levels must be odd"):
+        mindisp.CandidateConfig(steer_levels=levels)
+
+
+@pytest.mark.parametrize("levels", [3, 21, 99])
+def test_row_zero_is_straight_at_constant_speed(levels):
+    # linspace(-1, 1, 99) misses 0 by an ulp; the straight candidate must still be exact.
+    controls = mindisp.candidate_controls(mindisp.CandidateConfig(steer_levels=levels, n_random=5), seed=0)
+    assert np.all(controls[0] == 0.0)
+
+
 @pytest.mark.parametrize("field, value", [
     ("steer_levels", 2.5), ("n_random", float("nan")), ("accel_levels", (float("nan"),)), ("s_curve_steps", (2.5,)),
 ])

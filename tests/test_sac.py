@@ -67,6 +67,33 @@ def _critic_loss(sac: SAC, batch, reward):
     return 0.5 * (q - target).square().mean(1).sum()
 
 
+def test_terminal_transitions_do_not_bootstrap():
+    """Where ``done`` is 1 the critics' target is the reward alone, whatever the target critics say."""
+    torch.manual_seed(0)
+    sac = SAC(4, 2, SACConfig(hidden=(32, 32), batch_size=16, buffer_size=100))
+    with torch.no_grad():
+        for p in sac.critic_target.parameters_list():
+            p.add_(torch.randn_like(p) * 10.0)  # targets that would dominate any bootstrapped value
+    batch, reward = _batch(16), torch.randn(16)
+    batch["done"] = torch.ones(16, 1)
+    _, metrics = sac.losses(batch, reward)
+    q = sac.critic(torch.cat([batch["obs"], batch["action"]], -1)).squeeze(-1).detach()
+    torch.testing.assert_close(metrics["q_loss"], 0.5 * (q - reward).square().mean(1).sum())
+    batch["done"] = torch.zeros(16, 1)  # the same batch, bootstrapped: a different loss
+    assert not torch.isclose(sac.losses(batch, reward)[1]["q_loss"], metrics["q_loss"])
+
+
+def test_targets_follow_the_critics_by_polyak_averaging():
+    torch.manual_seed(0)
+    sac = SAC(4, 2, SACConfig(hidden=(32, 32), batch_size=16, buffer_size=100))
+    before = [p.clone() for p in sac.critic_target.parameters_list()]
+    sac.update(_batch(16), torch.randn(16))
+    tau = sac.config.tau
+    for old, target, critic in zip(before, sac.critic_target.parameters_list(), sac.critic.parameters_list()):
+        torch.testing.assert_close(target, (1 - tau) * old + tau * critic)
+        assert not torch.equal(target, old)
+
+
 @pytest.mark.parametrize("target, direction", [(-8.0, -1), (6.0, +1)])
 def test_temperature_moves_toward_target_entropy(target, direction):
     """Entropy above the target lowers alpha; below it raises alpha."""

@@ -1,17 +1,24 @@
 """The heuristic RRT: reaches goals, fails with a reason, never returns a colliding path."""
 
+import time
+
 import numpy as np
 import pytest
 from shapely import affinity
 from shapely.geometry import box
 
-from planner import vehicle
-from planner.bench import keep_left_right, lane_change_primitives
+from planner import collision, vehicle
+from planner.bench import LANE_CHANGE_STEER, lane_change_primitives
 from planner.plot import plot_plan
 from planner.primitives import OpenLoopPrimitives
 from planner.road import ROAD
 from planner.scenario import Scenario
 from planner.search import FAILURE_REASONS, PlanConfig, plan
+
+
+def keep_left_right() -> OpenLoopPrimitives:
+    """The smallest lane-change set: keep lane, one lane left, one lane right."""
+    return lane_change_primitives([0.0, LANE_CHANGE_STEER, -LANE_CHANGE_STEER], name="keep-left-right")
 
 
 def start_state(lane: int) -> list[float]:
@@ -194,9 +201,25 @@ def test_bad_config_fields_are_named(field, value):
 
 
 def test_time_accounting_is_complete_and_positive():
-    result = plan(Scenario.from_seed(1), lane_change_primitives(np.linspace(-1.0, 1.0, 9)))
+    scenario, primitives = Scenario.from_seed(1), lane_change_primitives(np.linspace(-1.0, 1.0, 9))
+    start = time.perf_counter()
+    result = plan(scenario, primitives)
+    wall = time.perf_counter() - start
     assert result.t_primitives > 0 and result.t_collision > 0 and result.t_search > 0
-    assert result.planner_time == pytest.approx(result.t_collision + result.t_search)
+    total = result.t_primitives + result.t_collision + result.t_search
+    assert total <= wall  # nothing counted twice
+
+
+def test_primitive_time_is_the_rollout_calls_alone():
+    class Slow(OpenLoopPrimitives):
+        def rollout(self, states, indices):
+            time.sleep(0.02)
+            return super().rollout(states, indices)
+    slow = Slow("slow", lane_change_primitives(np.linspace(-1.0, 1.0, 9)).controls)
+    result = plan(Scenario.from_seed(1), slow, PlanConfig(budget=45))
+    expansions = result.n_samples // 9
+    assert result.t_primitives >= 0.02 * expansions
+    assert result.t_search + result.t_collision < 0.01 * expansions  # the sleep is not counted elsewhere
 
 
 def test_plot_draws_one_line_per_segment():
@@ -265,3 +288,23 @@ def test_lattice_cells_tell_states_apart_by_speed():
 def test_bad_lattice_cells_are_refused(lattice):
     with pytest.raises(ValueError, match="lattice must be"):
         PlanConfig(lattice=lattice)
+
+
+def test_lane_change_steer_moves_one_lane_and_ends_straight():
+    end = lane_change_primitives([LANE_CHANGE_STEER]).rollout(np.array([start_state(2)]), np.array([0]))[0, -1]
+    assert end[1] - start_state(2)[1] == pytest.approx(ROAD.lane_width, abs=0.01)
+    assert abs(end[2]) < 1e-9
+
+
+def test_a_path_that_collides_only_after_its_goal_state_still_solves():
+    # One primitive: the 2 s lane change, then 0.8 s straight on into a parked car in the goal lane.
+    controls = np.concatenate([lane_change_primitives([LANE_CHANGE_STEER]).controls, np.zeros((1, 4, 2))], axis=1)
+    primitives = OpenLoopPrimitives("change-then-park", controls)
+    end = primitives.rollout(np.array([start_state(2)]), np.array([0]))[0, -1]
+    parked = np.array([[end[0], float(ROAD.lane_center(3)), 0.0, 0.0]])
+    scenario = Scenario.from_vehicles(parked, start_state(2), goal_lane=3)
+    assert collision.path_collides(primitives.rollout(scenario.start[None], np.array([0])), 0, scenario.traffic)[0]
+    result = plan(scenario, primitives)
+    assert result.success and result.n_samples == 1
+    assert len(result.path) <= 11  # cut at the goal, before the car
+    assert not collision.path_collides(result.path[None], 0, scenario.traffic)[0]

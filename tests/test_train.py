@@ -84,6 +84,26 @@ def test_resume_after_interruption_continues_steps_and_metrics(tmp_path):
     assert final["total_steps"] == 1000 and len(final["buffer"]["data"]) == 1000
 
 
+@pytest.mark.parametrize("name", ["gridworld", "traffic_prior", "highway_prior_tied"])
+def test_a_resumed_run_is_the_uninterrupted_run(tmp_path, name):
+    # Highway iterations (10 steps per env) end mid-episode: the episodes in flight must carry over.
+    preset = _tiny(name)
+    whole = train(preset, tmp_path / "whole", steps=700, seed=3, progress=False)
+
+    def kill_at_5(metrics):
+        if metrics["iteration"] == 5:
+            raise Interrupted
+
+    with pytest.raises(Interrupted):
+        train(preset, tmp_path / "cut", steps=700, seed=3, checkpoint_every=2, progress=False, callback=kill_at_5)
+    resumed = train(preset, tmp_path / "cut", steps=700, seed=3, resume=True, progress=False)
+    for (w, b), (w2, b2) in zip(whole.meta["policy"], resumed.meta["policy"], strict=True):
+        assert torch.equal(w, w2) and torch.equal(b, b2)
+    timing = {"env_steps_per_s", "updates_per_s", "wall_s"}
+    strip = lambda rows: [{k: v for k, v in r.items() if k not in timing} for r in rows]  # noqa: E731
+    assert strip(_rows(tmp_path / "cut" / "metrics.csv")) == strip(_rows(tmp_path / "whole" / "metrics.csv"))
+
+
 def test_resume_restores_learning_state(tmp_path):
     """A resumed run holds the same networks, optimiser state and temperature as the saved one."""
     preset = _tiny()
@@ -253,14 +273,25 @@ def test_resume_refuses_other_network_shapes(short_run):
     _assert_refused_untouched(smaller, out, "does not fit this run .*size mismatch")
 
 
-def test_resume_without_checkpoint_refuses_to_overwrite_metrics(short_run):
+@pytest.mark.parametrize("resume", [True, False])
+@pytest.mark.parametrize("kept", [("metrics.csv",), ("skills.pt",), ("metrics.csv", "skills.pt")])
+def test_a_finished_run_without_checkpoint_is_never_overwritten(short_run, resume, kept):
     preset, out = short_run
     (out / "checkpoint.pt").unlink()
-    (out / "skills.pt").unlink()
-    before = (out / "metrics.csv").read_bytes()
-    with pytest.raises(CheckpointError, match="no such file to resume from.*metrics"):
-        train(preset, out, steps=200, seed=0, resume=True, progress=False)
-    assert (out / "metrics.csv").read_bytes() == before
+    for name in {"metrics.csv", "skills.pt"} - set(kept):
+        (out / name).unlink()
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    with pytest.raises(CheckpointError if resume else FileExistsError, match="earlier run's") as refused:
+        train(preset, out, steps=200, seed=0, resume=resume, progress=False)
+    assert all(name in str(refused.value) for name in kept)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_resume_refuses_fewer_steps_than_the_checkpoint(tmp_path):
+    preset = _tiny()
+    train(preset, tmp_path, steps=200, seed=0, progress=False)
+    with pytest.raises(ValueError, match="already at 200 steps"):
+        train(preset, tmp_path, steps=100, seed=0, resume=True, progress=False)
 
 
 def test_resume_into_a_new_directory_starts_fresh_and_says_so(tmp_path, capsys):

@@ -27,7 +27,6 @@ def test_constant_steering_turns_at_yaw_rate_on_a_circle(steer):
     delta = vehicle.MAX_STEER * steer
     yaw_rate = speed / vehicle.WHEELBASE * np.tan(delta)
     np.testing.assert_allclose(paths[:, 2], yaw_rate * vehicle.DT * np.arange(n + 1), atol=1e-12)
-    assert vehicle.yaw_rate(speed, steer) == pytest.approx(yaw_rate)
     # Circle of radius L / tan(delta) centred to the side the car turns to.
     radius = vehicle.WHEELBASE / np.tan(delta)
     centre = np.array([0.0, 9.25 + radius])
@@ -38,7 +37,9 @@ def test_constant_steering_turns_at_yaw_rate_on_a_circle(steer):
 
 
 def test_full_steering_yaw_rate_is_about_0_275_rad_per_s_at_21_mps():
-    assert vehicle.yaw_rate(21.0, 1.0) == pytest.approx(0.275, abs=0.001)
+    # REFERENCE section 3: full steering turns about 0.275 rad/s at 21 m/s.
+    heading = vehicle.rollout(straight(21.0), np.tile([0.0, 1.0], (1, 5, 1)))[0, -1, 2]  # after 1 s
+    assert heading == pytest.approx(0.275, abs=0.001)
 
 
 def test_constant_acceleration_follows_v0_t_plus_half_a_t_squared():
