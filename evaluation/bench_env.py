@@ -20,7 +20,7 @@ import gymnasium as gym
 import numpy as np
 
 import skills  # noqa: F401  (registers the skillplan environments)
-from planner.fields import positive_int
+from planner.fields import non_negative_int, positive_int
 
 HIGHWAY_ENV_CONFIG = {
     "lanes_count": 5,
@@ -83,9 +83,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--peer-steps", type=positive_int, default=200, help="steps per repeat (highway-env)")
     parser.add_argument("--peer", default="highway-fast-v0", help="highway-env id: highway-v0 or highway-fast-v0")
     parser.add_argument("--repeats", type=positive_int, default=5)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=non_negative_int, default=0)
     args = parser.parse_args(argv)
     require_bench_extra(parser, "highway_env")
+    import highway_env  # noqa: F401  (registers its ids)
+
+    if args.peer not in gym.registry:
+        parser.error(f"--peer {args.peer!r} is not a registered highway-env id (try highway-fast-v0 or highway-v0)")
 
     ours, peer = [], []
     for r in range(args.repeats):  # interleaved, so both see the same machine load

@@ -77,6 +77,13 @@ def check_outputs(args: argparse.Namespace) -> None:
             if path.is_dir():
                 raise ValueError(f"{option} {path} is a directory; give a file path")
             path.parent.mkdir(parents=True, exist_ok=True)
+            existed = path.exists()
+            try:  # open it for appending, as writing it will, without changing what it holds
+                path.open("a").close()
+            except OSError as error:
+                raise ValueError(f"{option} {path} cannot be written: {error.strerror or error}") from None
+            if not existed:
+                path.unlink()
     if args.plots is not None:
         if args.plots.exists() and not args.plots.is_dir():
             raise ValueError(f"--plots {args.plots} is a file; give a directory")

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from pathlib import Path
 
 from planner.fields import check_fields, is_int
 from planner.primitives import PrimitiveSet
@@ -39,13 +38,16 @@ class PrimitiveSpec:
 
     @property
     def shipped_name(self) -> str | None:
-        """The shipped checkpoint's name (``diayn_prior``) when this names one unmirrored, else None."""
+        """The shipped checkpoint's name (``diayn_prior``) when this is one, unmirrored, else None."""
         if self.kind != "skills" or self.mirrored:
             return None
-        from skills.shipped import shipped_skill_names
+        from skills.shipped import SHIPPED_DIR, resolve_skill_file
 
-        stem = Path(self.value).name.removesuffix(".pt")
-        return stem if stem in shipped_skill_names() and not Path(self.value).is_file() else None
+        try:
+            path = resolve_skill_file(self.value)
+        except OSError:
+            return None
+        return path.stem if path.resolve().parent == SHIPPED_DIR.resolve() else None
 
     def load(self) -> PrimitiveSet:
         """Build the primitive set (raises ValueError with one clear line on bad input)."""

@@ -138,6 +138,7 @@ def summarise(name: str, spec: PrimitiveSpec, n_primitives: int, records: list[d
         "us_per_sample_total": 1e6 * t_all / total_samples,
         "wall_s": wall_s,
         "source": spec.value,
+        "mirrored": spec.mirrored,
         "shipped_name": spec.shipped_name,
         "by_lane_distance": by_lane_distance(records),
     }
@@ -160,8 +161,15 @@ def run_benchmark(
     workers: int = 1,
     progress: bool = False,
 ) -> BenchmarkResult:
-    """Plan ``episodes`` scenarios of run ``seed`` with every primitive set; return the records."""
+    """Plan ``episodes`` scenarios of run ``seed`` with every primitive set; return the records.
+
+    Episode ``i``'s scenario and its search's own random draws are seeded from
+    ``(seed, i)``, so ``config.seed`` must stay at its default 0.
+    """
     check_run_settings(episodes, seed, workers)
+    if config.seed != PlanConfig.seed:
+        raise ValueError(f"run_benchmark seeds each episode's search from the run seed (seed=...); "
+                         f"config.seed={config.seed} would be ignored, leave it at {PlanConfig.seed}")
     if not primitive_sets:
         raise ValueError("no primitive set to benchmark")
     for spec in primitive_sets:

@@ -56,6 +56,7 @@ RESULT_SCHEMA = {
                     "avg_samples": {"type": ["number", "null"], "minimum": 0},
                     "us_per_sample": {"type": "number", "minimum": 0},
                     "wall_s": {"type": "number", "minimum": 0},  # the set's whole run, start-up and warm-up included
+                    "mirrored": {"type": "boolean"},  # ours: the skills plus their mirror images
                     "samples_ci95": {"oneOf": [{"type": "null"}, _INTERVAL]},  # ours: avg_samples' 95 % interval
                     "by_lane_distance": {  # ours, not REFERENCE's: the outcome per |goal lane - start lane|
                         "type": "object",

@@ -90,6 +90,12 @@ def main(argv: Sequence[str] | None = None) -> None:
         sets = [lane_change_primitives(np.clip(np.linspace(-1.5, 1.5, n) * LANE_CHANGE_STEER, -1, 1))
                 for n in args.primitives]
         sets += [load_controls(path) for path in args.controls.split(",") if path]
+        if not sets:
+            raise ValueError("no primitive set to time: give --primitives sizes or --controls files")
+        for primitives in sets:
+            if base.horizon < primitives.n_steps:
+                raise ValueError(f"--horizon {base.horizon} is shorter than one primitive of {primitives.name!r} "
+                                 f"({primitives.n_steps} steps)")
     except ValueError as error:
         parser.error(str(error))
 

@@ -33,6 +33,9 @@ def overlaps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
     Touching edges count as overlap (closed rectangles), as in shapely's ``intersects``.
     """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.shape[-1:] != (vehicle.STATE_DIM,) or b.shape[-1:] != (vehicle.STATE_DIM,):
+        raise ValueError(f"overlaps needs vehicle states (..., 4), got {a.shape} and {b.shape}")
     dx = b[..., 0] - a[..., 0]
     dy = b[..., 1] - a[..., 1]
     ca, sa = np.cos(a[..., 2]), np.sin(a[..., 2])
@@ -95,6 +98,7 @@ def path_collides(paths: np.ndarray, start_step: int | np.ndarray, scene: Traffi
     This is the planner's innermost loop: compiled, it stops at a path's first hit.
     """
     paths = np.ascontiguousarray(paths, dtype=float)
+    vehicle.check_shape("paths", paths, ("C", "T + 1", vehicle.STATE_DIM))
     start_steps = np.atleast_1d(np.asarray(start_step, dtype=np.int64))
     if start_steps.ndim != 1 or len(start_steps) not in (1, len(paths)):
         raise ValueError(f"start_step must be a scalar or one per path ({len(paths)}), got shape {start_steps.shape}")
@@ -117,8 +121,10 @@ def egos_collide(egos: np.ndarray, times: np.ndarray, traffic: np.ndarray, count
     compiled test as ``path_collides``.
     """
     egos, traffic = np.ascontiguousarray(egos, dtype=float), np.ascontiguousarray(traffic, dtype=float)
+    vehicle.check_shape("egos", egos, ("E", vehicle.STATE_DIM))
+    vehicle.check_shape("traffic", traffic, ("E", "N", vehicle.STATE_DIM))
     times, counts = np.asarray(times, dtype=float), np.asarray(counts, dtype=np.int64)
-    if traffic.ndim != 3 or not (len(egos) == len(times) == len(traffic) == len(counts)):
+    if not len(egos) == len(times) == len(traffic) == len(counts):
         raise ValueError(f"need one time, traffic row and count per ego ({len(egos)}), got "
                          f"{times.shape}, {traffic.shape}, {counts.shape}")
     if np.any(counts > traffic.shape[1]) or np.any(counts < 0):

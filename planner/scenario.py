@@ -51,6 +51,14 @@ def _heuristic(y: float, theta: float, goal_y: float) -> float:
     return math.hypot(LATERAL_WEIGHT * (y - goal_y), HEADING_WEIGHT * theta)
 
 
+def _states(states: np.ndarray) -> np.ndarray:
+    """``states`` as a float array of ``(..., 4)`` vehicle states (a cheap check: the planner's hot path)."""
+    states = np.asarray(states, dtype=float)
+    if states.shape[-1:] != (vehicle.STATE_DIM,):
+        raise ValueError(f"vehicle states must have shape (..., 4), got {states.shape}")
+    return states
+
+
 @dataclass(frozen=True, eq=False)
 class Scenario:
     """Reach ``goal_lane`` from ``start`` (``(x, y, theta, v)`` at time step 0) through ``traffic``."""
@@ -67,6 +75,9 @@ class Scenario:
         vehicle.check_finite("scenario start", start)
         if self.traffic.road != self.road:
             raise ValueError(f"the traffic's road {self.traffic.road} is not the scenario's road {self.road}")
+        if self.traffic.dt != vehicle.DT:  # the ego's states are vehicle.DT apart, the traffic's are dt apart
+            raise ValueError(f"the traffic's time step {self.traffic.dt} s is not the vehicle model's control "
+                             f"period {vehicle.DT} s, which the planner steps the ego by")
         if not vehicle.MIN_SPEED <= start[3] <= vehicle.MAX_SPEED:
             raise ValueError(f"scenario start speed must be in [{vehicle.MIN_SPEED}, {vehicle.MAX_SPEED}] m/s, got {start[3]}")
         if not -math.pi <= start[2] <= math.pi:
@@ -127,10 +138,10 @@ class Scenario:
 
     def is_goal(self, states: np.ndarray) -> np.ndarray:
         """True where states ``(..., 4)`` satisfy the goal test (boundaries inclusive)."""
-        states = np.asarray(states, dtype=float)
+        states = _states(states)
         return _is_goal(states[..., 1], states[..., 2], self.goal_y)
 
     def heuristic(self, states: np.ndarray) -> np.ndarray:
         """Weighted L2 norm of lateral distance to the goal lane's centre and heading deviation."""
-        states = np.asarray(states, dtype=float)
+        states = _states(states)
         return _heuristic(states[..., 1], states[..., 2], self.goal_y)

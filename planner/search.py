@@ -17,8 +17,8 @@ it has untried primitives and one more primitive still ends within the horizon.
 The tree lives in preallocated numpy arrays (at most ``budget + 1`` nodes), with
 a heap for the best node and a swap-remove list for the random pick. The
 planner's own cost is then mostly the fixed price of a few dozen small numpy
-calls per expansion: about 3.4 us per sample for sets of 10 primitives and
-0.9-1.0 us for 100 (``python -m planner.bench``).
+calls per expansion, shared by a node's primitives (``python -m planner.bench``
+measures it; the README gives the figures).
 """
 
 from __future__ import annotations
@@ -51,14 +51,14 @@ class PlanConfig:
     expandable node instead of the one of lowest heuristic. ``expand`` is
     ``"all"`` (all untried primitives of a node in one batched rollout) or
     ``"one"`` (one random untried primitive per iteration). ``seed`` drives the
-    random node picks and the primitive order of ``"one"``. ``lattice`` prunes
+    random node picks and the order of primitives tried one at a time (under
+    ``"one"``, and in a last expansion the budget cuts short). ``lattice`` prunes
     the tree by state cells, as Hybrid A* does: a child whose state falls in a
     cell of ``(x, y, heading, speed)`` that a node already reached at the same
     time step is dropped (its sample still counts; the first node keeps the
     cell), so primitives that converge on the same states, as lane-keeping
-    skills do, are not expanded twice. Off by default, as in the paper. The
-    bookkeeping costs about 0.7 us per sample (min-dispersion n = 10: 2.9
-    against 2.2 us of search time per sample over 50 scenarios).
+    skills do, are not expanded twice. Off by default, as in the paper; its
+    bookkeeping adds a set lookup per child.
 
     Defaults were picked by measurement (``python -m planner.bench --controls
     baselines/data/min_dispersion_{10,100}.npz --scenarios 100``, with

@@ -129,6 +129,8 @@ def rollout(states: np.ndarray, controls: np.ndarray, dt: float = DT) -> np.ndar
     """
     states = np.asarray(states, dtype=float)
     controls = np.asarray(controls, dtype=float)
+    if states.shape[-1:] != (STATE_DIM,) or controls.shape[-1:] != (ACTION_DIM,) or states.shape[:-1] != controls.shape[:-2]:
+        raise ValueError(f"vehicle.rollout needs states (B, 4) and controls (B, T, 2), got {states.shape} and {controls.shape}")
     u = np.clip(controls, -1.0, 1.0)
     v0 = states[..., 3:4]
     speeds = v0 + np.cumsum(MAX_ACCEL * u[..., 0] * dt, axis=-1)  # end of each period

@@ -36,7 +36,12 @@ HIGHWAY_ENV = "skillplan/Highway-v0"
 
 
 class SkillPrimitives:
-    """A highway ``SkillSet`` as an adaptive primitive set of ``n_skills`` (or ``2 n_skills``) primitives."""
+    """A highway ``SkillSet`` as an adaptive primitive set of ``n_skills`` (or ``2 n_skills``) primitives.
+
+    The skills observe states on the road they were trained on, the paper's
+    5-lane ``planner.road.ROAD`` (so do their mirror images), whatever road a
+    scenario has: plan with them on that road only.
+    """
 
     adaptive = True
 
@@ -45,12 +50,15 @@ class SkillPrimitives:
             raise ValueError(f"SkillPrimitives needs a SkillSet, got a {type(skills).__name__} "
                              "(load one with skills.checkpoint.load_skills(path); shipped sets: "
                              "load_skills(skills.shipped.resolve_skill_file(name)))")
-        if skills.env_id != HIGHWAY_ENV or skills.layout != EGO_LAYOUT:
+        if skills.env_id != HIGHWAY_ENV:
             raise ValueError(
                 f"{skills.source}: skills trained in {skills.env_id!r} (observation {skills.layout}) cannot be "
                 f"planner primitives: the planner gives ego states only, so only {HIGHWAY_ENV!r} skills "
                 "(ego observation, no traffic) are supported"
             )
+        if skills.layout != EGO_LAYOUT:
+            raise ValueError(f"{skills.source}: the skills' observation layout {skills.layout} is not this "
+                             f"version's ego observation {EGO_LAYOUT}")
         if not is_int(n_steps) or n_steps < 1:
             raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
         if mirrored and skills.mirror:

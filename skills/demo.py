@@ -16,7 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from planner.fields import positive_int
+from planner.fields import non_negative_int, positive_int
 from planner.plot import draw_lane_lines, save_figure
 from skills.envs import make_gridworld_vec, make_highway_vec
 from skills.priors import DiagonalPrior, LaneKeepingPrior, RowPrior
@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="priors.png", help="image file to write (.png added when it has no extension)")
     parser.add_argument("--rollouts", type=positive_int, default=8, help="rollouts per prior")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=non_negative_int, default=0)
     args = parser.parse_args(argv)
     rng = np.random.default_rng(args.seed)
 

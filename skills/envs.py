@@ -168,15 +168,24 @@ def _check_not_fixed(env_id: str, kwargs: dict) -> None:
             raise ValueError(f"{name!r} is fixed by the environment id, not a setting of {env_id!r}: use {ids} instead")
 
 
+def _check_render_mode(render_mode: str | None) -> None:
+    """Accept Gymnasium's ``render_mode=None`` (what generic code passes); there is nothing to render."""
+    if render_mode is not None:
+        raise ValueError(f"render_mode {render_mode!r} is not supported: these environments do not render "
+                         f"(draw rollouts with skill-plot or planner.plot instead)")
+
+
 def _factories(env_id: str, core_cls: type, config_cls: type) -> tuple[Callable, Callable]:
     def config(kwargs: dict) -> Any:
         _check_not_fixed(env_id, kwargs)
         return config_cls(**_FIXED_SETTINGS[env_id], **kwargs)
 
-    def make_single(**kwargs: Any) -> SingleEnv:
+    def make_single(render_mode: str | None = None, **kwargs: Any) -> SingleEnv:
+        _check_render_mode(render_mode)
         return SingleEnv(core_cls(1, config(kwargs)))
 
-    def make_vector(num_envs: int = 1, **kwargs: Any) -> BatchVectorEnv:
+    def make_vector(num_envs: int = 1, render_mode: str | None = None, **kwargs: Any) -> BatchVectorEnv:
+        _check_render_mode(render_mode)
         if not is_int(num_envs) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         return BatchVectorEnv(core_cls(num_envs, config(kwargs)))

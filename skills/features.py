@@ -62,7 +62,11 @@ class FeatureLayout:
         return self._slices[name]
 
     def select(self, spec: str | list[str] | tuple[str, ...]) -> np.ndarray:
-        """Column indices of the named features (``"speed,lane"``, ``["speed", "lane"]`` or ``"all"``)."""
+        """Column indices of the named features (``"speed,lane"``, ``["speed", "lane"]`` or ``"all"``).
+
+        The columns come in the layout's order, whatever the order of the names: a
+        subspace is a set of features, so ``"lane,speed"`` selects what ``"speed,lane"`` does.
+        """
         names = parse_names(spec)
         if names == ["all"]:
             return np.arange(self.dim)

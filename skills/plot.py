@@ -141,7 +141,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", required=True, help="image file to write (.png added when it has no extension)")
     parser.add_argument("--rollouts", type=non_negative_int, default=5,
                         help="stochastic rollouts per skill, besides the deterministic one")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=non_negative_int, default=0)
     args = parser.parse_args(argv)
     if (args.checkpoint is None) == (args.curves is None):
         parser.error("give either a CHECKPOINT or --curves RUN_DIR")

@@ -10,8 +10,8 @@ The pieces, top to bottom:
   network evaluated with batched matrix products, so both critics cost one
   kernel per layer.
 * ``SAC``: the update. Critic, actor and temperature losses are computed from
-  the same parameters and summed into one backward pass and one fused Adam
-  step; the actor sees the critics through detached weights, so its loss moves
+  the same parameters and summed into one backward pass and one Adam step
+  (foreach, or fused with ``SACConfig.fused_adam``); the actor sees the critics through detached weights, so its loss moves
   only the actor. This is the simultaneous-update form of SAC (the critic used
   by the actor is the pre-update one), which saves a second pass through the
   networks.

@@ -8,7 +8,8 @@ from planner.road import ROAD
 from planner.primitives import PrimitiveSet, checked_rollout
 from skills.adapter import SkillPrimitives
 from skills.checkpoint import load_skills
-from skills.highway import observe_ego
+from skills.features import FeatureLayout
+from skills.highway import EGO_FEATURES, observe_ego
 from skills.shipped import resolve_skill_file
 
 
@@ -56,6 +57,10 @@ def test_refuses_traffic_and_gridworld_skills_and_bad_input(skills_of):
         SkillPrimitives(skills_of("gridworld"))
     with pytest.raises(ValueError, match="needs a SkillSet, got a PosixPath.*load_skills"):
         SkillPrimitives(resolve_skill_file("diayn"))
+    reordered = load_skills(resolve_skill_file("diayn"))
+    reordered.layout = FeatureLayout(EGO_FEATURES[::-1])
+    with pytest.raises(ValueError, match="observation layout .* is not this version's ego observation"):
+        SkillPrimitives(reordered)
     prims = SkillPrimitives(skills_of("highway_prior"))
     with pytest.raises(ValueError, match="indices"):
         prims.rollout(_starts(2), np.array([0, 10]))

@@ -211,6 +211,7 @@ def test_benchmark_compares_every_two_sets_on_paired_episodes():
         (["--lattice", "nan,1,1,1", "--min-dispersion", "10"], "lattice"),
         (["--json", str(Path(__file__).parent)], "is a directory"),  # refused before the run, not after it
         (["--plots", __file__], "is a file; give a directory"),
+        (["--json", "/proc/skillplan.json", "--min-dispersion", "10"], "cannot be written"),  # before the run
     ],
 )
 def test_bad_input_exits_with_one_clear_line(args, message):
@@ -286,6 +287,7 @@ def test_mirrored_skill_set_runs_beside_its_original():
     assert specs[1].shipped_name is None  # the paper's figures belong to the unmirrored set only
     result = run_benchmark(specs, episodes=4, seed=0)
     assert [(r["name"], r["n_primitives"]) for r in result.results] == [("diayn_prior", 10), ("diayn_prior+mirror", 20)]
+    assert [r["mirrored"] for r in result.results] == [False, True]  # the JSON says which ran with mirrors
     from evaluation.tables import format_table
 
     rows = format_table(result.results, "T").splitlines()
@@ -320,3 +322,8 @@ def test_each_set_is_warmed_up_before_its_episodes_are_timed(monkeypatch):
     monkeypatch.setattr(runner, "run_episode", lambda *args: calls.append("episode") or run_episode(*args))
     runner.run_benchmark([MD10, PrimitiveSpec("min-dispersion", "50")], episodes=2)
     assert calls == ["min-dispersion-10", "episode", "episode", "min-dispersion-50", "episode", "episode"]
+
+
+def test_run_benchmark_refuses_a_search_seed_it_would_ignore():
+    with pytest.raises(ValueError, match="config.seed=7 would be ignored"):
+        run_benchmark([MD10], episodes=2, seed=0, config=PlanConfig(seed=7))

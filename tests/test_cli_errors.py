@@ -46,6 +46,8 @@ def test_bench_primitives_usage_names_the_console_script(capsys, monkeypatch):
     (["--controls", "/nonexistent/nope.npz"], "cannot read a 'controls' array from '/nonexistent/nope.npz'"),
     (["--seed", "-1"], "seed must be an integer >= 0"),
     (["--budget", "0"], "budget must be an integer >= 1"),
+    (["--horizon", "3"], "--horizon 3 is shorter than one primitive"),
+    (["--primitives", ""], "no primitive set to time"),
 ])
 def test_planner_bench_refuses_bad_input(argv, message, capsys, monkeypatch):
     assert message in usage_error(planner_bench.main, argv, "skillplan-planner-bench", capsys, monkeypatch)
@@ -67,6 +69,11 @@ def test_benchmarks_without_their_peer_give_the_install_hint(main, module, argv,
 ])
 def test_benchmarks_refuse_counts_below_one(main, argv, capsys, monkeypatch):
     assert f"argument {argv[0]}: must be an integer >= 1" in usage_error(main, argv, "bench", capsys, monkeypatch)
+
+
+def test_demo_refuses_a_negative_seed_by_name(tmp_path, capsys, monkeypatch):
+    line = usage_error(demo.main, ["--seed", "-1", "--out", str(tmp_path / "d.png")], "skillplan-demo", capsys, monkeypatch)
+    assert "argument --seed: must be an integer >= 0" in line
 
 
 @pytest.mark.parametrize("rollouts", ["0", "-1"])

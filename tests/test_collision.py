@@ -156,3 +156,13 @@ def test_path_collides_refuses_a_start_step_per_wrong_number_of_paths():
     paths = vehicle.rollout(np.zeros((3, 4)) + [0.0, 9.25, 0.0, 21.0], np.zeros((3, 10, 2)))
     with pytest.raises(ValueError, match="one per path"):
         collision.path_collides(paths, np.array([0, 1]), TrafficScene(np.array([[20.0, 9.25, 0.0, 21.0]])))
+
+
+def test_bad_shapes_are_refused_by_name():
+    scene = TrafficScene(np.array([[20.0, 9.25, 0.0, 21.0]]))
+    with pytest.raises(ValueError, match=r"paths must have shape \(C, T \+ 1, 4\), got \(5, 4\)"):
+        collision.path_collides(np.zeros((5, 4)), 0, scene)
+    with pytest.raises(ValueError, match="overlaps needs vehicle states"):
+        collision.overlaps(np.zeros(3), np.zeros(4))
+    with pytest.raises(ValueError, match=r"traffic must have shape \(E, N, 4\)"):
+        collision.egos_collide(np.zeros((2, 4)), [0.0, 0.0], np.zeros((2, 4)), [1, 1])

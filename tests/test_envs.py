@@ -293,3 +293,12 @@ def test_nan_states_raise_value_error_when_observed():
     states = np.array([[0.0, 9.25, 0.0, 21.0], [0.0, np.nan, 0.0, 21.0]])
     with pytest.raises(ValueError, match="vehicle states to observe contains NaN"):
         observe_ego(states)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_render_mode_none_is_accepted_and_others_refused(env_id):
+    # Generic Gymnasium code passes render_mode explicitly, usually None.
+    assert gym.make(env_id, render_mode=None).render_mode is None
+    assert gym.make_vec(env_id, num_envs=2, render_mode=None).num_envs == 2
+    with pytest.raises(ValueError, match="do not render"):
+        gym.make(env_id, render_mode="rgb_array")

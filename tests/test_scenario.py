@@ -30,6 +30,19 @@ def test_bad_scenarios_are_refused(start, goal_lane, message):
         Scenario(TrafficScene.empty(), np.array(start), goal_lane)
 
 
+def test_traffic_on_another_clock_is_refused():
+    # The planner steps the ego by vehicle.DT and reads traffic at step * traffic.dt: they must agree.
+    with pytest.raises(ValueError, match="time step 0.02 s is not the vehicle model's control period 0.2 s"):
+        Scenario(TrafficScene(np.array([[50.0, 1.85, 0.0, 21.0]]), dt=0.02), np.array([0.0, 1.85, 0.0, 21.0]), 1)
+
+
+def test_states_of_the_wrong_width_are_refused():
+    scenario = Scenario(TrafficScene.empty(), np.array([0.0, 1.85, 0.0, 21.0]), 1)
+    for test in (scenario.is_goal, scenario.heuristic):
+        with pytest.raises(ValueError, match=r"shape \(\.\.\., 4\), got \(3,\)"):
+            test(np.zeros(3))
+
+
 def test_start_in_collision_is_refused():
     with pytest.raises(ValueError, match="collides"):
         Scenario.from_vehicles([[3.0, 1.85, 0.0, 21.0]], [0.0, 1.85, 0.0, 21.0], goal_lane=2)

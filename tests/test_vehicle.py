@@ -152,3 +152,9 @@ def test_step_refuses_states_or_actions_of_the_wrong_width():
         vehicle.step(np.zeros((4, 4)), np.zeros((4, 1)))
     with pytest.raises(ValueError, match="got \\(4, 3\\) and \\(4, 2\\)"):
         vehicle.step(np.zeros((4, 3)), np.zeros((4, 2)))
+
+
+@pytest.mark.parametrize("states, controls", [((2, 3), (2, 5, 2)), ((2, 4), (3, 5, 2)), ((2, 4), (2, 5, 1))])
+def test_rollout_refuses_mismatched_shapes(states, controls):
+    with pytest.raises(ValueError, match=r"rollout needs states \(B, 4\) and controls \(B, T, 2\)"):
+        vehicle.rollout(np.zeros(states), np.zeros(controls))

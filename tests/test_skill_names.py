@@ -1,0 +1,27 @@
+"""Skill files by path or shipped name: which file runs, and whether the paper's figures go beside it."""
+
+import pytest
+
+from evaluation.primitive_sets import PrimitiveSpec
+from skills.shipped import SHIPPED_DIR, resolve_skill_file
+
+
+def test_a_folder_is_refused_and_only_a_bare_name_means_a_shipped_file(tmp_path, monkeypatch):
+    # A training run's folder named like a shipped set must not silently run the shipped set.
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "diayn").mkdir()
+    for value in ("diayn", "./diayn", tmp_path / "diayn"):
+        with pytest.raises(IsADirectoryError, match=r"is a directory: did you mean .*skills.pt, or diayn.pt"):
+            resolve_skill_file(value)
+    assert resolve_skill_file("diayn.pt").parent == SHIPPED_DIR
+    with pytest.raises(FileNotFoundError, match="no skill file './diayn_prior'"):
+        resolve_skill_file("./diayn_prior")
+    assert resolve_skill_file("diayn_prior") == SHIPPED_DIR / "diayn_prior.pt"
+
+
+def test_the_paper_column_follows_the_file_that_runs(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert PrimitiveSpec("skills", str(SHIPPED_DIR / "diayn.pt")).shipped_name == "diayn"  # the real path
+    assert PrimitiveSpec("skills", "diayn").shipped_name == "diayn"
+    (tmp_path / "diayn.pt").write_bytes((SHIPPED_DIR / "diayn_prior.pt").read_bytes())  # the user's own file
+    assert PrimitiveSpec("skills", "diayn.pt").shipped_name is None
