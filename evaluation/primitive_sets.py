@@ -64,7 +64,9 @@ class PrimitiveSpec:
         from skills.shipped import resolve_skill_file
 
         path = resolve_skill_file(self.value)
-        return SkillPrimitives(load_skills(path), name=path.stem, mirrored=self.mirrored)
+        # A training run's export is RUN_DIR/skills.pt: name its row after the run.
+        name = path.parent.name if path.stem == "skills" and path.parent.name else path.stem
+        return SkillPrimitives(load_skills(path), name=name, mirrored=self.mirrored)
 
 
 def parse_min_dispersion(text: str) -> list[PrimitiveSpec]:

@@ -61,9 +61,10 @@ def format_table(records: list[dict], title: str) -> str:
     for r in records:
         p = paper_row(r)
         lines.append(
-            f"| {r['name']} | {_fmt_interval(r)} | {_fmt_paper(p and 100 * p.success_rate, '.1f', '%')} "
-            f"| {_fmt_samples(r)} | {_fmt_paper(p and p.avg_samples, '.1f')} | {r['us_per_sample']:.1f} "
-            f"| {_fmt_paper(p and p.us_per_sample, '.0f')} | {r['us_per_sample_total']:.1f} | {r['wall_s']:.1f} |"
+            f"| {r['name']} | {_fmt_interval(r)} | {_fmt_paper(None if p is None else 100 * p.success_rate, '.1f', '%')} "
+            f"| {_fmt_samples(r)} | {_fmt_paper(None if p is None else p.avg_samples, '.1f')} | {r['us_per_sample']:.1f} "
+            f"| {_fmt_paper(None if p is None else p.us_per_sample, '.0f')} | {r['us_per_sample_total']:.1f} "
+            f"| {r['wall_s']:.1f} |"
         )
     return "\n".join(lines)
 

@@ -19,6 +19,7 @@ import numba
 import numpy as np
 
 from planner import vehicle
+from planner.fields import check_shape
 from planner.traffic import TrafficScene
 
 INFLATION = 1.1  #: footprints are scaled by 10 %, as in the authors' code
@@ -98,7 +99,7 @@ def path_collides(paths: np.ndarray, start_step: int | np.ndarray, scene: Traffi
     This is the planner's innermost loop: compiled, it stops at a path's first hit.
     """
     paths = np.ascontiguousarray(paths, dtype=float)
-    vehicle.check_shape("paths", paths, ("C", "T + 1", vehicle.STATE_DIM))
+    check_shape("paths", paths, ("C", "T + 1", vehicle.STATE_DIM))
     start_steps = np.atleast_1d(np.asarray(start_step, dtype=np.int64))
     if start_steps.ndim != 1 or len(start_steps) not in (1, len(paths)):
         raise ValueError(f"start_step must be a scalar or one per path ({len(paths)}), got shape {start_steps.shape}")
@@ -121,8 +122,8 @@ def egos_collide(egos: np.ndarray, times: np.ndarray, traffic: np.ndarray, count
     compiled test as ``path_collides``.
     """
     egos, traffic = np.ascontiguousarray(egos, dtype=float), np.ascontiguousarray(traffic, dtype=float)
-    vehicle.check_shape("egos", egos, ("E", vehicle.STATE_DIM))
-    vehicle.check_shape("traffic", traffic, ("E", "N", vehicle.STATE_DIM))
+    check_shape("egos", egos, ("E", vehicle.STATE_DIM))
+    check_shape("traffic", traffic, ("E", "N", vehicle.STATE_DIM))
     times, counts = np.asarray(times, dtype=float), np.asarray(counts, dtype=np.int64)
     if not len(egos) == len(times) == len(traffic) == len(counts):
         raise ValueError(f"need one time, traffic row and count per ego ({len(egos)}), got "

@@ -19,7 +19,10 @@ silently:
 
 ``coerce_text(text, annotation)`` turns a command-line string into a value of a
 field's type (``"false"`` -> ``False``, ``"1e4"`` -> ``10000`` for an ``int``),
-so that command lines and configs share these rules.
+so that command lines and configs share these rules; ``positive_int`` and its
+kin are the ``argparse`` types of every command's counts. ``check_shape`` and
+``check_finite`` are the array checks every public function of the package uses,
+so that a bad array is refused with the same message everywhere.
 """
 
 from __future__ import annotations
@@ -164,3 +167,23 @@ def _problem(value: object, annotation: object) -> str | None:
                 return f"a tuple of items that are each {problem}"
         return None
     return None
+
+
+def check_finite(name: str, array: np.ndarray) -> None:
+    """Raise ``ValueError`` naming ``name`` if ``array`` holds NaN or infinite values."""
+    if not np.isfinite(array).all():
+        bad = np.argwhere(~np.isfinite(np.asarray(array)))[0].tolist()
+        raise ValueError(f"{name} contains NaN or infinite values (first at index {bad})")
+
+
+def check_shape(name: str, array: np.ndarray, shape: tuple[int | str | None, ...]) -> None:
+    """Raise ``ValueError`` unless ``array`` has ``shape``.
+
+    A name (``"T"``) or ``None`` (shown as ``N``) matches any size.
+    """
+    ok = array.ndim == len(shape) and all(
+        not isinstance(want, (int, np.integer)) or got == want for got, want in zip(array.shape, shape)
+    )
+    if not ok:
+        want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
+        raise ValueError(f"{name} must have shape {want}, got {tuple(array.shape)}")

@@ -17,6 +17,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from planner import vehicle
+from planner.fields import check_finite, check_shape
 
 
 @runtime_checkable
@@ -74,7 +75,7 @@ def check_rollout_inputs(primitives: PrimitiveSet, states: np.ndarray, indices: 
     if indices.min() < 0 or indices.max() >= primitives.n_primitives:
         raise ValueError(f"primitive set {primitives.name!r}: indices must be in [0, {primitives.n_primitives - 1}], "
                          f"got {indices.min()}..{indices.max()}")
-    vehicle.check_finite(f"start states given to {primitives.name!r}", states)
+    check_finite(f"start states given to {primitives.name!r}", states)
     return states, indices
 
 
@@ -91,8 +92,8 @@ class OpenLoopPrimitives:
         if not isinstance(name, str) or not name:
             raise ValueError(f"a primitive set's name must be a non-empty string, got {name!r}")
         controls = np.asarray(controls, dtype=float)
-        vehicle.check_shape(f"controls of {name!r}", controls, ("P", "T", vehicle.ACTION_DIM))
-        vehicle.check_finite(f"controls of {name!r}", controls)
+        check_shape(f"controls of {name!r}", controls, ("P", "T", vehicle.ACTION_DIM))
+        check_finite(f"controls of {name!r}", controls)
         if len(controls) == 0 or controls.shape[1] == 0:
             raise ValueError(f"primitive set {name!r} needs at least one primitive of at least one step")
         if np.any(np.abs(controls) > 1.0):

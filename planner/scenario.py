@@ -29,7 +29,7 @@ import numba
 import numpy as np
 
 from planner import collision, vehicle
-from planner.fields import check_fields
+from planner.fields import check_fields, check_finite, check_shape
 from planner.road import CRUISE_SPEED, ROAD, Road
 from planner.traffic import TrafficConfig, TrafficScene, generate_traffic
 
@@ -71,8 +71,8 @@ class Scenario:
     def __post_init__(self) -> None:
         check_fields(self)
         start = np.asarray(self.start, dtype=float)
-        vehicle.check_shape("scenario start", start, (vehicle.STATE_DIM,))
-        vehicle.check_finite("scenario start", start)
+        check_shape("scenario start", start, (vehicle.STATE_DIM,))
+        check_finite("scenario start", start)
         if self.traffic.road != self.road:
             raise ValueError(f"the traffic's road {self.traffic.road} is not the scenario's road {self.road}")
         if self.traffic.dt != vehicle.DT:  # the ego's states are vehicle.DT apart, the traffic's are dt apart

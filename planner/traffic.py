@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_fields
+from planner.fields import check_fields, check_finite, check_shape
 from planner.road import CRUISE_SPEED, ROAD, Road
 
 
@@ -78,8 +78,8 @@ class TrafficScene:
         initial = np.asarray(self.initial, dtype=float)
         if initial.size == 0:  # no vehicle, in any empty shape
             initial = initial.reshape(0, vehicle.STATE_DIM)
-        vehicle.check_shape("traffic vehicle states", initial, (None, vehicle.STATE_DIM))
-        vehicle.check_finite("traffic vehicle states", initial)
+        check_shape("traffic vehicle states", initial, (None, vehicle.STATE_DIM))
+        check_finite("traffic vehicle states", initial)
         if np.any(np.abs(initial[:, 2]) > 0.0):
             raise ValueError("traffic vehicles must drive straight (heading 0)")
         off = np.flatnonzero(self.road.off_road(initial[:, 1]))

@@ -159,23 +159,3 @@ def _rollout_stepwise(states: np.ndarray, controls: np.ndarray, dt: float) -> np
     for t in range(n_steps):
         paths[..., t + 1, :] = step(paths[..., t, :], controls[..., t, :], dt)
     return paths
-
-
-def check_finite(name: str, array: np.ndarray) -> None:
-    """Raise ``ValueError`` naming ``name`` if ``array`` holds NaN or infinite values."""
-    if not np.isfinite(array).all():
-        bad = np.argwhere(~np.isfinite(np.asarray(array)))[0].tolist()
-        raise ValueError(f"{name} contains NaN or infinite values (first at index {bad})")
-
-
-def check_shape(name: str, array: np.ndarray, shape: tuple[int | str | None, ...]) -> None:
-    """Raise ``ValueError`` unless ``array`` has ``shape``.
-
-    A name (``"T"``) or ``None`` (shown as ``N``) matches any size.
-    """
-    ok = array.ndim == len(shape) and all(
-        not isinstance(want, (int, np.integer)) or got == want for got, want in zip(array.shape, shape)
-    )
-    if not ok:
-        want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
-        raise ValueError(f"{name} must have shape {want}, got {tuple(array.shape)}")

@@ -31,8 +31,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import torch
 
-from planner.fields import is_int
-from planner.vehicle import ACTION_DIM, check_finite
+from planner.fields import check_finite, is_int
+from planner.vehicle import ACTION_DIM
 from skills.envs import ENV_IDS, BatchVectorEnv, check_env_kwargs
 from skills.features import FeatureLayout
 from skills.mirror import ObsMirror, split_skills

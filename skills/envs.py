@@ -28,7 +28,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from planner import vehicle
-from planner.fields import is_int
+from planner.fields import check_finite, check_shape, is_int
 from skills.gridworld import GridworldConfig, GridworldCore
 from skills.highway import HighwayConfig, HighwayCore
 
@@ -44,8 +44,8 @@ def _spaces(core: Core) -> tuple[gym.spaces.Box, gym.spaces.Box]:
 def _check_actions(actions: Any, num_envs: int | None) -> np.ndarray:
     actions = np.asarray(actions, dtype=float)
     shape = (vehicle.ACTION_DIM,) if num_envs is None else (num_envs, vehicle.ACTION_DIM)
-    vehicle.check_shape("action", actions, shape)
-    vehicle.check_finite("action", actions)
+    check_shape("action", actions, shape)
+    check_finite("action", actions)
     return actions
 
 
@@ -168,6 +168,14 @@ def _check_not_fixed(env_id: str, kwargs: dict) -> None:
             raise ValueError(f"{name!r} is fixed by the environment id, not a setting of {env_id!r}: use {ids} instead")
 
 
+#: the settings dataclass of each environment id (what its keyword arguments build)
+ENV_CONFIGS = {
+    "skillplan/Gridworld-v0": GridworldConfig,
+    "skillplan/Highway-v0": HighwayConfig,
+    "skillplan/HighwayTraffic-v0": HighwayConfig,
+}
+
+
 def _check_render_mode(render_mode: str | None) -> None:
     """Accept Gymnasium's ``render_mode=None`` (what generic code passes); there is nothing to render."""
     if render_mode is not None:
@@ -175,7 +183,9 @@ def _check_render_mode(render_mode: str | None) -> None:
                          f"(draw rollouts with skill-plot or planner.plot instead)")
 
 
-def _factories(env_id: str, core_cls: type, config_cls: type) -> tuple[Callable, Callable]:
+def _factories(env_id: str, core_cls: type) -> tuple[Callable, Callable]:
+    config_cls = ENV_CONFIGS[env_id]
+
     def config(kwargs: dict) -> Any:
         _check_not_fixed(env_id, kwargs)
         return config_cls(**_FIXED_SETTINGS[env_id], **kwargs)
@@ -193,9 +203,9 @@ def _factories(env_id: str, core_cls: type, config_cls: type) -> tuple[Callable,
     return make_single, make_vector
 
 
-make_gridworld, make_gridworld_vec = _factories("skillplan/Gridworld-v0", GridworldCore, GridworldConfig)
-make_highway, make_highway_vec = _factories("skillplan/Highway-v0", HighwayCore, HighwayConfig)
-make_highway_traffic, make_highway_traffic_vec = _factories("skillplan/HighwayTraffic-v0", HighwayCore, HighwayConfig)
+make_gridworld, make_gridworld_vec = _factories("skillplan/Gridworld-v0", GridworldCore)
+make_highway, make_highway_vec = _factories("skillplan/Highway-v0", HighwayCore)
+make_highway_traffic, make_highway_traffic_vec = _factories("skillplan/HighwayTraffic-v0", HighwayCore)
 
 ENV_IDS = {
     "skillplan/Gridworld-v0": (make_gridworld, make_gridworld_vec),
@@ -206,7 +216,7 @@ ENV_IDS = {
 
 def env_config_type(env_id: str) -> type:
     """The settings dataclass of environment ``env_id`` (what its keyword arguments build)."""
-    return type(ENV_IDS[env_id][1](1).core.config)
+    return ENV_CONFIGS[env_id]
 
 
 def check_env_kwargs(env_id: str, kwargs: dict) -> None:

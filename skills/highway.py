@@ -15,7 +15,7 @@ import numba
 import numpy as np
 
 from planner import collision, vehicle
-from planner.fields import check_fields
+from planner.fields import check_fields, check_finite
 from planner.road import CRUISE_SPEED, ROAD, Road, center_of, lane_at, line_margin
 from planner.traffic import TrafficConfig, drive_straight, generate_traffic
 from skills.features import Feature, FeatureLayout
@@ -109,7 +109,7 @@ def observe_ego(states: np.ndarray, road: Road = ROAD) -> np.ndarray:
     states = np.asarray(states, dtype=float)
     if states.shape[-1:] != (vehicle.STATE_DIM,):  # the loop reads unchecked
         raise ValueError(f"vehicle states to observe must have shape (..., 4), got {states.shape}")
-    vehicle.check_finite("vehicle states to observe", states)
+    check_finite("vehicle states to observe", states)
     if road.n_lanes != _N_LANE_COLUMNS:
         raise ValueError(f"the ego observation has {_N_LANE_COLUMNS} lane columns, the road {road.n_lanes} lanes")
     obs = np.empty((*states.shape[:-1], EGO_LAYOUT.dim), dtype=np.float32)

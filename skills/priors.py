@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_fields
+from planner.fields import check_fields, check_finite, check_shape
 from planner.road import ROAD, Road
 from skills.features import FeatureLayout
 
@@ -40,16 +40,16 @@ class GaussianPrior:
 
     def _check(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=float)
-        vehicle.check_shape(f"observation for prior {self.name!r}", obs, (None, self.layout.dim))
-        vehicle.check_finite(f"observation for prior {self.name!r}", obs)
+        check_shape(f"observation for prior {self.name!r}", obs, (None, self.layout.dim))
+        check_finite(f"observation for prior {self.name!r}", obs)
         return obs
 
     def log_prob(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
         """``log pi_prior(action | obs)`` for ``(B, obs_dim)``, ``(B, 2)``: shape ``(B,)``."""
         mean, std = self.mean_std(self._check(obs))
         action = np.asarray(action, dtype=float)
-        vehicle.check_shape(f"action for prior {self.name!r}", action, (len(mean), vehicle.ACTION_DIM))
-        vehicle.check_finite(f"action for prior {self.name!r}", action)
+        check_shape(f"action for prior {self.name!r}", action, (len(mean), vehicle.ACTION_DIM))
+        check_finite(f"action for prior {self.name!r}", action)
         z = (action - mean) / std
         return np.sum(-0.5 * z**2 - np.log(std) - _LOG_SQRT_2PI, axis=-1)
 
@@ -110,8 +110,10 @@ class RowPrior(GaussianPrior):
 class PurePursuitConfig:
     """Pure-pursuit lane keeping (appendix B.2) and its Gaussian widths."""
 
-    lookahead_time: float = 1.0  #: lookahead distance = lookahead_time * speed ...
-    min_lookahead: float = 5.0  #: ... but at least this, m
+    #: lookahead distance = lookahead_time * speed (REFERENCE: "proportional to speed"; 1 s brings the
+    #: ego from 1 m off centre to within 0.2 m in under 5 s in every lane, tests/test_priors.py) ...
+    lookahead_time: float = 1.0
+    min_lookahead: float = 5.0  #: ... but at least this, m (a floor for low speeds)
     steer_std: float = 0.1
     accel_std: float = 1.0
 

@@ -45,7 +45,9 @@ class SACConfig:
     batch_size: int = 256
     buffer_size: int = 1_000_000  #: replay capacity, transitions
     target_entropy: float = -2.0  #: -dim(A)
-    init_temperature: float = 0.1  #: initial entropy coefficient alpha
+    #: initial entropy coefficient alpha (not in the paper; the automatic tuning moves it from here,
+    #: and 0.1 rather than SB3's 1.0 keeps the first iterations from being mostly entropy bonus)
+    init_temperature: float = 0.1
     log_std_min: float = -20.0
     log_std_max: float = 2.0
     #: Adam as one fused kernel instead of foreach loops: 3-12 % faster updates here
@@ -181,8 +183,9 @@ class Actor(nn.Module):
 class Ensemble(nn.Module):
     """``n`` same-shaped MLPs (tanh) stored as stacked weights and run with ``baddbmm``.
 
-    ``forward(x)`` takes ``(B, in)`` (shared by all members) or ``(n, B, in)`` and
-    returns ``(n, B, out)``. ``weights`` can be passed explicitly, e.g. detached.
+    ``forward(x)`` takes ``(B, in)`` (shared by all members) or ``(n, B, in)`` (one
+    batch per member) and returns ``(n, B, out)``; ``detach=True`` runs it on
+    detached weights, so that the actor's loss cannot move the critics.
     """
 
     def __init__(self, n: int, sizes: list[int]) -> None:

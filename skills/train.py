@@ -31,7 +31,9 @@ import torch
 from tqdm import tqdm
 
 from planner.fields import positive_int
-from skills.checkpoint import TRAIN_FORMAT, VERSION, CheckpointError, SkillSet, load_checked, save_atomic, save_skills, skills_from_training
+from skills.checkpoint import (
+    TRAIN_FORMAT, VERSION, CheckpointError, SkillSet, load_checked, save_atomic, save_skills, skills_from_training,
+)
 from skills.diayn import DIAYN
 from skills.presets import PRESETS, Preset, get_preset
 

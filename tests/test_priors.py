@@ -99,6 +99,10 @@ def test_pure_pursuit_steers_toward_the_lane_centre():
     assert steer[1] < 0 < steer[2]  # left of centre: steer right, and vice versa
     assert steer[1] == pytest.approx(-steer[2])
     assert steer[3] < 0  # heading left on the centre line: steer right
+    # By hand at 21 m/s (lookahead 21 m, L = 4 m): 1 m left of centre, alpha = atan2(-1, 21) = -0.04758,
+    # delta = atan(8 sin(alpha) / hypot(21, 1)) = -0.018098 rad = -0.3454 of full steering;
+    # heading 0.05 on the centre line, alpha = -0.05, delta = atan(8 sin(-0.05) / 21) = -0.3633 of full steering.
+    assert steer[1] == pytest.approx(-0.34537, abs=1e-5) and steer[3] == pytest.approx(-0.36331, abs=1e-5)
 
 
 @pytest.mark.parametrize("lane", range(5))

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from planner import vehicle
+from planner.fields import check_finite, check_shape
 
 
 def straight(speed: float, n: int = 1) -> np.ndarray:
@@ -84,16 +85,16 @@ def test_step_is_batched_row_by_row():
 
 def test_check_finite_and_shape_name_the_bad_input():
     with pytest.raises(ValueError, match="start states.*NaN"):
-        vehicle.check_finite("start states", np.array([[0.0, np.nan, 0.0, 21.0]]))
+        check_finite("start states", np.array([[0.0, np.nan, 0.0, 21.0]]))
     with pytest.raises(ValueError, match="controls.*NaN or infinite"):
-        vehicle.check_finite("controls", np.array([np.inf]))
+        check_finite("controls", np.array([np.inf]))
     with pytest.raises(ValueError, match=r"action must have shape \(N, 2\), got \(3, 3\)"):
-        vehicle.check_shape("action", np.zeros((3, 3)), (None, 2))
+        check_shape("action", np.zeros((3, 3)), (None, 2))
     with pytest.raises(ValueError, match=r"controls must have shape \(P, T, 2\), got \(10, 2\)"):
-        vehicle.check_shape("controls", np.zeros((10, 2)), ("P", "T", 2))
-    vehicle.check_shape("controls", np.zeros((10, 3, 2)), ("P", "T", np.int64(2)))  # numpy sizes are sizes
+        check_shape("controls", np.zeros((10, 2)), ("P", "T", 2))
+    check_shape("controls", np.zeros((10, 3, 2)), ("P", "T", np.int64(2)))  # numpy sizes are sizes
     with pytest.raises(ValueError, match="shape"):
-        vehicle.check_shape("controls", np.zeros((10, 3, 3)), ("P", "T", np.int64(2)))
+        check_shape("controls", np.zeros((10, 3, 3)), ("P", "T", np.int64(2)))
 
 
 @pytest.mark.parametrize("start_speed", [21.0, 0.3, 39.8])  # free ramp, and both clamps
