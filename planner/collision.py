@@ -99,7 +99,8 @@ def path_collides(paths: np.ndarray, start_step: int | np.ndarray, scene: Traffi
     This is the planner's innermost loop: compiled, it stops at a path's first hit.
     """
     paths = np.ascontiguousarray(paths, dtype=float)
-    check_shape("paths", paths, ("C", "T + 1", vehicle.STATE_DIM))
+    if paths.ndim != 3 or paths.shape[2] != vehicle.STATE_DIM:  # not check_shape: this runs per expansion
+        raise ValueError(f"paths must have shape (C, T + 1, 4), got {paths.shape}")
     start_steps = np.atleast_1d(np.asarray(start_step, dtype=np.int64))
     if start_steps.ndim != 1 or len(start_steps) not in (1, len(paths)):
         raise ValueError(f"start_step must be a scalar or one per path ({len(paths)}), got shape {start_steps.shape}")

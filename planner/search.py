@@ -155,6 +155,94 @@ def _invalid(paths: np.ndarray, start_step: int, scenario: Scenario) -> np.ndarr
     return off_road | collision.path_collides(paths, start_step, scenario.traffic)
 
 
+class _Tree:
+    """The search tree in preallocated arrays (at most ``capacity`` nodes) and its open set.
+
+    Node ``i`` is reached at time step ``steps[i]`` in state ``states[i]``, by
+    primitive ``primitive[i]`` from node ``parent[i]`` along ``segment[i]``. A node
+    is open while it has untried primitives and may still be expanded; the open set
+    is a heap by heuristic (greedy picks; closed nodes are dropped lazily) and a
+    swap-remove list (uniform picks).
+    """
+
+    def __init__(self, capacity: int, n_primitives: int, n_steps: int, start: np.ndarray, h_start: float) -> None:
+        self.n_primitives, self.n_steps = n_primitives, n_steps
+        self.states = np.empty((capacity, vehicle.STATE_DIM))
+        self.steps = np.empty(capacity, dtype=np.int64)
+        self.parent = np.empty(capacity, dtype=np.int64)
+        self.primitive = np.empty(capacity, dtype=np.int64)
+        self.heuristic = np.empty(capacity)
+        self.segment = np.empty((capacity, n_steps + 1, vehicle.STATE_DIM))  # the path into each node
+        self.order = np.empty((capacity, n_primitives), dtype=np.int64)  # random primitive order, drawn lazily
+        self.n_tried = np.zeros(capacity, dtype=np.int64)
+        self.is_open = np.zeros(capacity, dtype=bool)
+        self.open_pos = np.empty(capacity, dtype=np.int64)
+        self.all_indices = np.arange(n_primitives)
+        self.states[0], self.steps[0], self.parent[0], self.heuristic[0] = start, 0, -1, h_start
+        self.size = 1
+        self.heap: list[tuple[float, int]] = [(float(h_start), 0)]
+        self.open_nodes = [0]
+        self.is_open[0], self.open_pos[0] = True, 0
+
+    def pick(self, rng: np.random.Generator, epsilon: float) -> int:
+        """An open node: uniformly random with probability ``epsilon``, else the one of lowest heuristic."""
+        if epsilon > 0.0 and rng.random() < epsilon:
+            return self.open_nodes[int(rng.integers(len(self.open_nodes)))]
+        while not self.is_open[self.heap[0][1]]:
+            heapq.heappop(self.heap)
+        return self.heap[0][1]
+
+    def take_untried(self, node: int, k: int, rng: np.random.Generator) -> np.ndarray:
+        """The next ``k`` untried primitives of ``node`` (in a random order drawn at its first
+        expansion, unless all run at once); the node closes when none is left."""
+        tried = int(self.n_tried[node])
+        if k == self.n_primitives:
+            indices = self.all_indices
+        else:
+            if tried == 0:
+                self.order[node] = rng.permutation(self.n_primitives)
+            indices = self.order[node, tried : tried + k]
+        self.n_tried[node] = tried + k
+        if tried + k == self.n_primitives:  # fully tried: swap-remove from the open list
+            self.is_open[node] = False
+            last = self.open_nodes.pop()
+            if last != node:
+                self.open_nodes[self.open_pos[node]] = last
+                self.open_pos[last] = self.open_pos[node]
+        return indices
+
+    def add(self, parent: int, paths: np.ndarray, primitives: np.ndarray, heuristic: np.ndarray, expandable: bool) -> None:
+        """Children of ``parent`` at the ends of ``paths``, open when ``expandable``."""
+        new = slice(self.size, self.size + len(paths))
+        self.segment[new] = paths
+        self.states[new] = paths[:, -1]
+        self.steps[new] = self.steps[parent] + self.n_steps
+        self.parent[new] = parent
+        self.primitive[new] = primitives
+        self.heuristic[new] = heuristic
+        if expandable:
+            for child, h_child in zip(range(new.start, new.stop), heuristic.tolist()):
+                heapq.heappush(self.heap, (h_child, child))
+                self.open_pos[child] = len(self.open_nodes)
+                self.open_nodes.append(child)
+            self.is_open[new] = True
+        self.size = new.stop
+
+    def path_to(self, node: int, tail: tuple[int, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The path from the root to ``node`` (then along a cut ``tail``): states, primitives, bounds."""
+        chain = []
+        while node > 0:
+            chain.append(node)
+            node = int(self.parent[node])
+        pieces = [(int(self.primitive[n]), self.segment[n]) for n in reversed(chain)]
+        if tail is not None:
+            pieces.append(tail)
+        path = [self.states[0][None]] + [piece[1:] for _, piece in pieces]
+        bounds = np.cumsum([0] + [len(piece) - 1 for _, piece in pieces])
+        prims = np.array([index for index, _ in pieces], dtype=np.int64)
+        return np.concatenate(path), prims, bounds
+
+
 def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = PlanConfig()) -> PlanResult:
     """Search a collision-free path of primitives from ``scenario.start`` to its goal lane."""
     if not isinstance(scenario, Scenario):
@@ -170,27 +258,8 @@ def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = Plan
     rng = np.random.default_rng(config.seed)
     budget = config.budget
     per_expansion = 1 if config.expand == "one" else n_prims
-    all_indices = np.arange(n_prims)
-
-    # The tree, preallocated: each expansion adds at most as many nodes as samples.
-    capacity = budget + 1
-    states = np.empty((capacity, vehicle.STATE_DIM))
-    steps = np.empty(capacity, dtype=np.int64)
-    parent = np.empty(capacity, dtype=np.int64)
-    primitive = np.empty(capacity, dtype=np.int64)
-    heuristic = np.empty(capacity)
-    segment = np.empty((capacity, n_steps + 1, vehicle.STATE_DIM))  # the path into each node
-    order = np.empty((capacity, n_prims), dtype=np.int64)  # random primitive order, drawn lazily
-    n_tried = np.zeros(capacity, dtype=np.int64)
-    is_open = np.zeros(capacity, dtype=bool)
-    open_pos = np.empty(capacity, dtype=np.int64)
-
-    states[0], steps[0], parent[0] = scenario.start, 0, -1
-    heuristic[0] = scenario.heuristic(scenario.start)
-    n_nodes = 1
-    heap: list[tuple[float, int]] = [(float(heuristic[0]), 0)]
-    open_nodes = [0]  # expandable nodes, for the uniform random pick
-    is_open[0], open_pos[0] = True, 0
+    # Each expansion adds at most as many nodes as samples.
+    tree = _Tree(budget + 1, n_prims, n_steps, scenario.start, scenario.heuristic(scenario.start))
     hit_horizon = False
     cells = np.asarray(config.lattice)
     seen: set[tuple[int, ...]] = set()  # (time step, cell) of every child kept, when a lattice is used
@@ -199,47 +268,28 @@ def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = Plan
     reason: str | None = None if scenario.is_goal(scenario.start) else "budget"
 
     while reason is not None and n_samples < budget:
-        if not open_nodes:
+        if not tree.open_nodes:
             reason = "horizon" if hit_horizon else "tree_exhausted"
             break
-        if config.epsilon > 0.0 and rng.random() < config.epsilon:
-            node = open_nodes[int(rng.integers(len(open_nodes)))]
-        else:
-            while not is_open[heap[0][1]]:
-                heapq.heappop(heap)
-            node = heap[0][1]
+        node = tree.pick(rng, config.epsilon)
+        k = min(per_expansion, n_prims - int(tree.n_tried[node]), budget - n_samples)
+        indices = tree.take_untried(node, k, rng)
+        step = int(tree.steps[node])
 
-        # Untried primitives of this node, in a random order unless all run at once.
-        tried = int(n_tried[node])
-        k = min(per_expansion, n_prims - tried, budget - n_samples)
-        if k == n_prims:
-            indices = all_indices
-        else:
-            if tried == 0:
-                order[node] = rng.permutation(n_prims)
-            indices = order[node, tried : tried + k]
-        n_tried[node] = tried + k
-        if tried + k == n_prims:  # fully tried: swap-remove from the open list
-            is_open[node] = False
-            last = open_nodes.pop()
-            if last != node:
-                open_nodes[open_pos[node]] = last
-                open_pos[last] = open_pos[node]
-
-        starts = states[node : node + 1].repeat(k, axis=0)
+        starts = tree.states[node : node + 1].repeat(k, axis=0)
         t0 = time.perf_counter()
         paths = primitives.rollout(starts, indices)
         t_primitives += time.perf_counter() - t0
         paths = check_paths(primitives, starts, paths)
         t1 = time.perf_counter()
-        invalid = _invalid(paths, int(steps[node]), scenario)
+        invalid = _invalid(paths, step, scenario)
         t_collision += time.perf_counter() - t1
         n_samples += k
 
         goal = scenario.is_goal(paths[:, 1:])
         if goal.any():
             t1 = time.perf_counter()
-            found = _first_valid_goal(paths, goal, invalid, int(steps[node]), scenario)
+            found = _first_valid_goal(paths, goal, invalid, step, scenario)
             t_collision += time.perf_counter() - t1
             if found is not None:
                 row, cut = found
@@ -248,31 +298,17 @@ def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = Plan
 
         valid = ~invalid
         if config.lattice:
-            valid[valid] = _unseen(paths[valid, -1], int(steps[node]) + n_steps, cells, seen)
+            valid[valid] = _unseen(paths[valid, -1], step + n_steps, cells, seen)
         n_new = int(np.count_nonzero(valid))
         if n_new:
-            new = slice(n_nodes, n_nodes + n_new)
-            child_paths = paths if n_new == k else paths[valid]
-            segment[new] = child_paths
-            states[new] = child_paths[:, -1]
-            steps[new] = steps[node] + n_steps
-            parent[new] = node
-            primitive[new] = indices if n_new == k else indices[valid]
-            h = scenario.heuristic(child_paths[:, -1])
-            heuristic[new] = h
-            if steps[node] + 2 * n_steps <= config.horizon:
-                for child, h_child in zip(range(n_nodes, n_nodes + n_new), h.tolist()):
-                    heapq.heappush(heap, (h_child, child))
-                    open_pos[child] = len(open_nodes)
-                    open_nodes.append(child)
-                is_open[new] = True
-            else:
-                hit_horizon = True
-            n_nodes += n_new
+            children, child_primitives = (paths, indices) if n_new == k else (paths[valid], indices[valid])
+            expandable = step + 2 * n_steps <= config.horizon  # one more primitive still ends within the horizon
+            tree.add(node, children, child_primitives, scenario.heuristic(children[:, -1]), expandable)
+            hit_horizon |= not expandable
 
     if reason is not None:  # failure: report the way to the node closest to the goal
-        goal_node = int(np.argmin(heuristic[:n_nodes]))
-    path, prims, bounds = _trace(goal_node, goal_tail, segment, parent, primitive, scenario.start)
+        goal_node = int(np.argmin(tree.heuristic[: tree.size]))
+    path, prims, bounds = tree.path_to(goal_node, goal_tail)
     t_total = time.perf_counter() - t_start
     return PlanResult(
         success=reason is None,
@@ -281,7 +317,7 @@ def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = Plan
         primitives=prims,
         bounds=bounds,
         n_samples=n_samples,
-        n_nodes=n_nodes,
+        n_nodes=tree.size,
         t_primitives=t_primitives,
         t_collision=t_collision,
         t_search=t_total - t_primitives - t_collision,
@@ -305,25 +341,3 @@ def _first_valid_goal(
         if not invalid[row] or not _invalid(cut, start_step, scenario)[0]:
             return int(row), cut[0]
     return None
-
-
-def _trace(
-    node: int,
-    tail: tuple[int, np.ndarray] | None,
-    segment: np.ndarray,
-    parent: np.ndarray,
-    primitive: np.ndarray,
-    start: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The path from the root to ``node`` (then along a cut ``tail``): states, primitives, bounds."""
-    chain = []
-    while node > 0:
-        chain.append(node)
-        node = int(parent[node])
-    pieces = [(int(primitive[n]), segment[n]) for n in reversed(chain)]
-    if tail is not None:
-        pieces.append(tail)
-    path = [start[None]] + [piece[1:] for _, piece in pieces]
-    bounds = np.cumsum([0] + [len(piece) - 1 for _, piece in pieces])
-    prims = np.array([index for index, _ in pieces], dtype=np.int64)
-    return np.concatenate(path), prims, bounds
