@@ -12,8 +12,10 @@ set refuses the same bad calls with the same message.
 
 from __future__ import annotations
 
+import math
 from typing import Protocol, runtime_checkable
 
+import numba
 import numpy as np
 
 from planner import vehicle
@@ -52,11 +54,29 @@ def check_paths(primitives: PrimitiveSet, states: np.ndarray, paths: np.ndarray)
             f"primitive set {primitives.name!r} returned paths of shape {paths.shape}, "
             f"expected {expected} (B, n_steps + 1, 4) for its declared n_steps={primitives.n_steps}"
         )
-    if not np.all(np.isfinite(paths)):
+    problem = _path_problem(np.ascontiguousarray(paths, dtype=float), np.ascontiguousarray(states, dtype=float))
+    if problem == _NOT_FINITE:
         raise ValueError(f"primitive set {primitives.name!r} returned NaN or infinite states")
-    if not np.abs(paths[:, 0] - states).max(initial=0.0) <= 1e-9:
+    if problem == _OTHER_START:
         raise ValueError(f"primitive set {primitives.name!r} returned paths that do not start at the given states")
     return paths
+
+
+_NOT_FINITE, _OTHER_START = 1, 2
+
+
+@numba.njit(cache=True)
+def _path_problem(paths: np.ndarray, states: np.ndarray) -> int:
+    """0 for finite paths that start at ``states`` (within 1e-9), else ``_NOT_FINITE`` or ``_OTHER_START``:
+    one compiled pass, as this runs on every expansion (numpy's version cost 8 us per call of ten paths)."""
+    for value in paths.ravel():
+        if not math.isfinite(value):
+            return _NOT_FINITE
+    for b in range(paths.shape[0]):
+        for d in range(paths.shape[2]):
+            if not abs(paths[b, 0, d] - states[b, d]) <= 1e-9:
+                return _OTHER_START
+    return 0
 
 
 def check_rollout_inputs(primitives: PrimitiveSet, states: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
