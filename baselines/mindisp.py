@@ -79,8 +79,8 @@ class CandidateConfig:
         for name in ("steer_knots", "accel_knots"):
             if not 2 <= getattr(self, name) <= N_STEPS:
                 raise ValueError(f"{name} must be in [2, {N_STEPS}], got {getattr(self, name)}")
-        if self.steer_levels < 3 or self.steer_levels % 2 == 0:
-            raise ValueError(f"steer_levels must be odd and >= 3, so that straight (0) is a level, got {self.steer_levels}")
+        if self.steer_levels < 2:
+            raise ValueError(f"steer_levels must be >= 2, got {self.steer_levels}")
         if not self.accel_levels or any(abs(a) > 1.0 for a in self.accel_levels):
             raise ValueError(f"accel_levels must be non-empty values in [-1, 1], got {self.accel_levels}")
         if any(not 2 <= m <= N_STEPS for m in self.s_curve_steps):
@@ -105,7 +105,14 @@ def _with_accels(steer: np.ndarray, accels: tuple[float, ...]) -> np.ndarray:
 
 
 def candidate_controls(config: CandidateConfig, seed: int) -> np.ndarray:
-    """All candidate control sequences, ``(N, T, 2)`` in ``[-1, 1]``; row 0 is straight at constant speed."""
+    """All candidate control sequences, ``(N, T, 2)`` in ``[-1, 1]``; row 0 is straight at constant speed.
+
+    ``config.steer_levels`` must be odd, so that straight (0) is a level. (This is
+    checked here, where candidates are built, not in ``CandidateConfig``, which also
+    describes stored path sets built before the rule.)
+    """
+    if config.steer_levels % 2 == 0:
+        raise ValueError(f"steer_levels must be odd, so that straight (0) is a level, got {config.steer_levels}")
     levels = np.linspace(-1.0, 1.0, config.steer_levels)
     levels[config.steer_levels // 2] = 0.0  # the middle of an odd count, which linspace can miss by an ulp
     levels = levels[np.argsort(np.abs(levels), kind="stable")]  # 0 (straight) first

@@ -15,6 +15,10 @@ last column is the ratio to min-dispersion n = 10, batched. The paper reports
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # tiny matrices: threads only spin-wait
+
 import argparse
 import time
 

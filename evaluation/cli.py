@@ -10,6 +10,11 @@ against min-dispersion n = 10.
 
 from __future__ import annotations
 
+import os
+
+# Planning multiplies tiny matrices; a multi-threaded BLAS only spin-waits on them (set before numpy loads).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import argparse
 import csv
 import json
@@ -77,13 +82,14 @@ def check_outputs(args: argparse.Namespace) -> None:
             if path.is_dir():
                 raise ValueError(f"{option} {path} is a directory; give a file path")
             path.parent.mkdir(parents=True, exist_ok=True)
-            existed = path.exists()
+            target = path.resolve()  # where a symbolic link points: the file that will be written
+            existed = target.exists()
             try:  # open it for appending, as writing it will, without changing what it holds
-                path.open("a").close()
+                target.open("a").close()
             except OSError as error:
                 raise ValueError(f"{option} {path} cannot be written: {error.strerror or error}") from None
             if not existed:
-                path.unlink()
+                target.unlink()
     if args.plots is not None:
         if args.plots.exists() and not args.plots.is_dir():
             raise ValueError(f"--plots {args.plots} is a file; give a directory")

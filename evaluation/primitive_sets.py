@@ -61,11 +61,13 @@ class PrimitiveSpec:
             return load_min_dispersion(n)
         from skills.adapter import SkillPrimitives
         from skills.checkpoint import load_skills
-        from skills.shipped import resolve_skill_file
+        from skills.shipped import resolve_skill_file, shipped_skill_names
 
         path = resolve_skill_file(self.value)
-        # A training run's export is RUN_DIR/skills.pt: name its row after the run.
-        name = path.parent.name if path.stem == "skills" and path.parent.name else path.stem
+        # A training run's export is RUN_DIR/skills.pt: name its row after the run, but never after a shipped set.
+        name = path.stem
+        if path.stem == "skills" and path.parent.name:
+            name = path.parent.name if path.parent.name not in shipped_skill_names() else f"{path.parent.name}/skills"
         return SkillPrimitives(load_skills(path), name=name, mirrored=self.mirrored)
 
 

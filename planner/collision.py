@@ -19,7 +19,7 @@ import numba
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_shape
+from planner.fields import check_finite, check_shape
 from planner.traffic import TrafficScene
 
 INFLATION = 1.1  #: footprints are scaled by 10 %, as in the authors' code
@@ -125,6 +125,7 @@ def egos_collide(egos: np.ndarray, times: np.ndarray, traffic: np.ndarray, count
     egos, traffic = np.ascontiguousarray(egos, dtype=float), np.ascontiguousarray(traffic, dtype=float)
     check_shape("egos", egos, ("E", vehicle.STATE_DIM))
     check_shape("traffic", traffic, ("E", "N", vehicle.STATE_DIM))
+    check_finite("egos", egos)  # the traffic rows are the caller's own (finite) arrays: not checked per step
     times, counts = np.asarray(times, dtype=float), np.asarray(counts, dtype=np.int64)
     if not len(egos) == len(times) == len(traffic) == len(counts):
         raise ValueError(f"need one time, traffic row and count per ego ({len(egos)}), got "

@@ -53,13 +53,13 @@ def check_fields(config: object) -> None:
             raise ValueError(f"{type(config).__name__}.{f.name} must be {problem}, got {value!r}")
 
 
-@functools.cache
 def plain_dict(config: object) -> dict:
     """A config's fields by name, tuples as lists: what JSON and skill files store."""
     return {f.name: (list(v) if isinstance(v := getattr(config, f.name), tuple) else v)
             for f in dataclasses.fields(config)}
 
 
+@functools.cache
 def _hints(config_type: type) -> dict[str, object]:
     """Resolved field annotations, once per class (configs are built per episode)."""
     return typing.get_type_hints(config_type)

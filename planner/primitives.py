@@ -40,7 +40,8 @@ class PrimitiveSet(Protocol):
 
 
 def checked_rollout(primitives: PrimitiveSet, states: np.ndarray, indices: np.ndarray) -> np.ndarray:
-    """Call ``primitives.rollout`` and refuse output of the wrong shape, start or values."""
+    """Call ``primitives.rollout`` and refuse output of the wrong shape, start or values (for callers
+    outside the planner, which times the call and the check apart)."""
     return check_paths(primitives, states, primitives.rollout(states, indices))
 
 

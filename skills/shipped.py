@@ -8,7 +8,6 @@ training run's folder, never silently runs the shipped ``diayn.pt``.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 SHIPPED_DIR = Path(__file__).parent / "data"
@@ -28,7 +27,7 @@ def resolve_skill_file(value: str | Path) -> Path:
     if path.is_dir():
         also = f", or {shipped.name} for the shipped file" if shipped.is_file() else ""
         raise IsADirectoryError(f"skill file {text!r} is a directory: did you mean {path / 'skills.pt'}{also}?")
-    if "/" not in text and os.sep not in text and not text.startswith(".") and shipped.is_file():
+    if text == path.name and not text.startswith(".") and shipped.is_file():  # a bare name, no folder or drive
         return shipped
     known = ", ".join(shipped_skill_names()) or "none"
     raise FileNotFoundError(f"no skill file {str(value)!r}: not a file, nor a shipped name (shipped: {known})")

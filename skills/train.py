@@ -13,9 +13,10 @@ generators, the episodes in flight, step count and the CSV rows up to that
 checkpoint come back, so only the steps since that checkpoint are lost and the
 finished run is the one that was never interrupted (tested bit for bit). A checkpoint that is incomplete, another run's, of other shapes or
 holding NaN is refused (``CheckpointError`` naming the file) before anything is
-written; ``--resume`` with no checkpoint starts afresh. A folder that holds an
-earlier run's ``skills.pt`` or ``metrics.csv`` but no checkpoint is refused, with
-or without ``--resume``: its results are never overwritten.
+written; ``--resume`` with no checkpoint starts afresh, unless ``DIR`` holds an
+earlier run's metrics, which it refuses to overwrite. A folder that holds a
+finished run's ``skills.pt`` but no checkpoint is refused, with or without
+``--resume``: its results are never overwritten.
 """
 
 from __future__ import annotations
@@ -123,12 +124,13 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
     ckpt_path, csv_path, skills_path = out / "checkpoint.pt", out / "metrics.csv", out / "skills.pt"
     if ckpt_path.exists() and not resume:
         raise FileExistsError(f"{ckpt_path} exists: pass --resume to continue that run, or choose another --out")
-    if not ckpt_path.exists():
-        earlier = [p.name for p in (skills_path, csv_path) if p.exists() and p.stat().st_size > 0]
-        if earlier:  # a finished run whose checkpoint was deleted: never overwrite its results
-            problem = f"{out} holds an earlier run's {' and '.join(earlier)} and no checkpoint.pt"
-            raise (CheckpointError if resume else FileExistsError)(
-                f"{problem}{' to resume from' if resume else ''}: choose another --out, or delete them")
+    if not ckpt_path.exists() and skills_path.exists():  # a finished run whose checkpoint was deleted
+        raise (CheckpointError if resume else FileExistsError)(
+            f"{out} holds a finished run's skills.pt and no checkpoint.pt{' to resume from' if resume else ''}: "
+            f"choose another --out, or delete it")
+    if resume and not ckpt_path.exists() and csv_path.is_file() and len(csv_path.read_text().splitlines()) > 1:
+        raise CheckpointError(f"{ckpt_path}: no such file to resume from, but {csv_path} holds an earlier run's "
+                              f"metrics; run without --resume to overwrite them, or choose another --out")
     diayn = DIAYN(preset.make_env(), preset.diayn, preset.sac, seed=seed)
     if resume and ckpt_path.exists():
         _resume(diayn, ckpt_path, preset, seed)

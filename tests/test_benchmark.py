@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from evaluation.cli import main
+from evaluation.cli import build_parser, check_outputs, main
 from evaluation.primitive_sets import PrimitiveSpec
 from evaluation.runner import TIMING_FIELDS, run_benchmark
 from evaluation.scenarios import episode_seed, make_scenario
@@ -211,7 +211,6 @@ def test_benchmark_compares_every_two_sets_on_paired_episodes():
         (["--lattice", "nan,1,1,1", "--min-dispersion", "10"], "lattice"),
         (["--json", str(Path(__file__).parent)], "is a directory"),  # refused before the run, not after it
         (["--plots", __file__], "is a file; give a directory"),
-        (["--json", "/proc/skillplan.json", "--min-dispersion", "10"], "cannot be written"),  # before the run
     ],
 )
 def test_bad_input_exits_with_one_clear_line(args, message):
@@ -327,3 +326,18 @@ def test_each_set_is_warmed_up_before_its_episodes_are_timed(monkeypatch):
 def test_run_benchmark_refuses_a_search_seed_it_would_ignore():
     with pytest.raises(ValueError, match="config.seed=7 would be ignored"):
         run_benchmark([MD10], episodes=2, seed=0, config=PlanConfig(seed=7))
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="/proc refuses new files on Linux, even to root")
+def test_an_output_that_cannot_be_written_is_refused_before_the_run(capsys):
+    assert main(["--min-dispersion", "10", "--episodes", "2", "--quiet", "--json", "/proc/skillplan.json"]) == 2
+    captured = capsys.readouterr()
+    assert "cannot be written" in captured.err and "Table 1" not in captured.out  # refused before any episode
+
+
+def test_the_writability_check_leaves_a_symbolic_link_and_its_target_alone(tmp_path):
+    link = tmp_path / "link.json"
+    link.symlink_to(tmp_path / "target.json")  # dangling until the run writes it
+    args = build_parser().parse_args(["--json", str(link)])
+    check_outputs(args)
+    assert link.is_symlink() and not (tmp_path / "target.json").exists()

@@ -180,9 +180,9 @@ def test_mismatched_shape_or_version_is_refused(tmp_path):
 
 
 @pytest.mark.parametrize("levels", [2, 20])
-def test_candidate_config_needs_a_straight_steering_level(levels):
+def test_candidates_need_a_straight_steering_level(levels):
     with pytest.raises(ValueError, match="steer_levels must be odd"):
-        mindisp.CandidateConfig(steer_levels=levels)
+        mindisp.candidate_controls(mindisp.CandidateConfig(steer_levels=levels, n_random=5), seed=0)
 
 
 @pytest.mark.parametrize("levels", [3, 21, 99])

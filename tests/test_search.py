@@ -1,7 +1,5 @@
 """The heuristic RRT: reaches goals, fails with a reason, never returns a colliding path."""
 
-import time
-
 import numpy as np
 import pytest
 from shapely import affinity
@@ -201,25 +199,25 @@ def test_bad_config_fields_are_named(field, value):
 
 
 def test_time_accounting_is_complete_and_positive():
-    scenario, primitives = Scenario.from_seed(1), lane_change_primitives(np.linspace(-1.0, 1.0, 9))
-    start = time.perf_counter()
-    result = plan(scenario, primitives)
-    wall = time.perf_counter() - start
+    result = plan(Scenario.from_seed(1), lane_change_primitives(np.linspace(-1.0, 1.0, 9)))
     assert result.t_primitives > 0 and result.t_collision > 0 and result.t_search > 0
-    total = result.t_primitives + result.t_collision + result.t_search
-    assert total <= wall  # nothing counted twice
 
 
-def test_primitive_time_is_the_rollout_calls_alone():
+def test_primitive_time_is_the_rollout_calls_alone(monkeypatch):
+    # A fake clock that only the primitive set's rollout advances, one second per call: then the
+    # primitive time is exactly one second per expansion and nothing else may be charged.
+    clock = [0.0]
+
     class Slow(OpenLoopPrimitives):
         def rollout(self, states, indices):
-            time.sleep(0.02)
+            clock[0] += 1.0
             return super().rollout(states, indices)
+
+    monkeypatch.setattr("planner.search.time.perf_counter", lambda: clock[0])
     slow = Slow("slow", lane_change_primitives(np.linspace(-1.0, 1.0, 9)).controls)
     result = plan(Scenario.from_seed(1), slow, PlanConfig(budget=45))
-    expansions = result.n_samples // 9
-    assert result.t_primitives >= 0.02 * expansions
-    assert result.t_search + result.t_collision < 0.01 * expansions  # the sleep is not counted elsewhere
+    assert result.t_primitives == result.n_samples // 9 >= 1
+    assert result.t_collision == 0.0 and result.t_search == 0.0
 
 
 def test_plot_draws_one_line_per_segment():

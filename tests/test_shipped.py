@@ -109,4 +109,3 @@ def test_benchmark_sets_are_ten_adaptive_primitives(name, n_policies):
     primitives = SkillPrimitives(skills)
     assert primitives.n_primitives == 10 and primitives.n_steps == 10 and primitives.adaptive
     assert skills.n_policy_skills == n_policies  # the tied set: 5 policies and their mirror images
-

@@ -25,3 +25,11 @@ def test_the_paper_column_follows_the_file_that_runs(tmp_path, monkeypatch):
     assert PrimitiveSpec("skills", "diayn").shipped_name == "diayn"
     (tmp_path / "diayn.pt").write_bytes((SHIPPED_DIR / "diayn_prior.pt").read_bytes())  # the user's own file
     assert PrimitiveSpec("skills", "diayn.pt").shipped_name is None
+
+
+def test_a_run_folder_names_its_row_but_never_as_a_shipped_set(tmp_path):
+    for folder in ("my_run", "diayn"):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "skills.pt").write_bytes((SHIPPED_DIR / "diayn_prior.pt").read_bytes())
+    assert PrimitiveSpec("skills", str(tmp_path / "my_run" / "skills.pt")).load().name == "my_run"
+    assert PrimitiveSpec("skills", str(tmp_path / "diayn" / "skills.pt")).load().name == "diayn/skills"

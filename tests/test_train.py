@@ -274,17 +274,48 @@ def test_resume_refuses_other_network_shapes(short_run):
 
 
 @pytest.mark.parametrize("resume", [True, False])
-@pytest.mark.parametrize("kept", [("metrics.csv",), ("skills.pt",), ("metrics.csv", "skills.pt")])
-def test_a_finished_run_without_checkpoint_is_never_overwritten(short_run, resume, kept):
+def test_a_finished_run_without_checkpoint_is_never_overwritten(short_run, resume):
+    preset, out = short_run
+    (out / "checkpoint.pt").unlink()  # the big file, deleted to keep only the results
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    with pytest.raises(CheckpointError if resume else FileExistsError, match="finished run's skills.pt"):
+        train(preset, out, steps=200, seed=0, resume=resume, progress=False)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_resume_without_checkpoint_refuses_to_overwrite_metrics(short_run):
     preset, out = short_run
     (out / "checkpoint.pt").unlink()
-    for name in {"metrics.csv", "skills.pt"} - set(kept):
-        (out / name).unlink()
-    before = {p.name: p.read_bytes() for p in out.iterdir()}
-    with pytest.raises(CheckpointError if resume else FileExistsError, match="earlier run's") as refused:
-        train(preset, out, steps=200, seed=0, resume=resume, progress=False)
-    assert all(name in str(refused.value) for name in kept)
-    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    (out / "skills.pt").unlink()
+    before = (out / "metrics.csv").read_bytes()
+    with pytest.raises(CheckpointError, match="no such file to resume from.*metrics"):
+        train(preset, out, steps=200, seed=0, resume=True, progress=False)
+    assert (out / "metrics.csv").read_bytes() == before
+
+
+def test_a_run_killed_before_its_first_checkpoint_can_be_rerun(tmp_path):
+    preset = _tiny()
+
+    def kill_at_2(metrics):
+        if metrics["iteration"] == 2:
+            raise Interrupted
+
+    with pytest.raises(Interrupted):
+        train(preset, tmp_path, steps=1000, seed=0, progress=False, callback=kill_at_2)
+    assert not (tmp_path / "checkpoint.pt").exists() and len(_rows(tmp_path / "metrics.csv")) == 2
+    skills = train(preset, tmp_path, steps=300, seed=0, progress=False)  # nothing to resume: start afresh
+    assert skills.steps == 300 and len(_rows(tmp_path / "metrics.csv")) == 3
+
+
+def test_a_checkpoint_without_the_episodes_in_flight_still_resumes(tmp_path):
+    # Checkpoints written before the episodes in flight were saved: the episodes restart instead.
+    preset = _tiny()
+    train(preset, tmp_path, steps=200, seed=0, progress=False)
+    state = load_checked(tmp_path / "checkpoint.pt", TRAIN_FORMAT)
+    del state["diayn"]["episodes"]
+    save_atomic(state, tmp_path / "checkpoint.pt")
+    skills = train(preset, tmp_path, steps=400, seed=0, resume=True, progress=False)
+    assert skills.steps == 400 and [int(r["iteration"]) for r in _rows(tmp_path / "metrics.csv")] == [1, 2, 3, 4]
 
 
 def test_resume_refuses_fewer_steps_than_the_checkpoint(tmp_path):
