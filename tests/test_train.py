@@ -53,15 +53,19 @@ class Interrupted(Exception):
     pass
 
 
+def kill_at(iteration: int):
+    """A training callback that interrupts the run after ``iteration``, as a kill would."""
+    def callback(metrics):
+        if metrics["iteration"] == iteration:
+            raise Interrupted
+    return callback
+
+
 def test_resume_after_interruption_continues_steps_and_metrics(tmp_path):
     preset = _tiny()
 
-    def kill_at_5(metrics):
-        if metrics["iteration"] == 5:
-            raise Interrupted
-
     with pytest.raises(Interrupted):
-        train(preset, tmp_path, steps=1000, seed=1, checkpoint_every=2, progress=False, callback=kill_at_5)
+        train(preset, tmp_path, steps=1000, seed=1, checkpoint_every=2, progress=False, callback=kill_at(5))
     assert len(_rows(tmp_path / "metrics.csv")) == 5
     saved = load_checked(tmp_path / "checkpoint.pt", TRAIN_FORMAT)
     assert saved["diayn"]["total_steps"] == 400 and saved["diayn"]["iteration"] == 4
@@ -90,12 +94,8 @@ def test_a_resumed_run_is_the_uninterrupted_run(tmp_path, name):
     preset = _tiny(name)
     whole = train(preset, tmp_path / "whole", steps=700, seed=3, progress=False)
 
-    def kill_at_5(metrics):
-        if metrics["iteration"] == 5:
-            raise Interrupted
-
     with pytest.raises(Interrupted):
-        train(preset, tmp_path / "cut", steps=700, seed=3, checkpoint_every=2, progress=False, callback=kill_at_5)
+        train(preset, tmp_path / "cut", steps=700, seed=3, checkpoint_every=2, progress=False, callback=kill_at(5))
     resumed = train(preset, tmp_path / "cut", steps=700, seed=3, resume=True, progress=False)
     for (w, b), (w2, b2) in zip(whole.meta["policy"], resumed.meta["policy"], strict=True):
         assert torch.equal(w, w2) and torch.equal(b, b2)
@@ -296,12 +296,8 @@ def test_resume_without_checkpoint_refuses_to_overwrite_metrics(short_run):
 def test_a_run_killed_before_its_first_checkpoint_can_be_rerun(tmp_path):
     preset = _tiny()
 
-    def kill_at_2(metrics):
-        if metrics["iteration"] == 2:
-            raise Interrupted
-
     with pytest.raises(Interrupted):
-        train(preset, tmp_path, steps=1000, seed=0, progress=False, callback=kill_at_2)
+        train(preset, tmp_path, steps=1000, seed=0, progress=False, callback=kill_at(2))
     assert not (tmp_path / "checkpoint.pt").exists() and len(_rows(tmp_path / "metrics.csv")) == 2
     skills = train(preset, tmp_path, steps=300, seed=0, progress=False)  # nothing to resume: start afresh
     assert skills.steps == 300 and len(_rows(tmp_path / "metrics.csv")) == 3
