@@ -11,9 +11,9 @@ The run directory ``DIR`` receives ``metrics.csv`` (one row per iteration),
 continues from ``checkpoint.pt``: networks, optimisers, replay buffer, random
 generators, the episodes in flight, step count and the CSV rows up to that
 checkpoint come back, so only the steps since that checkpoint are lost and the
-finished run is the one that was never interrupted (tested bit for bit). A checkpoint that is incomplete, another run's, of other shapes or
-holding NaN is refused (``CheckpointError`` naming the file) before anything is
-written; ``--resume`` with no checkpoint starts afresh, unless ``DIR`` holds an
+finished run is the one that was never interrupted (tested bit for bit). A
+checkpoint that is incomplete, another run's, of other shapes or holding NaN is
+refused (``CheckpointError`` naming the file) before anything is written; ``--resume`` with no checkpoint starts afresh, unless ``DIR`` holds an
 earlier run's metrics, which it refuses to overwrite. A folder that holds a
 finished run's ``skills.pt`` but no checkpoint is refused, with or without
 ``--resume``: its results are never overwritten.
