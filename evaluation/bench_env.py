@@ -85,9 +85,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--repeats", type=positive_int, default=5)
     parser.add_argument("--seed", type=non_negative_int, default=0)
     args = parser.parse_args(argv)
-    require_bench_extra(parser, "highway_env")
-    import highway_env  # noqa: F401  (registers its ids)
-
+    require_bench_extra(parser, "highway_env")  # importing it registers its ids
     if args.peer not in gym.registry:
         parser.error(f"--peer {args.peer!r} is not a registered highway-env id (try highway-fast-v0 or highway-v0)")
 

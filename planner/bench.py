@@ -26,7 +26,7 @@ from planner.scenario import Scenario
 from planner.search import PlanConfig, plan
 
 #: Steering amplitude that moves the ego one 3.7 m lane over a 2 s primitive at 21 m/s
-#: (found by bisection on ``lane_change_primitives``; tests/test_search.py checks the 3.7 m).
+#: and ends heading straight (tests/test_search.py checks both).
 LANE_CHANGE_STEER = 0.6419
 
 

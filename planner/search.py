@@ -7,9 +7,9 @@ the set's ``rollout`` (its output checked by ``planner.primitives.check_paths``)
 one at a time, or all its untried ones in one batched call. A child is kept only
 if none of its states collides with the traffic at the matching time step or
 leaves the road (and, with a lattice, only if no node reached its state cell at
-that time step). The search stops as soon
-as any simulated state passes the goal test (the segment is cut there), when the
-sample budget is spent, or when no node is left to expand.
+that time step). The search stops as soon as any simulated state passes the goal
+test (the segment is cut there), when the sample budget is spent, or when no
+node is left to expand.
 
 A sample is one forward simulation of one primitive, so an all-at-once
 expansion of ``k`` primitives counts ``k`` samples. A node is expandable while

@@ -11,8 +11,8 @@ The pieces, top to bottom:
   kernel per layer.
 * ``SAC``: the update. Critic, actor and temperature losses are computed from
   the same parameters and summed into one backward pass and one Adam step
-  (foreach, or fused with ``SACConfig.fused_adam``); the actor sees the critics through detached weights, so its loss moves
-  only the actor. This is the simultaneous-update form of SAC (the critic used
+  (foreach, or fused with ``SACConfig.fused_adam``); the actor sees the critics
+  through detached weights, so its loss moves only the actor. This is the simultaneous-update form of SAC (the critic used
   by the actor is the pre-update one), which saves a second pass through the
   networks.
 
@@ -45,8 +45,8 @@ class SACConfig:
     batch_size: int = 256
     buffer_size: int = 1_000_000  #: replay capacity, transitions
     target_entropy: float = -2.0  #: -dim(A)
-    #: initial entropy coefficient alpha (not in the paper; the automatic tuning moves it from here,
-    #: and 0.1 rather than SB3's 1.0 keeps the first iterations from being mostly entropy bonus)
+    #: initial entropy coefficient alpha (not in the paper, which tunes it automatically from an
+    #: unstated start; SB3 starts at 1.0)
     init_temperature: float = 0.1
     log_std_min: float = -20.0
     log_std_max: float = 2.0

@@ -1,8 +1,11 @@
 """Skill files by path or shipped name: which file runs, and whether the paper's figures go beside it."""
 
+from pathlib import Path
+
 import pytest
 
 from evaluation.primitive_sets import PrimitiveSpec
+from skills.checkpoint import CheckpointError
 from skills.shipped import SHIPPED_DIR, resolve_skill_file
 
 
@@ -10,9 +13,12 @@ def test_a_folder_is_refused_and_only_a_bare_name_means_a_shipped_file(tmp_path,
     # A training run's folder named like a shipped set must not silently run the shipped set.
     monkeypatch.chdir(tmp_path)
     (tmp_path / "diayn").mkdir()
+    (tmp_path / "diayn" / "skills.pt").write_bytes((SHIPPED_DIR / "diayn_prior.pt").read_bytes())
     for value in ("diayn", "./diayn", tmp_path / "diayn"):
-        with pytest.raises(IsADirectoryError, match=r"is a directory: did you mean .*skills.pt, or diayn.pt"):
-            resolve_skill_file(value)
+        assert resolve_skill_file(value) == Path(value)  # the folder, not the shipped file
+        with pytest.raises(CheckpointError, match=r"a directory, not a file; did you mean .*diayn/skills.pt"):
+            PrimitiveSpec("skills", value).load()
+        assert PrimitiveSpec("skills", value).shipped_name is None
     assert resolve_skill_file("diayn.pt").parent == SHIPPED_DIR
     with pytest.raises(FileNotFoundError, match="no skill file './diayn_prior'"):
         resolve_skill_file("./diayn_prior")
