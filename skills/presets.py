@@ -6,7 +6,7 @@ returns one; ``PRESETS`` lists them all.
 
 Measured convergence (seed 0, 1 thread on a shared 2-core machine): on
 ``highway_prior`` the episode return plateaus (~75-80) by about 100k steps and
-the discriminator accuracy reaches 0.58 at 65k, 0.72 at 150k; the Figure 7
+the discriminator accuracy reaches 0.58 at 65k, 0.73 at 150k; the Figure 7
 behaviour (straight in-lane skills plus some one- and two-lane changes) is
 already visible at 70k. ``gridworld_diagonal`` reaches accuracy 0.81 at 16k and
 0.93 at 40k, with the skills fanned out toward the corners. Highway presets
