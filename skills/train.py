@@ -3,11 +3,14 @@
     python -m skills.train highway_prior --out runs/highway_prior
     python -m skills.train highway_prior --out runs/highway_prior --resume   # after a kill
     python -m skills.train highway_prior --set diayn.beta=0.02 --out runs/beta002   # a variant
+    python -m skills.train highway_prior --steps 900000 --export-every 150000   # skills at 150k, 300k, ...
 
 The run directory ``DIR`` receives ``metrics.csv`` (one row per iteration),
 ``checkpoint.pt`` (the full training state, rewritten atomically every
 ``--checkpoint-every`` iterations and at the end) and, when training finishes,
-``skills.pt`` (the exported skill file, see ``skills.checkpoint``). ``--resume``
+``skills.pt`` (the exported skill file, see ``skills.checkpoint``); with
+``--export-every N`` also ``skills_<steps>.pt`` every N steps, the run's skills
+at that length, for convergence studies. ``--resume``
 continues from ``checkpoint.pt``: networks, optimisers, replay buffer, random
 generators, the episodes in flight, step count and the CSV rows up to that
 checkpoint come back, so only the steps since that checkpoint are lost and the
@@ -107,7 +110,7 @@ def _resume(diayn: DIAYN, ckpt_path: Path, preset: Preset, seed: int) -> None:
 
 
 def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, resume: bool = False,
-           checkpoint_every: int = 10) -> DIAYN:
+           checkpoint_every: int = 10, export_every: int = 0) -> DIAYN:
     """The DIAYN of a run into ``out``, fresh or resumed from ``out/checkpoint.pt``.
 
     Everything that can refuse the run (arguments, the preset, the checkpoint, the state of
@@ -120,6 +123,9 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
     if steps < 1 or steps % per_iteration:
         raise ValueError(f"steps must be a positive multiple of {per_iteration} (the steps per iteration of "
                          f"{preset.name}), got {steps}")
+    if export_every < 0 or export_every % per_iteration:
+        raise ValueError(f"export_every must be 0 (off) or a positive multiple of {per_iteration} (the steps per "
+                         f"iteration of {preset.name}), got {export_every}")
     out = Path(out)
     ckpt_path, csv_path, skills_path = out / "checkpoint.pt", out / "metrics.csv", out / "skills.pt"
     if ckpt_path.exists() and not resume:
@@ -149,9 +155,14 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
 
 def run(
     diayn: DIAYN, preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, checkpoint_every: int = 10,
-    progress: bool = True, callback: Callable[[dict], None] | None = None,
+    progress: bool = True, callback: Callable[[dict], None] | None = None, export_every: int = 0,
 ) -> SkillSet:
-    """Train a ``set_up`` run until ``steps`` environment steps, checkpointing into ``out``; export its skills."""
+    """Train a ``set_up`` run until ``steps`` environment steps, checkpointing into ``out``; export its skills.
+
+    With ``export_every`` the skills are also exported as ``skills_<steps>.pt`` whenever the
+    step count reaches a multiple of it (exporting reads the policy and draws no random numbers,
+    so it does not change the run).
+    """
     out = Path(out)
     ckpt_path, csv_path = out / "checkpoint.pt", out / "metrics.csv"
 
@@ -167,6 +178,8 @@ def run(
         _write_rows(csv_path, [metrics], "a")
         if diayn.iteration % checkpoint_every == 0:
             save_checkpoint()
+        if export_every and diayn.total_steps % export_every == 0:
+            save_skills(skills_from_training(diayn, preset, seed), out / f"skills_{diayn.total_steps}.pt")
         bar.update(min(diayn.total_steps, steps) - min(before, steps))
         bar.set_postfix(acc=f"{metrics.get('disc_accuracy', float('nan')):.2f}",
                         ret=f"{metrics.get('episode_return', float('nan')):.1f}",
@@ -183,6 +196,7 @@ def run(
 def train(
     preset: Preset, out: str | os.PathLike, steps: int | None = None, seed: int = 0, resume: bool = False,
     checkpoint_every: int = 10, progress: bool = True, callback: Callable[[dict], None] | None = None,
+    export_every: int = 0,
 ) -> SkillSet:
     """Train ``preset`` for ``steps`` environment steps (default: the preset's) into ``out``.
 
@@ -190,8 +204,8 @@ def train(
     to interrupt a run). Returns the exported ``SkillSet``.
     """
     steps = preset.steps if steps is None else steps
-    diayn = set_up(preset, out, steps, seed, resume, checkpoint_every)
-    return run(diayn, preset, out, steps, seed, checkpoint_every, progress, callback)
+    diayn = set_up(preset, out, steps, seed, resume, checkpoint_every, export_every)
+    return run(diayn, preset, out, steps, seed, checkpoint_every, progress, callback, export_every)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -206,6 +220,8 @@ def main(argv: list[str] | None = None) -> None:
                              "e.g. runs/highway_prior+diayn.beta=0.02)")
     parser.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.pt")
     parser.add_argument("--checkpoint-every", type=int, default=10, help="iterations between checkpoints")
+    parser.add_argument("--export-every", type=int, default=0, metavar="STEPS",
+                        help="also export DIR/skills_<steps>.pt every STEPS environment steps (default: 0, off)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.FIELD=VALUE",
                         help="override a preset field, e.g. diayn.beta=0.02 or env.start_lane=random (repeatable)")
     parser.add_argument("--threads", type=positive_int, default=None, help="torch CPU threads (default: torch's)")
@@ -216,10 +232,10 @@ def main(argv: list[str] | None = None) -> None:
         preset = get_preset(args.preset).with_overrides(args.overrides)
         out = args.out or os.path.join("runs", preset.name)
         steps = preset.steps if args.steps is None else args.steps
-        diayn = set_up(preset, out, steps, args.seed, args.resume, args.checkpoint_every)
+        diayn = set_up(preset, out, steps, args.seed, args.resume, args.checkpoint_every, args.export_every)
     except (ValueError, TypeError, OSError) as err:  # CheckpointError is a ValueError
         parser.error(str(err))
-    skills = run(diayn, preset, out, steps, args.seed, args.checkpoint_every)
+    skills = run(diayn, preset, out, steps, args.seed, args.checkpoint_every, export_every=args.export_every)
     print(f"wrote {os.path.join(out, 'skills.pt')}: {skills}")
 
 

@@ -104,6 +104,23 @@ def test_a_resumed_run_is_the_uninterrupted_run(tmp_path, name):
     assert strip(_rows(tmp_path / "cut" / "metrics.csv")) == strip(_rows(tmp_path / "whole" / "metrics.csv"))
 
 
+def _same_policy(a, b) -> bool:
+    return all(torch.equal(w, w2) and torch.equal(c, c2)
+               for (w, c), (w2, c2) in zip(a.meta["policy"], b.meta["policy"], strict=True))
+
+
+def test_export_every_writes_the_skills_of_each_length_without_changing_the_run(tmp_path):
+    preset = _tiny()
+    plain = train(preset, tmp_path / "plain", steps=600, seed=2, progress=False)
+    shorter = train(preset, tmp_path / "short", steps=200, seed=2, progress=False)
+    final = train(preset, tmp_path / "sweep", steps=600, seed=2, progress=False, export_every=200)
+    snapshots = {int(p.stem.split("_")[1]): load_skills(p) for p in (tmp_path / "sweep").glob("skills_*.pt")}
+    assert sorted(snapshots) == [200, 400, 600] and all(s.steps == k for k, s in snapshots.items())
+    assert _same_policy(final, plain)  # exporting leaves the run as it was
+    assert _same_policy(snapshots[200], shorter) and _same_policy(snapshots[600], final)
+    assert not _same_policy(snapshots[200], snapshots[400])
+
+
 def test_resume_restores_learning_state(tmp_path):
     """A resumed run holds the same networks, optimiser state and temperature as the saved one."""
     preset = _tiny()
@@ -188,6 +205,7 @@ def test_preset_steps_must_be_an_integer():
     ["--set", "diayn.n_skills=abc"], ["--set", "diayn.beta=nan"], ["--set", "env.size=3"], ["--steps", "0"],
     ["--steps", "1"], ["--steps", "600"],  # not a multiple of gridworld's 400 steps per iteration
     ["--seed", "-1"], ["--threads", "-1"], ["--checkpoint-every", "0"],
+    ["--export-every", "-400"], ["--export-every", "200"],  # not a multiple of the steps per iteration
     ["--set", "diayn.features=speed"],  # refused while building the DIAYN, after the preset
 ])
 def test_cli_user_errors_are_one_line_and_leave_no_run_directory(tmp_path, capsys, args):
