@@ -10,7 +10,8 @@ The run directory ``DIR`` receives ``metrics.csv`` (one row per iteration),
 ``--checkpoint-every`` iterations and at the end) and, when training finishes,
 ``skills.pt`` (the exported skill file, see ``skills.checkpoint``); with
 ``--export-every N`` also ``skills_<steps>.pt`` every N steps, the run's skills
-at that length, for convergence studies. ``--resume``
+at that length, for convergence studies (a resumed run keeps the cadence it was
+started with unless given another). ``--resume``
 continues from ``checkpoint.pt``: networks, optimisers, replay buffer, random
 generators, the episodes in flight, step count and the CSV rows up to that
 checkpoint come back, so only the steps since that checkpoint are lost and the
@@ -18,8 +19,9 @@ finished run is the one that was never interrupted (tested bit for bit). A
 checkpoint that is incomplete, another run's, of other shapes or holding NaN is
 refused (``CheckpointError`` naming the file) before anything is written; ``--resume`` with no checkpoint starts afresh, unless ``DIR`` holds an
 earlier run's metrics, which it refuses to overwrite. A folder that holds a
-finished run's ``skills.pt`` but no checkpoint is refused, with or without
-``--resume``: its results are never overwritten.
+finished run's ``skills.pt`` (or exported ``skills_<steps>.pt``) but no
+checkpoint is refused, with or without ``--resume``: its results are never
+overwritten.
 """
 
 from __future__ import annotations
@@ -80,8 +82,10 @@ def _nonfinite(state: object, where: str) -> str | None:
     return None
 
 
-def _resume(diayn: DIAYN, ckpt_path: Path, preset: Preset, seed: int) -> None:
-    """Load ``ckpt_path`` into ``diayn``; ``CheckpointError`` names the file and what is wrong with it.
+def _resume(diayn: DIAYN, ckpt_path: Path, preset: Preset, seed: int) -> int:
+    """Load ``ckpt_path`` into ``diayn`` and return the run's export cadence (0: none).
+
+    ``CheckpointError`` names the file and what is wrong with it.
 
     Runs before any training step or file write, so a broken checkpoint costs nothing: missing
     entries, another run's checkpoint, NaN or infinite tensors and shape mismatches are refused.
@@ -107,11 +111,14 @@ def _resume(diayn: DIAYN, ckpt_path: Path, preset: Preset, seed: int) -> None:
     except (KeyError, IndexError, TypeError, ValueError, RuntimeError) as exc:  # torch reports shapes as RuntimeError
         problem = " ".join(str(exc).split())
         raise CheckpointError(f"{ckpt_path}: does not fit this run ({type(exc).__name__}: {problem})") from None
+    return int(state.get("export_every", 0))  # absent from checkpoints written before exports existed
 
 
 def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, resume: bool = False,
-           checkpoint_every: int = 10, export_every: int = 0) -> DIAYN:
-    """The DIAYN of a run into ``out``, fresh or resumed from ``out/checkpoint.pt``.
+           checkpoint_every: int = 10, export_every: int | None = None) -> tuple[DIAYN, int]:
+    """The DIAYN of a run into ``out``, fresh or resumed from ``out/checkpoint.pt``, and its export cadence.
+
+    ``export_every=None`` means the resumed checkpoint's cadence, or 0 (no exports) for a fresh run.
 
     Everything that can refuse the run (arguments, the preset, the checkpoint, the state of
     ``out``) is checked before ``out`` is created or any file in it is written, so a failed
@@ -123,23 +130,22 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
     if steps < 1 or steps % per_iteration:
         raise ValueError(f"steps must be a positive multiple of {per_iteration} (the steps per iteration of "
                          f"{preset.name}), got {steps}")
-    if export_every < 0 or export_every % per_iteration:
-        raise ValueError(f"export_every must be 0 (off) or a positive multiple of {per_iteration} (the steps per "
-                         f"iteration of {preset.name}), got {export_every}")
     out = Path(out)
-    ckpt_path, csv_path, skills_path = out / "checkpoint.pt", out / "metrics.csv", out / "skills.pt"
+    ckpt_path, csv_path = out / "checkpoint.pt", out / "metrics.csv"
     if ckpt_path.exists() and not resume:
         raise FileExistsError(f"{ckpt_path} exists: pass --resume to continue that run, or choose another --out")
-    if not ckpt_path.exists() and skills_path.exists():  # a finished run whose checkpoint was deleted
+    exported = sorted(p.name for p in out.glob("skills*.pt")) if out.is_dir() else []
+    if not ckpt_path.exists() and exported:  # a finished or exporting run whose checkpoint was deleted or not yet written
         raise (CheckpointError if resume else FileExistsError)(
-            f"{out} holds a finished run's skills.pt and no checkpoint.pt{' to resume from' if resume else ''}: "
+            f"{out} holds an earlier run's {exported[0]} and no checkpoint.pt{' to resume from' if resume else ''}: "
             f"choose another --out, or delete it")
     if resume and not ckpt_path.exists() and csv_path.is_file() and len(csv_path.read_text().splitlines()) > 1:
         raise CheckpointError(f"{ckpt_path}: no such file to resume from, but {csv_path} holds an earlier run's "
                               f"metrics; run without --resume to overwrite them, or choose another --out")
     diayn = DIAYN(preset.make_env(), preset.diayn, preset.sac, seed=seed)
     if resume and ckpt_path.exists():
-        _resume(diayn, ckpt_path, preset, seed)
+        saved_export_every = _resume(diayn, ckpt_path, preset, seed)
+        export_every = saved_export_every if export_every is None else export_every
         if diayn.total_steps > steps:
             raise ValueError(f"{ckpt_path} is already at {diayn.total_steps} steps, more than --steps {steps}: "
                              f"pass --steps {diayn.total_steps} or more to continue it")
@@ -148,9 +154,13 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
         if resume:
             print(f"skill-train: no checkpoint in {out}, starting a fresh run", file=sys.stderr)
         rows = []
+    export_every = export_every or 0
+    if export_every < 0 or export_every % per_iteration or export_every > steps:
+        raise ValueError(f"export_every must be 0 (off) or a positive multiple of {per_iteration} (the steps per "
+                         f"iteration of {preset.name}) up to the run's {steps} steps, got {export_every}")
     out.mkdir(parents=True, exist_ok=True)
     _write_rows(csv_path, rows, "w")
-    return diayn
+    return diayn, export_every
 
 
 def run(
@@ -168,7 +178,7 @@ def run(
 
     def save_checkpoint() -> None:
         save_atomic({"format": TRAIN_FORMAT, "version": VERSION, "preset": preset.name, "seed": seed,
-                     "diayn": diayn.state_dict()}, ckpt_path)
+                     "export_every": export_every, "diayn": diayn.state_dict()}, ckpt_path)
 
     bar = tqdm(total=steps, initial=min(diayn.total_steps, steps), unit="step", disable=not progress,
                desc=preset.name, dynamic_ncols=True)
@@ -176,10 +186,11 @@ def run(
         before = diayn.total_steps
         metrics = diayn.iterate()
         _write_rows(csv_path, [metrics], "a")
-        if diayn.iteration % checkpoint_every == 0:
-            save_checkpoint()
+        # Export before checkpointing: a run killed between the two resumes before this step and exports it again.
         if export_every and diayn.total_steps % export_every == 0:
             save_skills(skills_from_training(diayn, preset, seed), out / f"skills_{diayn.total_steps}.pt")
+        if diayn.iteration % checkpoint_every == 0:
+            save_checkpoint()
         bar.update(min(diayn.total_steps, steps) - min(before, steps))
         bar.set_postfix(acc=f"{metrics.get('disc_accuracy', float('nan')):.2f}",
                         ret=f"{metrics.get('episode_return', float('nan')):.1f}",
@@ -196,7 +207,7 @@ def run(
 def train(
     preset: Preset, out: str | os.PathLike, steps: int | None = None, seed: int = 0, resume: bool = False,
     checkpoint_every: int = 10, progress: bool = True, callback: Callable[[dict], None] | None = None,
-    export_every: int = 0,
+    export_every: int | None = None,
 ) -> SkillSet:
     """Train ``preset`` for ``steps`` environment steps (default: the preset's) into ``out``.
 
@@ -204,7 +215,7 @@ def train(
     to interrupt a run). Returns the exported ``SkillSet``.
     """
     steps = preset.steps if steps is None else steps
-    diayn = set_up(preset, out, steps, seed, resume, checkpoint_every, export_every)
+    diayn, export_every = set_up(preset, out, steps, seed, resume, checkpoint_every, export_every)
     return run(diayn, preset, out, steps, seed, checkpoint_every, progress, callback, export_every)
 
 
@@ -220,8 +231,9 @@ def main(argv: list[str] | None = None) -> None:
                              "e.g. runs/highway_prior+diayn.beta=0.02)")
     parser.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.pt")
     parser.add_argument("--checkpoint-every", type=int, default=10, help="iterations between checkpoints")
-    parser.add_argument("--export-every", type=int, default=0, metavar="STEPS",
-                        help="also export DIR/skills_<steps>.pt every STEPS environment steps (default: 0, off)")
+    parser.add_argument("--export-every", type=int, default=None, metavar="STEPS",
+                        help="also export DIR/skills_<steps>.pt every STEPS environment steps, a multiple of the "
+                             "preset's steps per iteration (default: off, or a resumed run's)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.FIELD=VALUE",
                         help="override a preset field, e.g. diayn.beta=0.02 or env.start_lane=random (repeatable)")
     parser.add_argument("--threads", type=positive_int, default=None, help="torch CPU threads (default: torch's)")
@@ -232,10 +244,11 @@ def main(argv: list[str] | None = None) -> None:
         preset = get_preset(args.preset).with_overrides(args.overrides)
         out = args.out or os.path.join("runs", preset.name)
         steps = preset.steps if args.steps is None else args.steps
-        diayn = set_up(preset, out, steps, args.seed, args.resume, args.checkpoint_every, args.export_every)
+        diayn, export_every = set_up(preset, out, steps, args.seed, args.resume, args.checkpoint_every,
+                                     args.export_every)
     except (ValueError, TypeError, OSError) as err:  # CheckpointError is a ValueError
         parser.error(str(err))
-    skills = run(diayn, preset, out, steps, args.seed, args.checkpoint_every, export_every=args.export_every)
+    skills = run(diayn, preset, out, steps, args.seed, args.checkpoint_every, export_every=export_every)
     print(f"wrote {os.path.join(out, 'skills.pt')}: {skills}")
 
 

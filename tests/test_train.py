@@ -2,6 +2,7 @@
 
 import csv
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 import torch
@@ -9,6 +10,7 @@ import torch
 from skills.diayn import DIAYN
 from skills.checkpoint import TRAIN_FORMAT, CheckpointError, load_checked, load_skills, save_atomic
 from skills.presets import PRESETS, get_preset
+import skills.train
 from skills.train import main, train
 
 
@@ -88,6 +90,69 @@ def test_resume_after_interruption_continues_steps_and_metrics(tmp_path):
     assert final["total_steps"] == 1000 and len(final["buffer"]["data"]) == 1000
 
 
+def _same_policy(a, b) -> bool:
+    return all(torch.equal(w, w2) and torch.equal(c, c2)
+               for (w, c), (w2, c2) in zip(a.meta["policy"], b.meta["policy"], strict=True))
+
+
+def _snapshots(run_dir) -> dict:
+    return {int(p.stem.split("_")[1]): load_skills(p) for p in run_dir.glob("skills_*.pt")}
+
+
+def test_export_every_writes_the_skills_of_each_length_without_changing_the_run(tmp_path):
+    preset = _tiny()
+    plain = train(preset, tmp_path / "plain", steps=600, seed=2, progress=False)
+    shorter = {n: train(preset, tmp_path / f"short{n}", steps=n, seed=2, progress=False) for n in (200, 400)}
+    final = train(preset, tmp_path / "sweep", steps=600, seed=2, progress=False, export_every=200)
+    snapshots = _snapshots(tmp_path / "sweep")
+    assert sorted(snapshots) == [200, 400, 600] and all(s.steps == k for k, s in snapshots.items())
+    assert _same_policy(final, plain)  # exporting leaves the run as it was
+    assert all(_same_policy(snapshots[n], shorter[n]) for n in (200, 400)) and _same_policy(snapshots[600], final)
+    assert not _same_policy(snapshots[200], snapshots[400])
+
+
+def test_a_resumed_run_keeps_exporting_with_its_cadence(tmp_path):
+    preset = _tiny()
+    train(preset, tmp_path / "whole", steps=600, seed=2, progress=False, export_every=200)
+    with pytest.raises(Interrupted):  # at iteration 3, one past the checkpoint and export at 200 steps
+        train(preset, tmp_path / "cut", steps=600, seed=2, checkpoint_every=2, progress=False, export_every=200,
+              callback=kill_at(3))
+    train(preset, tmp_path / "cut", steps=600, seed=2, resume=True, progress=False)  # cadence from the checkpoint
+    whole, cut = _snapshots(tmp_path / "whole"), _snapshots(tmp_path / "cut")
+    assert sorted(cut) == sorted(whole) == [200, 400, 600]
+    assert all(_same_policy(whole[n], cut[n]) for n in whole)
+
+
+def test_a_run_killed_while_exporting_exports_again_on_resume(tmp_path, monkeypatch):
+    """The export comes before the checkpoint, so a kill between them cannot skip a snapshot."""
+    preset, real_save = _tiny(), skills.train.save_skills
+
+    def killed_at_200(skill_set, path):
+        if Path(path).name == "skills_200.pt":
+            raise Interrupted
+        real_save(skill_set, path)
+
+    monkeypatch.setattr(skills.train, "save_skills", killed_at_200)
+    with pytest.raises(Interrupted):
+        train(preset, tmp_path, steps=400, seed=2, checkpoint_every=1, progress=False, export_every=200)
+    monkeypatch.undo()
+    train(preset, tmp_path, steps=400, seed=2, resume=True, progress=False)
+    assert sorted(_snapshots(tmp_path)) == [200, 400]
+
+
+def test_a_folder_of_exported_skills_without_checkpoint_is_never_overwritten(tmp_path):
+    preset = _tiny()
+    train(preset, tmp_path, steps=200, seed=0, progress=False, export_every=100)
+    (tmp_path / "checkpoint.pt").unlink()
+    (tmp_path / "skills.pt").unlink()
+    before = (tmp_path / "skills_200.pt").read_bytes()
+    with pytest.raises(FileExistsError, match="skills_100.pt and no checkpoint"):
+        train(preset, tmp_path, steps=200, seed=1, progress=False)
+    with pytest.raises(CheckpointError, match="skills_100.pt and no checkpoint"):
+        train(preset, tmp_path, steps=200, seed=1, resume=True, progress=False)
+    assert (tmp_path / "skills_200.pt").read_bytes() == before
+
+
 @pytest.mark.parametrize("name", ["gridworld", "traffic_prior", "highway_prior_tied"])
 def test_a_resumed_run_is_the_uninterrupted_run(tmp_path, name):
     # Highway iterations (10 steps per env) end mid-episode: the episodes in flight must carry over.
@@ -97,28 +162,10 @@ def test_a_resumed_run_is_the_uninterrupted_run(tmp_path, name):
     with pytest.raises(Interrupted):
         train(preset, tmp_path / "cut", steps=700, seed=3, checkpoint_every=2, progress=False, callback=kill_at(5))
     resumed = train(preset, tmp_path / "cut", steps=700, seed=3, resume=True, progress=False)
-    for (w, b), (w2, b2) in zip(whole.meta["policy"], resumed.meta["policy"], strict=True):
-        assert torch.equal(w, w2) and torch.equal(b, b2)
+    assert _same_policy(whole, resumed)
     timing = {"env_steps_per_s", "updates_per_s", "wall_s"}
     strip = lambda rows: [{k: v for k, v in r.items() if k not in timing} for r in rows]  # noqa: E731
     assert strip(_rows(tmp_path / "cut" / "metrics.csv")) == strip(_rows(tmp_path / "whole" / "metrics.csv"))
-
-
-def _same_policy(a, b) -> bool:
-    return all(torch.equal(w, w2) and torch.equal(c, c2)
-               for (w, c), (w2, c2) in zip(a.meta["policy"], b.meta["policy"], strict=True))
-
-
-def test_export_every_writes_the_skills_of_each_length_without_changing_the_run(tmp_path):
-    preset = _tiny()
-    plain = train(preset, tmp_path / "plain", steps=600, seed=2, progress=False)
-    shorter = train(preset, tmp_path / "short", steps=200, seed=2, progress=False)
-    final = train(preset, tmp_path / "sweep", steps=600, seed=2, progress=False, export_every=200)
-    snapshots = {int(p.stem.split("_")[1]): load_skills(p) for p in (tmp_path / "sweep").glob("skills_*.pt")}
-    assert sorted(snapshots) == [200, 400, 600] and all(s.steps == k for k, s in snapshots.items())
-    assert _same_policy(final, plain)  # exporting leaves the run as it was
-    assert _same_policy(snapshots[200], shorter) and _same_policy(snapshots[600], final)
-    assert not _same_policy(snapshots[200], snapshots[400])
 
 
 def test_resume_restores_learning_state(tmp_path):
@@ -206,6 +253,7 @@ def test_preset_steps_must_be_an_integer():
     ["--steps", "1"], ["--steps", "600"],  # not a multiple of gridworld's 400 steps per iteration
     ["--seed", "-1"], ["--threads", "-1"], ["--checkpoint-every", "0"],
     ["--export-every", "-400"], ["--export-every", "200"],  # not a multiple of the steps per iteration
+    ["--export-every", "800"],  # more than the run's 400 steps: nothing would be exported
     ["--set", "diayn.features=speed"],  # refused while building the DIAYN, after the preset
 ])
 def test_cli_user_errors_are_one_line_and_leave_no_run_directory(tmp_path, capsys, args):
@@ -296,7 +344,7 @@ def test_a_finished_run_without_checkpoint_is_never_overwritten(short_run, resum
     preset, out = short_run
     (out / "checkpoint.pt").unlink()  # the big file, deleted to keep only the results
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    with pytest.raises(CheckpointError if resume else FileExistsError, match="finished run's skills.pt"):
+    with pytest.raises(CheckpointError if resume else FileExistsError, match="an earlier run's skills.pt and no checkpoint"):
         train(preset, out, steps=200, seed=0, resume=resume, progress=False)
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
 
