@@ -12,9 +12,9 @@ The pieces, top to bottom:
 * ``SAC``: the update. Critic, actor and temperature losses are computed from
   the same parameters and summed into one backward pass and one Adam step
   (foreach, or fused with ``SACConfig.fused_adam``); the actor sees the critics
-  through detached weights, so its loss moves only the actor. This is the simultaneous-update form of SAC (the critic used
-  by the actor is the pre-update one), which saves a second pass through the
-  networks.
+  through detached weights, so its loss moves only the actor. This is the
+  simultaneous-update form of SAC (the critic used by the actor is the
+  pre-update one), which saves a second pass through the networks.
 
 Inputs are whatever vector the caller builds (DIAYN: the normalised observation
 followed by the one-hot skill); the reward is supplied per batch by the caller,

@@ -17,7 +17,8 @@ generators, the episodes in flight, step count and the CSV rows up to that
 checkpoint come back, so only the steps since that checkpoint are lost and the
 finished run is the one that was never interrupted (tested bit for bit). A
 checkpoint that is incomplete, another run's, of other shapes or holding NaN is
-refused (``CheckpointError`` naming the file) before anything is written; ``--resume`` with no checkpoint starts afresh, unless ``DIR`` holds an
+refused (``CheckpointError`` naming the file) before anything is written;
+``--resume`` with no checkpoint starts afresh, unless ``DIR`` holds an
 earlier run's metrics, which it refuses to overwrite. A folder that holds a
 finished run's ``skills.pt`` (or exported ``skills_<steps>.pt``) but no
 checkpoint is refused, with or without ``--resume``: its results are never
@@ -135,7 +136,7 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
     if ckpt_path.exists() and not resume:
         raise FileExistsError(f"{ckpt_path} exists: pass --resume to continue that run, or choose another --out")
     exported = sorted(p.name for p in out.glob("skills*.pt")) if out.is_dir() else []
-    if not ckpt_path.exists() and exported:  # a finished or exporting run whose checkpoint was deleted or not yet written
+    if not ckpt_path.exists() and exported:  # a run's exports, its checkpoint deleted or not yet written
         raise (CheckpointError if resume else FileExistsError)(
             f"{out} holds an earlier run's {exported[0]} and no checkpoint.pt{' to resume from' if resume else ''}: "
             f"choose another --out, or delete it")
