@@ -94,7 +94,7 @@ def _knot_profiles(knots: np.ndarray) -> np.ndarray:
     """Piecewise-linear ``(N, T)`` profiles through ``(N, K)`` knots spread evenly over the T periods."""
     knot_times = np.linspace(0.0, N_STEPS - 1, knots.shape[1])
     steps = np.arange(N_STEPS)
-    return np.stack([np.interp(steps, knot_times, row) for row in knots])
+    return np.array([np.interp(steps, knot_times, row) for row in knots]).reshape(len(knots), N_STEPS)
 
 
 def _with_accels(steer: np.ndarray, accels: tuple[float, ...]) -> np.ndarray:
@@ -107,12 +107,15 @@ def _with_accels(steer: np.ndarray, accels: tuple[float, ...]) -> np.ndarray:
 def candidate_controls(config: CandidateConfig, seed: int) -> np.ndarray:
     """All candidate control sequences, ``(N, T, 2)`` in ``[-1, 1]``; row 0 is straight at constant speed.
 
-    ``config.steer_levels`` must be odd, so that straight (0) is a level. (This is
-    checked here, where candidates are built, not in ``CandidateConfig``, which also
-    describes stored path sets built before the rule.)
+    ``config.steer_levels`` must be odd and ``config.accel_levels`` must hold 0, so that
+    straight at constant speed is a candidate (the greedy selection starts from it).
+    (This is checked here, where candidates are built, not in ``CandidateConfig``,
+    which also describes stored path sets built before the rule.)
     """
     if config.steer_levels % 2 == 0:
         raise ValueError(f"steer_levels must be odd, so that straight (0) is a level, got {config.steer_levels}")
+    if 0.0 not in config.accel_levels:
+        raise ValueError(f"accel_levels must include 0, so that constant speed is a level, got {config.accel_levels}")
     levels = np.linspace(-1.0, 1.0, config.steer_levels)
     levels[config.steer_levels // 2] = 0.0  # the middle of an odd count, which linspace can miss by an ulp
     levels = levels[np.argsort(np.abs(levels), kind="stable")]  # 0 (straight) first
@@ -178,6 +181,8 @@ def greedy_select(features: np.ndarray, n: int, first: int = 0) -> tuple[np.ndar
     """
     if not 1 <= n <= len(features):
         raise ValueError(f"n must be in [1, {len(features)}] (the candidate count), got {n}")
+    if not 0 <= first < len(features):  # a negative index would silently start from the end
+        raise ValueError(f"first must be a candidate index in [0, {len(features) - 1}], got {first}")
     chosen = np.empty(n, dtype=np.int64)
     dispersions = np.empty(n)
     chosen[0] = first

@@ -23,7 +23,7 @@ import numpy as np
 from planner.fields import positive_int, positive_ints
 from planner.primitives import OpenLoopPrimitives
 from planner.scenario import Scenario
-from planner.search import PlanConfig, plan
+from planner.search import PlanConfig, check_horizon, plan
 
 #: Steering amplitude that moves the ego one 3.7 m lane over a 2 s primitive at 21 m/s
 #: and ends heading straight (tests/test_search.py checks both).
@@ -93,9 +93,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         if not sets:
             raise ValueError("no primitive set to time: give --primitives sizes or --controls files")
         for primitives in sets:
-            if base.horizon < primitives.n_steps:
-                raise ValueError(f"--horizon {base.horizon} is shorter than one primitive of {primitives.name!r} "
-                                 f"({primitives.n_steps} steps)")
+            check_horizon(base, primitives)
     except ValueError as error:
         parser.error(str(error))
 

@@ -71,7 +71,10 @@ def _overlap_straight(ax: float, ay: float, c: float, s: float, bx: float, by: f
 def _hits_traffic(ax: float, ay: float, theta: float, t: float, traffic: np.ndarray, n: int) -> bool:
     """Whether a footprint at ``(ax, ay, theta)`` overlaps one of the first ``n`` straight-driving
     vehicles of ``traffic`` (states at time 0) at time ``t``; vehicles farther than ``REACH`` on
-    either axis are skipped before the exact test."""
+    either axis are skipped before the exact test. A non-finite state or time counts as a hit:
+    no answer about it can be trusted (the general ``overlaps`` also answers True for NaN)."""
+    if not (math.isfinite(ax) and math.isfinite(ay) and math.isfinite(theta) and math.isfinite(t)):
+        return True
     c, s = math.cos(theta), math.sin(theta)
     for k in range(n):
         bx, by = traffic[k, 0] + traffic[k, 3] * t, traffic[k, 1]
@@ -101,7 +104,10 @@ def path_collides(paths: np.ndarray, start_step: int | np.ndarray, scene: Traffi
     paths = np.ascontiguousarray(paths, dtype=float)
     if paths.ndim != 3 or paths.shape[2] != vehicle.STATE_DIM:  # not check_shape: this runs per expansion
         raise ValueError(f"paths must have shape (C, T + 1, 4), got {paths.shape}")
-    start_steps = np.atleast_1d(np.asarray(start_step, dtype=np.int64))
+    start_steps = np.atleast_1d(np.asarray(start_step))
+    if start_steps.dtype.kind not in "iu":  # 0.9 would silently become step 0
+        raise ValueError(f"start_step must be integer time steps, got dtype {start_steps.dtype}")
+    start_steps = start_steps.astype(np.int64)
     if start_steps.ndim != 1 or len(start_steps) not in (1, len(paths)):
         raise ValueError(f"start_step must be a scalar or one per path ({len(paths)}), got shape {start_steps.shape}")
     return _paths_collide(paths, start_steps, float(scene.dt), scene.initial)
@@ -126,7 +132,11 @@ def egos_collide(egos: np.ndarray, times: np.ndarray, traffic: np.ndarray, count
     check_shape("egos", egos, ("E", vehicle.STATE_DIM))
     check_shape("traffic", traffic, ("E", "N", vehicle.STATE_DIM))
     check_finite("egos", egos)  # the traffic rows are the caller's own (finite) arrays: not checked per step
-    times, counts = np.asarray(times, dtype=float), np.asarray(counts, dtype=np.int64)
+    times, counts = np.asarray(times, dtype=float), np.asarray(counts)
+    check_finite("ego times", times)
+    if counts.dtype.kind not in "iu":  # 0.9 would silently become 0 vehicles
+        raise ValueError(f"vehicle counts must be integers, got dtype {counts.dtype}")
+    counts = counts.astype(np.int64)
     if not len(egos) == len(times) == len(traffic) == len(counts):
         raise ValueError(f"need one time, traffic row and count per ego ({len(egos)}), got "
                          f"{times.shape}, {traffic.shape}, {counts.shape}")

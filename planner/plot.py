@@ -78,8 +78,8 @@ def plot_plan(
 
     colours = plt.get_cmap("tab10")
     for k, (index, segment) in enumerate(zip(result.primitives, result.segments())):
-        label = f"primitive {index}" if index not in result.primitives[:k] else None
-        ax.plot(segment[:, 0], segment[:, 1], color=colours(int(index) % 10), lw=2.5, label=label)
+        legend = f"primitive {index}" if index not in result.primitives[:k] else None
+        ax.plot(segment[:, 0], segment[:, 1], color=colours(int(index) % 10), lw=2.5, label=legend)
     ax.plot(*path[0, :2], "ko", ms=4)
 
     outcome = "reached the goal lane" if result.success else f"failed ({result.reason})"

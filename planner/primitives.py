@@ -97,6 +97,10 @@ def check_rollout_inputs(primitives: PrimitiveSet, states: np.ndarray, indices: 
         raise ValueError(f"primitive set {primitives.name!r}: indices must be in [0, {primitives.n_primitives - 1}], "
                          f"got {indices.min()}..{indices.max()}")
     check_finite(f"start states given to {primitives.name!r}", states)
+    speed = states[:, 3]
+    if speed.min() < vehicle.MIN_SPEED or speed.max() > vehicle.MAX_SPEED:
+        raise ValueError(f"primitive set {primitives.name!r}: start speeds must be in [{vehicle.MIN_SPEED}, "
+                         f"{vehicle.MAX_SPEED}] m/s, got {speed.min()}..{speed.max()}")
     return states, indices
 
 

@@ -78,8 +78,11 @@ class Road:
         return _lanes_at(y.ravel(), self.lane_width, self.n_lanes).reshape(y.shape)[()]
 
     def lane_center(self, lane: np.ndarray) -> np.ndarray:
-        """Lateral position of the centre line of ``lane``."""
-        return np.asarray(center_of(np.asarray(lane), self.lane_width))[()]  # a numpy scalar for a scalar lane
+        """Lateral position of the centre line of ``lane`` (integer lane numbers in ``[0, n_lanes)``)."""
+        lane = np.asarray(lane)
+        if lane.dtype.kind not in "iu" or (lane.size and not 0 <= lane.min() <= lane.max() < self.n_lanes):
+            raise ValueError(f"lane must be integer lane numbers in [0, {self.n_lanes - 1}], got {lane!r}")
+        return np.asarray(center_of(lane, self.lane_width))[()]  # a numpy scalar for a scalar lane
 
     def lane_offset(self, y: np.ndarray) -> np.ndarray:
         """Signed offset of ``y`` from its lane's centre line (positive to the left)."""
@@ -95,9 +98,9 @@ class Road:
         return margin - offset, margin + offset
 
     def off_road(self, y: np.ndarray) -> np.ndarray:
-        """True where the vehicle centre is outside ``[0, width]``."""
+        """True where the vehicle centre is outside ``[0, width]``, or not a number."""
         y = np.asarray(y)
-        return (y < 0.0) | (y > self.width)
+        return ~((y >= 0.0) & (y <= self.width))
 
 
 ROAD = Road()  #: the paper's 5 x 3.7 m highway

@@ -70,7 +70,7 @@ class Scenario:
 
     def __post_init__(self) -> None:
         check_fields(self)
-        start = np.asarray(self.start, dtype=float)
+        start = np.array(self.start, dtype=float)  # a copy: the caller's array stays theirs
         check_shape("scenario start", start, (vehicle.STATE_DIM,))
         check_finite("scenario start", start)
         if self.traffic.road != self.road:

@@ -40,6 +40,7 @@ MIN_CELL = 1e-6  #: smallest lattice cell size: smaller cells would overflow the
 #: Why a search failed: samples spent; every node fully tried and none was cut by
 #: the horizon (traffic walls the way); every node fully tried or at the horizon.
 FAILURE_REASONS = ("budget", "tree_exhausted", "horizon")
+INITIAL_NODES = 4096  #: the tree's first allocation; it doubles when full (the default budget fits)
 
 
 @dataclass(frozen=True)
@@ -134,8 +135,17 @@ def check_primitive_set(primitives: PrimitiveSet) -> None:
     name = primitives.name
     for attr in ("n_primitives", "n_steps"):
         value = getattr(primitives, attr)
-        if not (isinstance(value, (int, np.integer)) and value >= 1):
+        if isinstance(value, bool) or not (isinstance(value, (int, np.integer)) and value >= 1):
             raise ValueError(f"primitive set {name!r} declares {attr}={value!r}, expected an integer >= 1")
+    if not isinstance(primitives.adaptive, (bool, np.bool_)):
+        raise ValueError(f"primitive set {name!r} declares adaptive={primitives.adaptive!r}, expected True or False")
+
+
+def check_horizon(config: PlanConfig, primitives: PrimitiveSet) -> None:
+    """Refuse a horizon shorter than one primitive of the set: no path could ever be searched."""
+    if config.horizon < primitives.n_steps:
+        raise ValueError(f"horizon={config.horizon} steps is shorter than one primitive of {primitives.name!r} "
+                         f"({primitives.n_steps} steps)")
 
 
 def _unseen(states: np.ndarray, step: int, cells: np.ndarray, seen: set) -> np.ndarray:
@@ -157,7 +167,7 @@ def _invalid(paths: np.ndarray, start_step: int, scenario: Scenario) -> np.ndarr
 
 
 class _Tree:
-    """The search tree in preallocated arrays (at most ``capacity`` nodes) and its open set.
+    """The search tree in arrays that double when full (room for ``capacity`` nodes at first) and its open set.
 
     Node ``i`` is reached at time step ``steps[i]`` in state ``states[i]``, by
     primitive ``primitive[i]`` from node ``parent[i]`` along ``segment[i]``. A node
@@ -166,18 +176,21 @@ class _Tree:
     swap-remove list (uniform picks).
     """
 
+    _PER_NODE = ("states", "steps", "parent", "primitive", "heuristic", "segment", "order", "n_tried", "is_open",
+                 "open_pos")
+
     def __init__(self, capacity: int, n_primitives: int, n_steps: int, start: np.ndarray, h_start: float) -> None:
         self.n_primitives, self.n_steps = n_primitives, n_steps
-        self.states = np.empty((capacity, vehicle.STATE_DIM))
-        self.steps = np.empty(capacity, dtype=np.int64)
-        self.parent = np.empty(capacity, dtype=np.int64)
-        self.primitive = np.empty(capacity, dtype=np.int64)
-        self.heuristic = np.empty(capacity)
-        self.segment = np.empty((capacity, n_steps + 1, vehicle.STATE_DIM))  # the path into each node
-        self.order = np.empty((capacity, n_primitives), dtype=np.int64)  # random primitive order, drawn lazily
+        self.states = np.zeros((capacity, vehicle.STATE_DIM))
+        self.steps = np.zeros(capacity, dtype=np.int64)
+        self.parent = np.zeros(capacity, dtype=np.int64)
+        self.primitive = np.zeros(capacity, dtype=np.int64)
+        self.heuristic = np.zeros(capacity)
+        self.segment = np.zeros((capacity, n_steps + 1, vehicle.STATE_DIM))  # the path into each node
+        self.order = np.zeros((capacity, n_primitives), dtype=np.int64)  # random primitive order, drawn lazily
         self.n_tried = np.zeros(capacity, dtype=np.int64)
         self.is_open = np.zeros(capacity, dtype=bool)
-        self.open_pos = np.empty(capacity, dtype=np.int64)
+        self.open_pos = np.zeros(capacity, dtype=np.int64)
         self.all_indices = np.arange(n_primitives)
         self.states[0], self.steps[0], self.parent[0], self.heuristic[0] = start, 0, -1, h_start
         self.size = 1
@@ -214,6 +227,8 @@ class _Tree:
 
     def add(self, parent: int, paths: np.ndarray, primitives: np.ndarray, heuristic: np.ndarray, expandable: bool) -> None:
         """Children of ``parent`` at the ends of ``paths``, open when ``expandable``."""
+        if self.size + len(paths) > len(self.steps):
+            self._grow(self.size + len(paths))
         new = slice(self.size, self.size + len(paths))
         self.segment[new] = paths
         self.states[new] = paths[:, -1]
@@ -228,6 +243,15 @@ class _Tree:
                 self.open_nodes.append(child)
             self.is_open[new] = True
         self.size = new.stop
+
+    def _grow(self, needed: int) -> None:
+        """Room for at least ``needed`` nodes: every per-node array doubles (or more), keeping its rows."""
+        capacity = max(needed, 2 * len(self.steps))
+        for name in self._PER_NODE:
+            old = getattr(self, name)
+            grown = np.zeros((capacity, *old.shape[1:]), dtype=old.dtype)
+            grown[: len(old)] = old
+            setattr(self, name, grown)
 
     def path_to(self, node: int, tail: tuple[int, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The path from the root to ``node`` (then along a cut ``tail``): states, primitives, bounds."""
@@ -249,18 +273,15 @@ def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = Plan
     if not isinstance(scenario, Scenario):
         raise ValueError(f"plan(scenario, primitives, config): scenario must be a Scenario, got a {type(scenario).__name__}")
     check_primitive_set(primitives)
+    check_horizon(config, primitives)
     n_prims, n_steps = int(primitives.n_primitives), int(primitives.n_steps)
-    if config.horizon < n_steps:
-        raise ValueError(
-            f"horizon={config.horizon} steps is shorter than one primitive of {primitives.name!r} ({n_steps} steps)"
-        )
     t_start = time.perf_counter()
     t_primitives = t_collision = 0.0
     rng = np.random.default_rng(config.seed)
     budget = config.budget
     per_expansion = 1 if config.expand == "one" else n_prims
-    # Each expansion adds at most as many nodes as samples.
-    tree = _Tree(budget + 1, n_prims, n_steps, scenario.start, scenario.heuristic(scenario.start))
+    # Each expansion adds at most as many nodes as samples; a large budget grows the tree only as it is used.
+    tree = _Tree(min(budget, INITIAL_NODES) + 1, n_prims, n_steps, scenario.start, scenario.heuristic(scenario.start))
     hit_horizon = False
     cells = np.asarray(config.lattice)
     seen: set[tuple[int, ...]] = set()  # (time step, cell) of every child kept, when a lattice is used

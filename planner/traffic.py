@@ -75,7 +75,7 @@ class TrafficScene:
         check_fields(self)
         if not self.dt > 0:
             raise ValueError(f"dt must be > 0 s, got {self.dt}")
-        initial = np.asarray(self.initial, dtype=float)
+        initial = np.array(self.initial, dtype=float)  # a copy, so validation cannot be bypassed
         if initial.size == 0:  # no vehicle, in any empty shape
             initial = initial.reshape(0, vehicle.STATE_DIM)
         check_shape("traffic vehicle states", initial, (None, vehicle.STATE_DIM))
@@ -89,6 +89,7 @@ class TrafficScene:
         if len(bad_speed):
             raise ValueError(f"traffic vehicle {bad_speed[0]} has speed {initial[bad_speed[0], 3]}, "
                              f"outside [{vehicle.MIN_SPEED}, {vehicle.MAX_SPEED}] m/s")
+        initial.setflags(write=False)
         object.__setattr__(self, "initial", initial)
 
     @classmethod
@@ -113,8 +114,8 @@ def generate_traffic(
     road: Road = ROAD,
 ) -> TrafficScene:
     """Draw a traffic scene around an ego at ``(ego_x, centre of ego_lane)``."""
-    if not 0 <= ego_lane < road.n_lanes:
-        raise ValueError(f"ego_lane must be in [0, {road.n_lanes - 1}], got {ego_lane}")
+    if not (isinstance(ego_lane, (int, np.integer)) and 0 <= ego_lane < road.n_lanes):
+        raise ValueError(f"ego_lane must be an integer lane in [0, {road.n_lanes - 1}], got {ego_lane!r}")
     rng = np.random.default_rng(rng)
     slots = config.slots()
     vehicles = []

@@ -83,7 +83,12 @@ class SkillPrimitives:
         self._b_out = b_out[:act].copy()
 
     def actions(self, states: np.ndarray, indices: np.ndarray) -> np.ndarray:
-        """Deterministic actions ``(B, 2)`` of primitives ``indices`` at planner states ``(B, 4)``."""
+        """Deterministic actions ``(B, 2)`` of primitives ``indices`` at planner states ``(B, 4)``
+        (checked as ``rollout`` checks them)."""
+        return self._actions(*check_rollout_inputs(self, states, indices))
+
+    def _actions(self, states: np.ndarray, indices: np.ndarray) -> np.ndarray:
+        """``actions`` of checked inputs: ``rollout`` checks them once, then calls this every period."""
         obs = observe_ego(states)
         flip = None
         if self._mirror:
@@ -110,7 +115,7 @@ class SkillPrimitives:
         paths = np.empty((len(states), self.n_steps + 1, vehicle.STATE_DIM))
         paths[:, 0] = states
         for t in range(self.n_steps):
-            paths[:, t + 1] = vehicle.step(paths[:, t], self.actions(paths[:, t], indices))
+            paths[:, t + 1] = vehicle.step(paths[:, t], self._actions(paths[:, t], indices))
         return paths
 
     def __repr__(self) -> str:

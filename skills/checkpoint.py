@@ -33,9 +33,10 @@ import torch
 
 from planner.fields import check_finite, is_int
 from planner.vehicle import ACTION_DIM
-from skills.envs import ENV_IDS, BatchVectorEnv, check_env_kwargs
+from skills.envs import ENV_IDS, BatchVectorEnv, check_env_kwargs, plain_env_kwargs
 from skills.features import FeatureLayout
 from skills.mirror import ObsMirror, split_skills
+from skills.priors import PRIORS
 
 if TYPE_CHECKING:
     from skills.diayn import DIAYN
@@ -188,6 +189,17 @@ class SkillSet:
             check_env_kwargs(self.env_id, self.env_kwargs)
         except ValueError as exc:
             raise bad(f"env_kwargs: {exc}") from None
+        env_layout = self.make_env(1).layout
+        if self.layout != env_layout:
+            raise bad(f"observation layout {self.layout} is not that of {self.env_id!r} ({env_layout})")
+        try:
+            self.layout.select(self.features)
+        except ValueError as exc:
+            raise bad(f"features {self.features!r}: {exc}") from None
+        if self.prior is not None and self.prior not in PRIORS:
+            raise bad(f"unknown prior {self.prior!r}; known: {', '.join(PRIORS)}")
+        if not (np.isfinite(self.beta) and self.beta >= 0 and self.steps >= 0 and self.seed >= 0):
+            raise bad(f"beta, steps and seed must be finite and >= 0, got {self.beta}, {self.steps}, {self.seed}")
 
     # -- acting -------------------------------------------------------------------------------------
     def policy_input(self, obs: np.ndarray, skills: np.ndarray) -> np.ndarray:
@@ -298,7 +310,7 @@ def skill_meta(
 ) -> dict:
     """The metadata dict of a skill file, built from plain values (see ``_SKILL_FIELDS``)."""
     return {
-        "env_id": env_id, "env_kwargs": dict(env_kwargs), "layout": layout.to_dict(), "features": features,
+        "env_id": env_id, "env_kwargs": plain_env_kwargs(env_id, env_kwargs), "layout": layout.to_dict(), "features": features,
         "n_skills": int(n_skills), "prior": prior, "beta": float(beta), "steps": int(steps), "seed": int(seed),
         "preset": preset, "log_std_bounds": [float(v) for v in log_std_bounds],
         "policy": [[w.detach().clone().float(), b.detach().clone().float()] for w, b in policy_state],

@@ -18,7 +18,7 @@ and whether there is traffic is fixed by the id.
 
 from __future__ import annotations
 
-from dataclasses import fields
+from dataclasses import fields, is_dataclass
 from typing import Any, Callable
 
 import gymnasium as gym
@@ -28,7 +28,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from planner import vehicle
-from planner.fields import check_finite, check_shape, is_int
+from planner.fields import check_finite, check_shape, is_int, plain_dict
 from skills.gridworld import GridworldConfig, GridworldCore
 from skills.highway import HighwayConfig, HighwayCore
 
@@ -83,7 +83,12 @@ class BatchVectorEnv(VectorEnv):
     ) -> tuple[np.ndarray, dict]:
         _check_options(options)
         if seed is not None:
-            seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed)
+            if is_int(seed):
+                seeds = [int(seed) + i for i in range(self.num_envs)]
+            elif isinstance(seed, (list, tuple, np.ndarray)) and all(is_int(s) for s in seed):
+                seeds = [int(s) for s in seed]
+            else:
+                raise ValueError(f"seed must be an integer or one integer per environment, got {seed!r}")
             if len(seeds) != self.num_envs:
                 raise ValueError(f"got {len(seeds)} seeds for {self.num_envs} environments")
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
@@ -219,9 +224,10 @@ def env_config_type(env_id: str) -> type:
     return ENV_CONFIGS[env_id]
 
 
-def check_env_kwargs(env_id: str, kwargs: dict) -> None:
-    """Refuse settings environment ``env_id`` does not have, or would reject: a ``ValueError`` now
-    rather than a ``TypeError`` in a later rollout. Building one environment checks the values."""
+def plain_env_kwargs(env_id: str, kwargs: dict) -> dict:
+    """Settings ``kwargs`` of environment ``env_id`` as its settings dataclass holds them: numpy
+    scalars as Python numbers, nested configs as dicts of their fields, so that a skill file can
+    store them and load with ``weights_only=True``. A ``ValueError`` names an unknown or bad setting."""
     _check_not_fixed(env_id, kwargs)
     config_type = env_config_type(env_id)
     known = [f.name for f in fields(config_type) if f.name not in _FIXED_SETTINGS[env_id]]
@@ -230,7 +236,19 @@ def check_env_kwargs(env_id: str, kwargs: dict) -> None:
         raise ValueError(f"unknown environment setting {', '.join(unknown)} for {env_id!r} "
                          f"(the settings of {config_type.__name__} are {', '.join(known)})")
     try:
-        ENV_IDS[env_id][1](1, **kwargs)
+        config = config_type(**_FIXED_SETTINGS[env_id], **kwargs)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"settings {kwargs} rejected by {env_id!r}: {exc}") from None
+    values = {name: getattr(config, name) for name in kwargs}
+    return {name: plain_dict(value) if is_dataclass(value) else value for name, value in values.items()}
+
+
+def check_env_kwargs(env_id: str, kwargs: dict) -> None:
+    """Refuse settings environment ``env_id`` does not have, or would reject: a ``ValueError`` now
+    rather than a ``TypeError`` in a later rollout. Building one environment checks the values."""
+    plain = plain_env_kwargs(env_id, kwargs)
+    try:
+        ENV_IDS[env_id][1](1, **plain)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"settings {kwargs} rejected by {env_id!r}: {exc}") from None
 

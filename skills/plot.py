@@ -28,6 +28,7 @@ from planner.fields import non_negative_int
 from planner.plot import draw_lane_lines, save_figure
 from planner.road import ROAD
 from skills.checkpoint import TRAIN_FORMAT, CheckpointError, SkillSet, load_checked, load_skills
+from skills.gridworld import GridworldConfig
 from skills.shipped import resolve_skill_file
 
 
@@ -47,7 +48,7 @@ def draw_repertoire(skills: SkillSet, ax: plt.Axes, n_rollouts: int = 5, seed: i
         draw_lane_lines(ax)
         ax.set(xlabel="x [m]", ylabel="y [m]", ylim=(-2, ROAD.width + 2))
     else:
-        h = skills.env_kwargs.get("half_size", 10.0)
+        h = GridworldConfig(**skills.env_kwargs).half_size
         ax.add_patch(plt.Rectangle((-h, -h), 2 * h, 2 * h, fill=False, color="k", lw=1.5))
         ax.set(xlim=(-1.05 * h, 1.05 * h), ylim=(-1.05 * h, 1.05 * h), aspect="equal", xlabel="x", ylabel="y")
     prior = f", prior {skills.prior} (beta {skills.beta:g})" if skills.prior else ""

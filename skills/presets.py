@@ -20,7 +20,7 @@ from dataclasses import dataclass, field, fields, is_dataclass, replace
 
 from planner.fields import check_fields, coerce_text, field_type
 from skills.diayn import DIAYNConfig
-from skills.envs import ENV_IDS, BatchVectorEnv, check_env_kwargs, env_config_type
+from skills.envs import ENV_IDS, BatchVectorEnv, check_env_kwargs, env_config_type, plain_env_kwargs
 from skills.sac import SACConfig
 
 GRIDWORLD, HIGHWAY, TRAFFIC = "skillplan/Gridworld-v0", "skillplan/Highway-v0", "skillplan/HighwayTraffic-v0"
@@ -44,6 +44,13 @@ class Preset:
             raise ValueError(f"env_id must be one of {', '.join(ENV_IDS)}, got {self.env_id!r}")
         if self.steps < 1:
             raise ValueError(f"steps must be >= 1, got {self.steps}")
+        object.__setattr__(self, "env_kwargs", plain_env_kwargs(self.env_id, self.env_kwargs))
+
+    def settings(self) -> dict:
+        """What a run of this preset trains with, as plain values: the environment, its settings and
+        the DIAYN and SAC configs (a resumed run must match its checkpoint's)."""
+        return {"env_id": self.env_id, "env_kwargs": self.env_kwargs, "diayn": self.diayn.to_dict(),
+                "sac": self.sac.to_dict()}
 
     def with_overrides(self, overrides: list[str]) -> "Preset":
         """This preset with ``SECTION.FIELD=VALUE`` overrides applied (sections: diayn, sac, env).
@@ -84,7 +91,7 @@ class Preset:
 
     def make_env(self, num_envs: int | None = None) -> BatchVectorEnv:
         """The preset's vector environment (``num_envs`` defaults to the DIAYN config's)."""
-        return ENV_IDS[self.env_id][1](num_envs or self.diayn.num_envs, **self.env_kwargs)
+        return ENV_IDS[self.env_id][1](self.diayn.num_envs if num_envs is None else num_envs, **self.env_kwargs)
 
 
 _GRID_SAC = SACConfig(gamma=0.95)

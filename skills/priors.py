@@ -133,8 +133,10 @@ def pure_pursuit_steer(
     The goal point lies on the centre line one lookahead distance ahead; the
     steering angle of the arc through it is ``atan(2 L sin(alpha) / l_d)``.
     """
+    for name, value in (("y", y), ("heading", heading), ("speed", speed)):
+        check_finite(f"pure pursuit {name}", np.asarray(value))  # NaN would give a NaN steering, silently
     lookahead = np.maximum(config.lookahead_time * speed, config.min_lookahead)
-    lateral = road.lane_center(road.lane_index(y)) - y
+    lateral = -road.lane_offset(y)
     alpha = np.arctan2(lateral, lookahead) - heading
     distance = np.hypot(lookahead, lateral)
     delta = np.arctan(2.0 * vehicle.WHEELBASE * np.sin(alpha) / distance)

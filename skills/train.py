@@ -53,18 +53,42 @@ COLUMNS = (
 
 
 def _read_rows(path: Path, up_to_iteration: int) -> list[dict]:
+    """The rows of metrics file ``path`` up to ``up_to_iteration`` (a resumed checkpoint's).
+
+    A last row cut short (a kill while it was written; always after the checkpoint) is
+    dropped; a malformed row before it is refused, naming the file and line.
+    """
     if not path.is_file():
         return []
-    with path.open(newline="") as f:
-        return [row for row in csv.DictReader(f) if int(row["iteration"]) <= up_to_iteration]
+    rows, torn = [], []
+    try:
+        with path.open(newline="") as f:
+            reader = csv.DictReader(f)
+            for row in reader:
+                complete = None not in row.values() and row["iteration"].isdigit()
+                if torn:  # a malformed row that was not the last one
+                    raise CheckpointError(f"{path}, line {torn[0]}: malformed metrics row (not {len(COLUMNS)} "
+                                          f"fields, or no iteration number)")
+                if not complete:
+                    torn.append(reader.line_num)
+                elif int(row["iteration"]) <= up_to_iteration:
+                    rows.append(row)
+    except (csv.Error, UnicodeDecodeError, AttributeError) as err:
+        raise CheckpointError(f"{path}: not a metrics CSV file ({err})") from None
+    return rows
 
 
 def _write_rows(path: Path, rows: list[dict], mode: str) -> None:
+    """Append ``rows`` to ``path`` (mode "a"), or rewrite it with a header (mode "w"), atomically:
+    a kill during a rewrite leaves the old file whole."""
+    target, path = path, (path.with_name(path.name + ".tmp") if mode == "w" else path)
     with path.open(mode, newline="") as f:
         writer = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
         if mode == "w":
             writer.writeheader()
         writer.writerows(rows)
+    if path != target:
+        os.replace(path, target)
 
 
 def _nonfinite(state: object, where: str) -> str | None:
@@ -81,6 +105,14 @@ def _nonfinite(state: object, where: str) -> str | None:
         if found := _nonfinite(value, f"{where}.{key}"):
             return found
     return None
+
+
+def _differences(saved: object, current: object, where: str = "") -> list[str]:
+    """``"diayn.beta: 0.05 in the checkpoint, 5.0 now"`` for every leaf of nested dicts that differs."""
+    if isinstance(saved, dict) and isinstance(current, dict):
+        return [line for key in sorted(set(saved) | set(current), key=str)
+                for line in _differences(saved.get(key), current.get(key), f"{where}.{key}" if where else str(key))]
+    return [] if saved == current else [f"{where}: {saved!r} in the checkpoint, {current!r} now"]
 
 
 def _resume(diayn: DIAYN, ckpt_path: Path, preset: Preset, seed: int) -> int:
@@ -100,11 +132,15 @@ def _resume(diayn: DIAYN, ckpt_path: Path, preset: Preset, seed: int) -> int:
         missing = [f"diayn.{k}" for k in diayn.state_dict() if k not in state["diayn"] and k not in optional]
     if missing:
         raise CheckpointError(f"{ckpt_path}: not a complete training checkpoint, missing {', '.join(missing)}")
-    if state["preset"] != preset.name or state["seed"] != seed:
+    saved = state.get("settings")  # absent from checkpoints written before settings were saved: names decide
+    if state["seed"] != seed or (saved is None and state["preset"] != preset.name):
         raise CheckpointError(
             f"{ckpt_path}: belongs to preset {state['preset']!r} seed {state['seed']}, "
             f"not {preset.name!r} seed {seed}"
         )
+    if saved is not None and (changed := _differences(saved, preset.settings())):
+        raise CheckpointError(f"{ckpt_path}: trained with other settings than this run ({'; '.join(changed)}): "
+                              f"resume with the run's own preset and --set overrides")
     if where := _nonfinite(state["diayn"], "diayn"):
         raise CheckpointError(f"{ckpt_path}: {where} holds NaN or infinite values")
     try:
@@ -179,7 +215,8 @@ def run(
 
     def save_checkpoint() -> None:
         save_atomic({"format": TRAIN_FORMAT, "version": VERSION, "preset": preset.name, "seed": seed,
-                     "export_every": export_every, "diayn": diayn.state_dict()}, ckpt_path)
+                     "settings": preset.settings(), "export_every": export_every, "diayn": diayn.state_dict()},
+                    ckpt_path)
 
     bar = tqdm(total=steps, initial=min(diayn.total_steps, steps), unit="step", disable=not progress,
                desc=preset.name, dynamic_ncols=True)

@@ -66,6 +66,10 @@ def test_refuses_traffic_and_gridworld_skills_and_bad_input(skills_of):
         prims.rollout(_starts(2), np.array([0, 10]))
     with pytest.raises(ValueError, match="states"):
         prims.rollout(np.zeros((2, 3)), np.array([0, 1]))
+    np.testing.assert_array_equal(prims.actions(_starts(2), np.array([0, 9])), prims._actions(_starts(2), [0, 9]))
+    for bad in ([-1, 0], [0, 10]):  # -1 would run skill 9, 10 fail deep in numpy
+        with pytest.raises(ValueError, match=r"indices must be in \[0, 9\]"):
+            prims.actions(_starts(2), np.array(bad))
 
 
 def test_mirrored_primitive_is_the_mirror_image_of_its_skill(skills_of):

@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 import torch
 
+from planner.fields import plain_dict
 from planner.road import ROAD
+from planner.traffic import TrafficConfig
 from skills.checkpoint import (SKILLS_FORMAT, CheckpointError, load_skills, save_atomic, save_skills,
                                skills_from_training)
 from skills.diayn import DIAYN
@@ -204,8 +206,15 @@ def test_flipped_tensor_bytes_fail_the_crc_check(tmp_path):
     (lambda d: {"env_kwargs": {"lanes": 3}}, ("unknown environment setting 'lanes'", "start_lane")),
     (lambda d: {"env_kwargs": {"start_lane": "sideways"}}, ("env_kwargs", "start_lane must be")),
     (lambda d: {"env_kwargs": {"traffic": True}}, ("env_kwargs", "'traffic' is fixed", "HighwayTraffic-v0")),
+    (lambda d: {"env_id": "skillplan/HighwayTraffic-v0"}, ("observation layout", "is not that of", "HighwayTraffic")),
+    (lambda d: {"env_id": "skillplan/Gridworld-v0", "env_kwargs": {}}, ("observation layout", "Gridworld")),
+    (lambda d: {"features": "speed,wings"}, ("features 'speed,wings'", "unknown observation feature 'wings'")),
+    (lambda d: {"prior": "wiggle"}, ("unknown prior 'wiggle'", "lane_keeping")),
+    (lambda d: {"beta": float("nan")}, ("beta, steps and seed must be finite and >= 0",)),
+    (lambda d: {"steps": -5}, ("beta, steps and seed must be finite and >= 0",)),
 ], ids=["scale-0", "scale-negative", "scale-inf", "offset-nan", "log-std-nan", "log-std-inverted", "weights-nan",
-        "unknown-setting", "bad-setting-value", "fixed-setting"])
+        "unknown-setting", "bad-setting-value", "fixed-setting", "other-env", "gridworld-env", "unknown-feature",
+        "unknown-prior", "beta-nan", "steps-negative"])
 def test_metadata_values_are_checked(trained, tmp_path, change, words):
     _, path = trained
     data = torch.load(path, weights_only=True)
@@ -218,6 +227,31 @@ def test_env_kwargs_the_environment_has_still_load(trained, tmp_path):
     data = torch.load(path, weights_only=True)
     save_atomic({**data, "env_kwargs": {"start_lane": "random", "max_steps": 30}}, tmp_path / "random.pt")
     assert load_skills(tmp_path / "random.pt").make_env(2).core.config.max_steps == 30
+
+
+def test_a_run_with_numpy_or_nested_env_settings_exports_a_loadable_file(tmp_path):
+    # Settings given as numpy scalars or as a TrafficConfig are stored as plain values, so the file
+    # opens with weights_only=True and rebuilds the same environment.
+    preset = get_preset("traffic_prior")
+    config = TrafficConfig(p_occupied=0.2)
+    preset = replace(preset, sac=replace(preset.sac, hidden=(8, 8), batch_size=8, buffer_size=100),
+                     diayn=replace(preset.diayn, disc_hidden=(8, 8), num_envs=2),
+                     env_kwargs={"start_lane": np.int64(1), "traffic_config": config})
+    assert preset.env_kwargs == {"start_lane": 1, "traffic_config": plain_dict(config)}
+    diayn = DIAYN(preset.make_env(), preset.diayn, preset.sac, seed=0)
+    save_skills(skills_from_training(diayn, preset, seed=0), tmp_path / "skills.pt")
+    env = load_skills(tmp_path / "skills.pt").make_env(1)
+    assert env.core.config.traffic_config == config and type(env.core.config.start_lane) is int
+
+
+@pytest.mark.parametrize("kwargs, words", [
+    ({"traffic_config": 3}, "traffic_config must be a TrafficConfig or a dict of its fields, got 3"),
+    ({"traffic_config": {"density": 0.5}}, "traffic_config: .*density"),
+    ({"start_lane": 7}, "start_lane must be in"),
+])
+def test_presets_refuse_bad_env_settings_when_built(kwargs, words):
+    with pytest.raises(ValueError, match=words):
+        replace(get_preset("traffic_prior"), env_kwargs=kwargs)
 
 
 @pytest.mark.parametrize("obs, skill, words", [

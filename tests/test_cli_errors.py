@@ -46,7 +46,7 @@ def test_bench_primitives_usage_names_the_console_script(capsys, monkeypatch):
     (["--controls", "/nonexistent/nope.npz"], "cannot read a 'controls' array from '/nonexistent/nope.npz'"),
     (["--seed", "-1"], "seed must be an integer >= 0"),
     (["--budget", "0"], "budget must be an integer >= 1"),
-    (["--horizon", "3"], "--horizon 3 is shorter than one primitive"),
+    (["--horizon", "3"], "horizon=3 steps is shorter than one primitive"),
     (["--primitives", ""], "no primitive set to time"),
 ])
 def test_planner_bench_refuses_bad_input(argv, message, capsys, monkeypatch):

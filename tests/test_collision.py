@@ -152,6 +152,22 @@ def test_egos_collide_moves_traffic_and_refuses_bad_counts():
         collision.egos_collide(ego, [2.0, 1.0], car, [1])
 
 
+def test_non_finite_states_count_as_hits_and_fractional_steps_are_refused():
+    scene = TrafficScene(np.array([[20.0, 9.25, 0.0, 21.0]]))
+    paths = vehicle.rollout(np.zeros((2, 4)) + [0.0, 1.85, 0.0, 21.0], np.zeros((2, 10, 2)))
+    assert not collision.path_collides(paths, 0, scene).any()  # lane 0, the car is in lane 2
+    paths[1, 4, 1] = np.nan
+    np.testing.assert_array_equal(collision.path_collides(paths, 0, scene), [False, True])
+    assert collision.overlaps(paths[1, 4], scene.initial[0])  # as the general test answers
+    with pytest.raises(ValueError, match="start_step must be integer"):
+        collision.path_collides(paths, 0.9, scene)
+    ego, car = np.array([[30.0, 9.25, 0.0, 21.0]]), np.array([[[30.0, 9.25, 0.0, 21.0]]])
+    with pytest.raises(ValueError, match="ego times.*NaN"):
+        collision.egos_collide(ego, [np.nan], car, [1])
+    with pytest.raises(ValueError, match="vehicle counts must be integers"):
+        collision.egos_collide(ego, [0.0], car, [0.9])
+
+
 def test_path_collides_refuses_a_start_step_per_wrong_number_of_paths():
     paths = vehicle.rollout(np.zeros((3, 4)) + [0.0, 9.25, 0.0, 21.0], np.zeros((3, 10, 2)))
     with pytest.raises(ValueError, match="one per path"):

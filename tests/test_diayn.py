@@ -80,6 +80,30 @@ def test_only_terminations_are_stored_as_done(make_env):
     assert (stored.sum() == 0) == (make_env is make_gridworld_vec)
 
 
+def test_an_ended_episode_stores_its_final_observation_not_the_next_episodes_first():
+    # Vector envs reset a row as it ends: the transition's s' is info["final_obs"], not the returned obs.
+    env = make_highway_vec(2)
+    diayn = _small(env)
+    steps = []
+    step = env.step
+
+    def recording_step(actions):
+        out = step(actions)
+        steps.append(out)
+        return out
+
+    env.step = recording_step
+    diayn.collect(2 * 60)
+    done = np.concatenate([terminated | truncated for _, _, terminated, truncated, _ in steps])
+    final = np.concatenate([np.where((te | tr)[:, None], info["final_obs"], obs) if (te | tr).any() else obs
+                            for obs, _, te, tr, info in steps])
+    returned = np.concatenate([obs for obs, *_ in steps])
+    assert done.any()
+    stored = diayn.buffer.data[: diayn.buffer.size, diayn.buffer.slices["disc"]]
+    torch.testing.assert_close(stored, diayn.disc_input(final))
+    assert not torch.allclose(stored[done], diayn.disc_input(returned[done]))
+
+
 def test_beta_warmup_ramps_the_prior_weight_into_the_reward():
     env = make_highway_vec(4)
     diayn = _small(env, features="speed,lane", prior="lane_keeping", beta=0.05, beta_warmup_steps=80)

@@ -11,6 +11,7 @@ from planner.road import ROAD, Road
 from planner.traffic import TrafficConfig
 from skills.envs import ENV_IDS, BatchVectorEnv, SingleEnv, check_env_kwargs
 from skills.highway import NEIGHBOUR_SLOTS, SENSING_RANGE, observe_ego, observe_neighbours
+from skills.presets import get_preset
 
 IDS = sorted(ENV_IDS)
 OBS_DIM = {"skillplan/Gridworld-v0": 2, "skillplan/Highway-v0": 11, "skillplan/HighwayTraffic-v0": 35}
@@ -254,6 +255,21 @@ def test_bad_settings_raise_value_error_naming_them():
         gym.make("skillplan/Gridworld-v0", max_steps=0)
     with pytest.raises(ValueError, match="seeds for 3 environments"):
         gym.make_vec("skillplan/Gridworld-v0", num_envs=3).reset(seed=[1, 2])
+
+
+def test_vector_reset_takes_numpy_integer_seeds_and_refuses_others():
+    envs = gym.make_vec("skillplan/Highway-v0", num_envs=2, start_lane="random")
+    np.testing.assert_array_equal(envs.reset(seed=np.int64(3))[0], envs.reset(seed=3)[0])
+    np.testing.assert_array_equal(envs.reset(seed=np.array([3, 4]))[0], envs.reset(seed=[3, 4])[0])
+    for bad in (True, 2.0, "3", [1, 2.5]):
+        with pytest.raises(ValueError, match="seed must be an integer or one integer per environment"):
+            envs.reset(seed=bad)
+
+
+def test_preset_make_env_refuses_zero_environments():
+    assert get_preset("gridworld").make_env().num_envs == 10
+    with pytest.raises(ValueError, match="num_envs must be an integer >= 1, got 0"):
+        get_preset("gridworld").make_env(0)
 
 
 @pytest.mark.parametrize("env_id, value", [("skillplan/Highway-v0", True), ("skillplan/HighwayTraffic-v0", False),

@@ -149,6 +149,8 @@ def primitive_sets():
         (np.zeros((1, 4)) + [0, 5.55, 0, 21], np.array([1.0]), "indices must be integers"),
         (np.zeros((2, 4)) + [0, 5.55, 0, 21], np.array([0]), r"rollout needs states \(B, 4\) and indices \(B,\)"),
         (np.array([[0.0, np.nan, 0.0, 21.0]]), np.array([0]), "NaN or infinite"),
+        (np.array([[0.0, 5.55, 0.0, -5.0]]), np.array([0]), r"start speeds must be in \[0.0, 40.0\]"),
+        (np.array([[0.0, 5.55, 0.0, 50.0]]), np.array([0]), r"start speeds must be in \[0.0, 40.0\]"),
     ],
 )
 def test_every_primitive_set_refuses_the_same_bad_rollout_calls(primitive_sets, states, indices, message):

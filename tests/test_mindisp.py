@@ -32,10 +32,12 @@ def test_candidate_set_is_large_and_holds_lane_changes(candidates):
         assert done.sum() >= 10
 
 
-def test_dispersion_decreases_with_n(candidates):
+def test_greedy_adds_the_farthest_candidate_and_dispersion_falls_with_n(candidates):
     _, features = candidates
-    _, dispersions = mindisp.greedy_select(features, 100)
-    assert np.all(np.diff(dispersions) <= 0.0)
+    chosen, dispersions = mindisp.greedy_select(features, 100)
+    for k in (1, 2, 9, 50):  # insertion k is the candidate farthest from the k chosen before it
+        nearest = np.min([mindisp.distances_to(features, int(i)) for i in chosen[:k]], axis=0)
+        assert nearest[chosen[k]] == pytest.approx(nearest.max()) == pytest.approx(dispersions[k - 1])
     shipped = [mindisp.read_path_set(mindisp.shipped_path(n)).dispersion for n in (10, 50, 100)]
     assert shipped[0] > shipped[1] > shipped[2] > 0.0
     assert shipped == pytest.approx([dispersions[9], dispersions[49], dispersions[99]])
@@ -183,6 +185,22 @@ def test_mismatched_shape_or_version_is_refused(tmp_path):
 def test_candidates_need_a_straight_steering_level(levels):
     with pytest.raises(ValueError, match="steer_levels must be odd"):
         mindisp.candidate_controls(mindisp.CandidateConfig(steer_levels=levels, n_random=5), seed=0)
+
+
+def test_candidates_need_constant_speed_and_may_skip_random_profiles():
+    with pytest.raises(ValueError, match="accel_levels must include 0"):
+        mindisp.candidate_controls(mindisp.CandidateConfig(accel_levels=(-1.0, 1.0), n_random=5), seed=0)
+    grid_only = mindisp.candidate_controls(mindisp.CandidateConfig(n_random=0), seed=0)
+    with_random = mindisp.candidate_controls(mindisp.CandidateConfig(n_random=5), seed=0)
+    np.testing.assert_array_equal(grid_only, with_random[: len(grid_only)])
+    assert len(with_random) == len(grid_only) + 5
+
+
+@pytest.mark.parametrize("first", [-1, 10])
+def test_greedy_refuses_a_first_candidate_out_of_range(first):
+    features = np.zeros((10, 3, 3))
+    with pytest.raises(ValueError, match=r"first must be a candidate index in \[0, 9\]"):
+        mindisp.greedy_select(features, 2, first=first)
 
 
 @pytest.mark.parametrize("levels", [3, 21, 99])

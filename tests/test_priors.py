@@ -103,6 +103,9 @@ def test_pure_pursuit_steers_toward_the_lane_centre():
     # delta = atan(8 sin(alpha) / hypot(21, 1)) = -0.018098 rad = -0.3454 of full steering;
     # heading 0.05 on the centre line, alpha = -0.05, delta = atan(8 sin(-0.05) / 21) = -0.3633 of full steering.
     assert steer[1] == pytest.approx(-0.34537, abs=1e-5) and steer[3] == pytest.approx(-0.36331, abs=1e-5)
+    for bad in ((np.nan, 0.0, 21.0), (9.25, np.inf, 21.0), (9.25, 0.0, np.nan)):
+        with pytest.raises(ValueError, match="pure pursuit .*NaN or infinite"):
+            pure_pursuit_steer(*(np.array([v]) for v in bad))
 
 
 @pytest.mark.parametrize("lane", range(5))

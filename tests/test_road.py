@@ -53,6 +53,7 @@ def test_line_distances_at_known_points():
 def test_off_road_is_the_centre_leaving_0_to_18_5():
     y = np.array([-0.01, 0.0, 9.25, 18.5, 18.51, -5.0, 30.0])
     np.testing.assert_array_equal(ROAD.off_road(y), [True, False, False, False, True, True, True])
+    assert ROAD.off_road(np.nan)  # not a position on the road
     # Off the road, lane quantities refer to the edge lane.
     np.testing.assert_array_equal(ROAD.lane_index(np.array([-1.0, 20.0])), [0, 4])
     np.testing.assert_allclose(ROAD.lane_offset(np.array([-1.0, 20.0])), [-2.85, 20.0 - 16.65])
@@ -71,6 +72,12 @@ def test_geometry_is_batched_over_any_shape():
 def test_bad_road_settings_name_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):
         Road(**kwargs)
+
+
+@pytest.mark.parametrize("lane", [5, -1, 2.5, [1, 7]])
+def test_lane_center_refuses_what_is_not_a_lane(lane):
+    with pytest.raises(ValueError, match=r"lane must be integer lane numbers in \[0, 4\]"):
+        ROAD.lane_center(lane)
 
 
 def test_scalars_give_numpy_float64_scalars():

@@ -83,6 +83,28 @@ def test_terminal_transitions_do_not_bootstrap():
     assert not torch.isclose(sac.losses(batch, reward)[1]["q_loss"], metrics["q_loss"])
 
 
+def test_critics_bootstrap_from_the_target_critics_and_the_actor_uses_the_smaller_critic():
+    torch.manual_seed(0)
+    sac = SAC(4, 2, SACConfig(hidden=(32, 32), batch_size=16, buffer_size=100, gamma=0.9))
+    with torch.no_grad():
+        for p in sac.critic_target.parameters_list():
+            p.add_(torch.randn_like(p))  # the targets now differ from the online critics
+    batch, reward = _batch(16), torch.randn(16)
+    torch.manual_seed(1)
+    _, metrics = sac.losses(batch, reward)
+    torch.manual_seed(1)  # the same two policy samples, in the same order: next_obs, then obs
+    with torch.no_grad():
+        alpha = sac.log_alpha.exp()
+        next_action, next_log_prob = sac.actor.sample(batch["next_obs"])
+        pi, log_prob = sac.actor.sample(batch["obs"])
+        next_q = sac.critic_target(torch.cat([batch["next_obs"], next_action], -1)).squeeze(-1)  # (2, B)
+        target = reward + 0.9 * (torch.minimum(next_q[0], next_q[1]) - alpha * next_log_prob)
+        q = sac.critic(torch.cat([batch["obs"], batch["action"]], -1)).squeeze(-1)
+        q_pi = sac.critic(torch.cat([batch["obs"], pi], -1)).squeeze(-1)
+    torch.testing.assert_close(metrics["q_loss"], 0.5 * (q - target).square().mean(1).sum())
+    torch.testing.assert_close(metrics["actor_loss"], (alpha * log_prob - torch.minimum(q_pi[0], q_pi[1])).mean())
+
+
 def test_targets_follow_the_critics_by_polyak_averaging():
     torch.manual_seed(0)
     sac = SAC(4, 2, SACConfig(hidden=(32, 32), batch_size=16, buffer_size=100))

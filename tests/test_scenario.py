@@ -43,6 +43,15 @@ def test_states_of_the_wrong_width_are_refused():
             test(np.zeros(3))
 
 
+def test_validated_arrays_are_not_shared_with_the_caller():
+    start, cars = np.array([0.0, 1.85, 0.0, 21.0]), np.array([[30.0, 5.55, 0.0, 21.0]])
+    scenario = Scenario(TrafficScene(cars), start, 2)
+    start[0], cars[0, 2] = 5.0, 0.7  # the caller may still write its own arrays ...
+    assert scenario.start[0] == 0.0 and scenario.traffic.initial[0, 2] == 0.0  # ... the scenario keeps its checked copy
+    with pytest.raises(ValueError, match="read-only"):
+        scenario.traffic.initial[0, 1] = np.nan
+
+
 def test_start_in_collision_is_refused():
     with pytest.raises(ValueError, match="collides"):
         Scenario.from_vehicles([[3.0, 1.85, 0.0, 21.0]], [0.0, 1.85, 0.0, 21.0], goal_lane=2)

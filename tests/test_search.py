@@ -5,7 +5,7 @@ import pytest
 from shapely import affinity
 from shapely.geometry import box
 
-from planner import collision, vehicle
+from planner import collision, search, vehicle
 from planner.bench import LANE_CHANGE_STEER, lane_change_primitives
 from planner.plot import plot_plan
 from planner.primitives import OpenLoopPrimitives
@@ -229,6 +229,68 @@ def test_plot_draws_one_line_per_segment():
     assert len(ax.lines) == lane_lines + len(result.primitives) + 1  # + the start marker
     assert len(ax.patches) > 2 * vehicle.STATE_DIM  # traffic and ego footprints
     assert "reached the goal lane" in ax.get_title()
+    assert plot_plan(scenario, result, label="my set: ").get_title().startswith("my set: lane ")
+
+
+def test_epsilon_makes_node_picks_random():
+    primitives = lane_change_primitives(np.linspace(-1.0, 1.0, 9))
+    scenario = Scenario.from_seed(4)
+    greedy = {plan(scenario, primitives, PlanConfig(seed=s)).n_samples for s in range(6)}
+    uniform = {plan(scenario, primitives, PlanConfig(epsilon=1.0, seed=s)).n_samples for s in range(6)}
+    assert len(greedy) == 1 and len(uniform) > 1  # under "all", only the epsilon picks use the seed
+
+
+def test_one_at_a_time_tries_each_primitive_of_a_node_once(monkeypatch):
+    trees = []
+    init = search._Tree.__init__
+
+    def recording_init(self, *args):
+        init(self, *args)
+        trees.append(self)
+
+    monkeypatch.setattr(search._Tree, "__init__", recording_init)
+    primitives = lane_change_primitives(np.linspace(-1.0, 1.0, 7))
+    for seed in range(5):
+        plan(Scenario.from_seed(seed), primitives, PlanConfig(expand="one", budget=300, seed=seed))
+        tree, children = trees[-1], {}
+        for i in range(1, tree.size):
+            children.setdefault(int(tree.parent[i]), []).append(int(tree.primitive[i]))
+        assert all(len(kids) == len(set(kids)) for kids in children.values())
+
+
+def test_the_tree_grows_past_its_first_allocation(monkeypatch):
+    # Walled off from its goal, the search spends its whole budget; a first allocation of 8 nodes
+    # must double as needed and give the same plan as one that fits the whole budget.
+    scenario = Scenario.from_vehicles(np.concatenate([lane_wall(3), lane_wall(4)]), start_state(1), goal_lane=3)
+    primitives = lane_change_primitives(np.linspace(-1.0, 1.0, 9))
+    roomy = plan(scenario, primitives, PlanConfig(budget=600))
+    monkeypatch.setattr(search, "INITIAL_NODES", 8)
+    grown = plan(scenario, primitives, PlanConfig(budget=600))
+    assert grown.n_nodes == roomy.n_nodes > 8 * 4
+    np.testing.assert_array_equal(grown.path, roomy.path)
+    assert (grown.success, grown.reason, grown.n_samples) == (roomy.success, roomy.reason, roomy.n_samples)
+
+
+class WrongStart(OpenLoopPrimitives):
+    def rollout(self, states, indices):
+        paths = super().rollout(states, indices)
+        paths[:, 0, 0] += 1.0
+        return paths
+
+
+def test_paths_that_do_not_start_at_the_given_states_are_refused():
+    scenario = Scenario.from_vehicles(np.zeros((0, 4)), start_state(0), goal_lane=2)
+    primitives = WrongStart("wrong-start", lane_change_primitives([0.0, LANE_CHANGE_STEER]).controls)
+    with pytest.raises(ValueError, match="'wrong-start' returned paths that do not start at the given states"):
+        plan(scenario, primitives)
+
+
+@pytest.mark.parametrize("attr, value", [("n_primitives", True), ("adaptive", "no")])
+def test_badly_typed_declarations_are_refused(attr, value):
+    primitives = Counting(keep_left_right())
+    setattr(primitives, attr, value)
+    with pytest.raises(ValueError, match=f"declares {attr}="):
+        plan(Scenario.from_vehicles(np.zeros((0, 4)), start_state(0), goal_lane=2), primitives)
 
 
 @pytest.mark.parametrize(

@@ -47,6 +47,16 @@ def test_spacing_is_a_multiple_of_25_m_and_offsets_are_in_1_25():
     assert offsets.min() < 1.2 and offsets.max() > 24.8
 
 
+def test_each_lane_draws_its_own_offset():
+    distinct = 0
+    for seed in range(50):
+        scene = generate_traffic(seed, 2)
+        lanes = ROAD.lane_index(scene.initial[:, 1])
+        offsets = {round(float(scene.initial[lanes == k, 0][0] % 25.0), 9) for k in range(5) if np.any(lanes == k)}
+        distinct += len(offsets) > 1
+    assert distinct >= 45
+
+
 def test_fraction_of_occupied_slots_is_0_4():
     """Each slot holds a vehicle with p = 0.4; the ego lane's cleared slots are not counted."""
     occupied = candidates = 0
@@ -61,7 +71,6 @@ def test_fraction_of_occupied_slots_is_0_4():
             occupied += len(x)
             candidates += len(dx)
     fraction = occupied / candidates
-    assert fraction == pytest.approx(0.4, abs=0.03)
     assert fraction == pytest.approx(0.4, abs=0.01)  # 6 standard errors over ~80 000 slots
 
 
@@ -109,8 +118,9 @@ def test_bad_states_raise_value_error():
         TrafficScene(np.array([[0.0, 1.85, 0.0, 21.0], [50.0, -30.0, 0.0, 20.0]]))
     with pytest.raises(ValueError, match="vehicle 0 has speed -20.0"):
         TrafficScene(np.array([[0.0, 1.85, 0.0, -20.0]]))
-    with pytest.raises(ValueError, match="ego_lane"):
-        generate_traffic(0, 5)
+    for lane in (5, -1, 2.5):
+        with pytest.raises(ValueError, match="ego_lane must be an integer lane"):
+            generate_traffic(0, lane)
 
 
 @pytest.mark.parametrize(

@@ -219,7 +219,31 @@ def test_resume_refuses_different_overrides(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_info:
         main(["gridworld", "--steps", "800", "--out", str(tmp_path), "--resume"])
     assert exit_info.value.code == 2
-    assert "checkpoint.pt: belongs to preset 'gridworld+diayn.beta=0.5'" in capsys.readouterr().err
+    assert "trained with other settings than this run (diayn.beta: 0.5 in the checkpoint, 0.05 now)" in \
+        capsys.readouterr().err
+
+
+def test_resume_compares_settings_not_names(tmp_path):
+    # Through the API a preset keeps its name whatever it holds: its settings decide, and overrides
+    # given in another order on the command line describe the same run.
+    preset = _tiny()
+    train(preset, tmp_path, steps=200, seed=0, progress=False)
+    other = replace(preset, diayn=replace(preset.diayn, prior="row", beta=5.0))
+    with pytest.raises(CheckpointError, match="diayn.beta: 0.05 in the checkpoint, 5.0 now; "
+                                              "diayn.prior: None in the checkpoint, 'row' now"):
+        train(other, tmp_path, steps=400, seed=0, resume=True, progress=False)
+    overrides = ["diayn.updates_per_iteration=10", "env.half_size=8.0"]
+    main(["gridworld", "--steps", "400", "--out", str(tmp_path / "cli"), "--set", overrides[0], "--set", overrides[1]])
+    main(["gridworld", "--steps", "800", "--out", str(tmp_path / "cli"), "--resume",
+          "--set", overrides[1], "--set", overrides[0]])
+    assert load_skills(tmp_path / "cli" / "skills.pt").steps == 800
+
+
+def test_a_checkpoint_without_settings_is_matched_by_preset_name(short_run):
+    preset, out = short_run  # checkpoints written before settings were saved
+    _break_checkpoint(out / "checkpoint.pt", lambda state: state.pop("settings"))
+    _assert_refused_untouched(replace(preset, name="other"), out, "belongs to preset 'gridworld'")
+    assert train(preset, out, steps=200, seed=0, resume=True, progress=False).steps == 200
 
 
 def test_override_values_take_the_field_type():
@@ -336,6 +360,8 @@ def test_resume_refuses_nan_weights_before_training(short_run):
 def test_resume_refuses_other_network_shapes(short_run):
     preset, out = short_run
     smaller = replace(preset, sac=replace(preset.sac, hidden=(16, 16)))  # same name, other widths
+    _assert_refused_untouched(smaller, out, r"sac.hidden: \[32, 32\] in the checkpoint, \[16, 16\] now")
+    _break_checkpoint(out / "checkpoint.pt", lambda state: state.pop("settings"))  # as written before settings
     _assert_refused_untouched(smaller, out, "does not fit this run .*size mismatch")
 
 
@@ -367,6 +393,23 @@ def test_a_run_killed_before_its_first_checkpoint_can_be_rerun(tmp_path):
     assert not (tmp_path / "checkpoint.pt").exists() and len(_rows(tmp_path / "metrics.csv")) == 2
     skills = train(preset, tmp_path, steps=300, seed=0, progress=False)  # nothing to resume: start afresh
     assert skills.steps == 300 and len(_rows(tmp_path / "metrics.csv")) == 3
+
+
+def test_a_torn_last_metrics_row_is_dropped_and_a_malformed_earlier_one_refused(tmp_path):
+    preset = _tiny()
+    with pytest.raises(Interrupted):
+        train(preset, tmp_path, steps=1000, seed=0, checkpoint_every=2, progress=False, callback=kill_at(5))
+    csv_path = tmp_path / "metrics.csv"
+    lines = csv_path.read_text().splitlines(keepends=True)
+    csv_path.write_text("".join(lines[:-1]) + lines[-1][:3])  # row 5 cut short by the kill: "5,5"
+    train(preset, tmp_path, steps=600, seed=0, resume=True, checkpoint_every=2, progress=False)
+    assert [int(r["iteration"]) for r in _rows(csv_path)] == [1, 2, 3, 4, 5, 6]
+    lines = csv_path.read_text().splitlines(keepends=True)
+    csv_path.write_text("".join(lines[:2]) + "1,2\n" + "".join(lines[2:]))
+    before = csv_path.read_bytes()
+    with pytest.raises(CheckpointError, match=r"metrics.csv, line 3: malformed metrics row"):
+        train(preset, tmp_path, steps=800, seed=0, resume=True, progress=False)
+    assert csv_path.read_bytes() == before
 
 
 def test_a_checkpoint_without_the_episodes_in_flight_still_resumes(tmp_path):
