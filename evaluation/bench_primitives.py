@@ -9,8 +9,9 @@ states for every set:
 * unbatched: one primitive per call (B = 1).
 
 Each figure is the median over ``--repeats`` timings of ``--calls`` calls; the
-last column is the ratio to min-dispersion n = 10, batched. The paper reports
-5 us (min-dispersion) and 23 us (learned skills) per sample.
+last column is the ratio to the first set of ``--sets`` (by default min-dispersion
+n = 10), batched. The paper reports 5 us (min-dispersion) and 23 us (learned
+skills) per sample.
 """
 
 from __future__ import annotations

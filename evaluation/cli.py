@@ -70,8 +70,11 @@ def primitive_specs(args: argparse.Namespace) -> list[PrimitiveSpec]:
     specs += [PrimitiveSpec("skills", s, mirrored=True) for s in args.mirrored_skills]
     if args.min_dispersion is not None:  # given empty, it is refused rather than running the default comparison
         specs += parse_min_dispersion(args.min_dispersion)
-    if not specs:
-        specs = [PrimitiveSpec("min-dispersion", "10")] + [PrimitiveSpec("skills", s) for s in DEFAULT_SKILLS]
+    if not specs:  # the shipped files by path, so that a local file or folder named diayn cannot stand in
+        from skills.shipped import SHIPPED_DIR
+
+        specs = [PrimitiveSpec("min-dispersion", "10")] + [PrimitiveSpec("skills", str(SHIPPED_DIR / f"{s}.pt"))
+                                                           for s in DEFAULT_SKILLS]
     return specs
 
 
@@ -81,7 +84,7 @@ def check_outputs(args: argparse.Namespace) -> None:
         if path is not None:
             if path.is_dir():
                 raise ValueError(f"{option} {path} is a directory; give a file path")
-            path.parent.mkdir(parents=True, exist_ok=True)
+            _make_folder(option, path.parent)
             target = path.resolve()  # where a symbolic link points: the file that will be written
             existed = target.exists()
             try:  # open it for appending, as writing it will, without changing what it holds
@@ -93,7 +96,16 @@ def check_outputs(args: argparse.Namespace) -> None:
     if args.plots is not None:
         if args.plots.exists() and not args.plots.is_dir():
             raise ValueError(f"--plots {args.plots} is a file; give a directory")
-        args.plots.mkdir(parents=True, exist_ok=True)
+        _make_folder("--plots", args.plots)
+
+
+def _make_folder(option: str, folder: Path) -> None:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise ValueError(f"{option}: cannot create folder {folder}: a file of that name is in the way") from None
+    except OSError as error:  # e.g. a file where a folder above it should be
+        raise ValueError(f"{option}: cannot create folder {folder}: {error.strerror or error}") from None
 
 
 def write_outputs(result: BenchmarkResult, tables: str, args: argparse.Namespace,

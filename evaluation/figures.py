@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import matplotlib
@@ -10,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from evaluation.primitive_sets import PrimitiveSpec  # noqa: E402
+from evaluation.primitive_sets import Entry, load_entry  # noqa: E402
 from evaluation.runner import BenchmarkResult  # noqa: E402
 from evaluation.scenarios import plan_episode  # noqa: E402
 from planner.plot import plot_plan  # noqa: E402
@@ -44,21 +45,22 @@ def plot_summary(result: BenchmarkResult) -> plt.Figure:
     return fig
 
 
-def plot_example(spec: PrimitiveSpec, run_seed: int, config: PlanConfig, episode: int = 0) -> plt.Figure:
-    """One episode's plan with ``spec``'s primitives over its traffic, like the paper's Figure 9."""
-    primitives = spec.load()
+def plot_example(entry: Entry, run_seed: int, config: PlanConfig, episode: int = 0) -> plt.Figure:
+    """One episode's plan with ``entry``'s primitives over its traffic, like the paper's Figure 9."""
+    primitives = load_entry(entry)
     scenario, result = plan_episode(primitives, run_seed, episode, config)
     return plot_plan(scenario, result, label=f"{primitives.name}, episode {episode}: ").figure
 
 
-def save_figures(result: BenchmarkResult, out_dir: Path, specs: list[PrimitiveSpec], config: PlanConfig) -> list[Path]:
-    """Write ``summary.png`` and one ``example_<set>.png`` per primitive set into ``out_dir``."""
+def save_figures(result: BenchmarkResult, out_dir: Path, entries: list[Entry], config: PlanConfig) -> list[Path]:
+    """Write ``summary.png`` and one ``example_<set>.png`` per primitive set into ``out_dir``
+    (characters of a set's name that a file name cannot hold, such as ``/``, become ``_``)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / "summary.png"]
     plot_summary(result).savefig(paths[0], dpi=120)
-    for spec, record in zip(specs, result.results):
-        path = out_dir / f"example_{record['name']}.png"
-        plot_example(spec, result.config["seed"], config).savefig(path, dpi=120)
+    for entry, record in zip(entries, result.results):
+        path = out_dir / ("example_" + re.sub(r"[^\w.@+()-]+", "_", record["name"]) + ".png")
+        plot_example(entry, result.config["seed"], config).savefig(path, dpi=120)
         paths.append(path)
     plt.close("all")
     return paths

@@ -2,16 +2,21 @@
 
 A ``PrimitiveSpec`` is a small picklable description (a skill file or a shipped
 skill name, or a min-dispersion size) that each worker process turns into a
-primitive set once, so no network weights travel between processes.
+primitive set once, so no network weights travel between processes. A benchmark
+also takes any object with the planner's primitive interface (``planner.primitives.
+PrimitiveSet``) as it is: a user's own set, reported with kind ``"custom"``.
 """
 
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass
+from typing import Union
 
 from planner.fields import check_fields, is_int
 from planner.primitives import PrimitiveSet
+from planner.search import check_primitive_set
 
 KINDS = ("skills", "min-dispersion")
 
@@ -33,6 +38,9 @@ class PrimitiveSpec:
         check_fields(self)
         if self.kind not in KINDS:
             raise ValueError(f"unknown primitive kind {self.kind!r}; known: {', '.join(KINDS)}")
+        if not self.value.strip():
+            raise ValueError(f"a {self.kind} set needs a "
+                             + ("skill file path or a shipped name" if self.kind == "skills" else "size") + ", got ''")
         if self.mirrored and self.kind != "skills":
             raise ValueError("only skill sets can be mirrored")
 
@@ -64,11 +72,35 @@ class PrimitiveSpec:
         from skills.shipped import resolve_skill_file, shipped_skill_names
 
         path = resolve_skill_file(self.value)
-        # A training run's export is RUN_DIR/skills.pt: name its row after the run, but never after a shipped set.
+        # A training run's exports are RUN_DIR/skills.pt and RUN_DIR/skills_<steps>.pt: name their rows after
+        # the run (RUN, RUN@<steps>), but never after a shipped set.
         name = path.stem
-        if path.stem == "skills" and path.parent.name:
-            name = path.parent.name if path.parent.name not in shipped_skill_names() else f"{path.parent.name}/skills"
+        export = re.fullmatch(r"skills(?:_(\d+))?", path.stem)
+        if export and path.parent.name:
+            run = path.parent.name if path.parent.name not in shipped_skill_names() else f"{path.parent.name}-run"
+            name = run + (f"@{export.group(1)}" if export.group(1) else "")
         return SkillPrimitives(load_skills(path), name=name, mirrored=self.mirrored)
+
+
+#: what a benchmark compares: a spec to load, or a primitive set to use as it is
+Entry = Union[PrimitiveSpec, PrimitiveSet]
+
+
+def load_entry(entry: Entry) -> PrimitiveSet:
+    """The primitive set of a benchmark entry: a spec loaded, a set checked and used as it is."""
+    if isinstance(entry, PrimitiveSpec):
+        return entry.load()
+    check_primitive_set(entry)
+    return entry
+
+
+def provenance(entry: Entry) -> dict:
+    """Where a benchmark entry came from, as its result record reports it."""
+    if isinstance(entry, PrimitiveSpec):
+        return {"kind": entry.kind, "source": entry.value, "mirrored": entry.mirrored,
+                "shipped_name": entry.shipped_name}
+    return {"kind": "custom", "source": f"{type(entry).__module__}.{type(entry).__qualname__}", "mirrored": False,
+            "shipped_name": None}
 
 
 def parse_min_dispersion(text: str) -> list[PrimitiveSpec]:

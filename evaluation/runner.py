@@ -7,6 +7,7 @@ returns. Episodes are split over a process pool in a fixed order, so results
 
 from __future__ import annotations
 
+import pickle
 import time
 from collections import defaultdict
 from concurrent.futures import ProcessPoolExecutor
@@ -15,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from tqdm import tqdm
 
-from evaluation.primitive_sets import PrimitiveSpec
+from evaluation.primitive_sets import Entry, PrimitiveSpec, load_entry, provenance
 from evaluation.scenarios import episode_seed, plan_episode
 from evaluation.stats import mean_interval, paired_comparison, wilson_interval
 from planner import vehicle
@@ -72,12 +73,12 @@ def warm_up(primitives: PrimitiveSet, config: PlanConfig) -> None:
     plan_episode(primitives, 0, 0, config)
 
 
-def _init_worker(spec: PrimitiveSpec, config: PlanConfig) -> None:
+def _init_worker(entry: Entry, config: PlanConfig) -> None:
     global _worker_set
     import torch
 
     torch.set_num_threads(1)
-    _worker_set = spec.load()
+    _worker_set = load_entry(entry)
     warm_up(_worker_set, config)
 
 
@@ -111,7 +112,7 @@ def by_lane_distance(records: list[dict]) -> dict[str, dict]:
     return {str(d): _outcome(groups[d]) for d in sorted(groups)}
 
 
-def summarise(name: str, spec: PrimitiveSpec, n_primitives: int, records: list[dict], wall_s: float) -> dict:
+def summarise(name: str, entry: Entry, n_primitives: int, records: list[dict], wall_s: float) -> dict:
     """The result record of one primitive set: REFERENCE section 9's fields and more.
 
     Beyond the contract: the intervals of success and of samples per solved
@@ -122,14 +123,14 @@ def summarise(name: str, spec: PrimitiveSpec, n_primitives: int, records: list[d
     set's whole run, worker start-up and warm-up plans included, so it depends
     on ``workers``.
     """
-    outcome = _outcome(records)
+    outcome, described = _outcome(records), provenance(entry)
     total_samples = max(sum(r["samples"] for r in records), 1)
     t_prim = sum(r["t_primitives"] for r in records)
     t_all = t_prim + sum(r["t_collision"] + r["t_search"] for r in records)
     low, high = wilson_interval(outcome["successes"], len(records))
     return {
         "name": name,
-        "kind": spec.kind,
+        "kind": described["kind"],
         "n_primitives": n_primitives,
         **outcome,
         "success_ci95": [low, high],
@@ -137,9 +138,7 @@ def summarise(name: str, spec: PrimitiveSpec, n_primitives: int, records: list[d
         "us_per_sample": 1e6 * t_prim / total_samples,
         "us_per_sample_total": 1e6 * t_all / total_samples,
         "wall_s": wall_s,
-        "source": spec.value,
-        "mirrored": spec.mirrored,
-        "shipped_name": spec.shipped_name,
+        **{k: v for k, v in described.items() if k != "kind"},
         "by_lane_distance": by_lane_distance(records),
     }
 
@@ -154,7 +153,7 @@ def check_run_settings(episodes: int, seed: int, workers: int) -> None:
 
 
 def run_benchmark(
-    primitive_sets: list[PrimitiveSpec],
+    primitive_sets: list[Entry],
     episodes: int,
     seed: int = 0,
     config: PlanConfig = PlanConfig(),
@@ -163,8 +162,10 @@ def run_benchmark(
 ) -> BenchmarkResult:
     """Plan ``episodes`` scenarios of run ``seed`` with every primitive set; return the records.
 
-    Episode ``i``'s scenario and its search's own random draws are seeded from
-    ``(seed, i)``, so ``config.seed`` must stay at its default 0.
+    Each entry is a ``PrimitiveSpec`` (loaded in every worker) or any ``PrimitiveSet``
+    (a user's own, reported as kind ``"custom"``; with ``workers > 1`` it is pickled
+    to the workers). Episode ``i``'s scenario and its search's own random draws are
+    seeded from ``(seed, i)``, so ``config.seed`` must stay at its default 0.
     """
     check_run_settings(episodes, seed, workers)
     if config.seed != PlanConfig.seed:
@@ -172,16 +173,23 @@ def run_benchmark(
                          f"config.seed={config.seed} would be ignored, leave it at {PlanConfig.seed}")
     if not primitive_sets:
         raise ValueError("no primitive set to benchmark")
-    for spec in primitive_sets:
-        if not isinstance(spec, PrimitiveSpec):
-            raise ValueError(f"run_benchmark takes PrimitiveSpec entries, e.g. PrimitiveSpec('skills', 'diayn'); got {spec!r}")
-    settings = {"episodes": episodes, "seed": seed, "budget": config.budget, "horizon_steps": config.horizon,
+    for entry in primitive_sets:
+        if not isinstance(entry, (PrimitiveSpec, PrimitiveSet)):
+            raise ValueError(f"run_benchmark takes PrimitiveSpec entries, e.g. PrimitiveSpec('skills', 'diayn'), "
+                             f"or primitive sets (planner.primitives.PrimitiveSet); got {entry!r}")
+        if workers > 1 and not isinstance(entry, PrimitiveSpec):
+            try:
+                pickle.dumps(entry)
+            except Exception as exc:  # pickling raises many types
+                raise ValueError(f"primitive set {getattr(entry, 'name', entry)!r} cannot be sent to worker processes "
+                                 f"({type(exc).__name__}: {exc}); run it with workers=1") from None
+    settings = {"episodes": int(episodes), "seed": int(seed), "budget": config.budget, "horizon_steps": config.horizon,
                 "epsilon": config.epsilon, "expand": config.expand, "lattice": list(config.lattice) or None,
                 "dt": vehicle.DT}
     out = BenchmarkResult(config=settings)
     # Load every set up front, so that a bad file fails before any long run starts.
-    loaded = [spec.load() for spec in primitive_sets]
-    for spec, primitives in zip(primitive_sets, loaded):
+    loaded = [load_entry(entry) for entry in primitive_sets]
+    for entry, primitives in zip(primitive_sets, loaded):
         bar = tqdm(total=episodes, desc=primitives.name, disable=not progress, unit="ep", leave=True)
         start = time.perf_counter()
         if workers == 1:
@@ -194,7 +202,7 @@ def run_benchmark(
             chunk = max(1, min(25, episodes // (4 * workers)))
             jobs = [(list(range(a, min(a + chunk, episodes))), seed, config) for a in range(0, episodes, chunk)]
             records = []
-            with ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(spec, config)) as pool:
+            with ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(entry, config)) as pool:
                 for part in pool.map(_run_chunk, jobs):
                     records.extend(part)
                     bar.update(len(part))
@@ -203,7 +211,7 @@ def run_benchmark(
         name, k = primitives.name, 2
         while name in out.episodes:  # e.g. two files both called skills.pt: keep their rows apart
             name, k = f"{primitives.name} ({k})", k + 1
-        out.results.append(summarise(name, spec, primitives.n_primitives, records, wall))
+        out.results.append(summarise(name, entry, primitives.n_primitives, records, wall))
         out.episodes[name] = records
     names = list(out.episodes)
     out.comparisons = [{"a": a, "b": b, **paired_comparison(out.episodes[a], out.episodes[b])}

@@ -12,7 +12,6 @@ from evaluation.stats import wilson_interval
 class PaperRow:
     """One row of the paper's tables: success rate, average samples, microseconds per sample."""
 
-    label: str
     success_rate: float
     avg_samples: float
     us_per_sample: float
@@ -20,11 +19,11 @@ class PaperRow:
 
 #: keyed by (kind, n_primitives) for min-dispersion and by shipped skill name for skills
 PAPER_ROWS: dict[object, PaperRow] = {
-    ("min-dispersion", 10): PaperRow("Min-Dispersion (n=10)", 0.86, 140.5, 5.0),
-    ("min-dispersion", 50): PaperRow("Min-Dispersion (n=50)", 0.912, 341.5, 5.0),
-    ("min-dispersion", 100): PaperRow("Min-Dispersion (n=100)", 0.930, 523.2, 5.0),
-    "diayn": PaperRow("DIAYN", 0.961, 155.1, 23.0),
-    "diayn_prior": PaperRow("DIAYN + prior (Ours)", 0.971, 90.2, 23.0),
+    ("min-dispersion", 10): PaperRow(0.86, 140.5, 5.0),  # Table 1 (1) and Table 2
+    ("min-dispersion", 50): PaperRow(0.912, 341.5, 5.0),  # Table 2
+    ("min-dispersion", 100): PaperRow(0.930, 523.2, 5.0),  # Table 2
+    "diayn": PaperRow(0.961, 155.1, 23.0),  # Table 1 (2), DIAYN
+    "diayn_prior": PaperRow(0.971, 90.2, 23.0),  # Table 1 (3), DIAYN + prior (Ours)
 }
 
 
@@ -36,7 +35,8 @@ def paper_row(record: dict) -> PaperRow | None:
 
 
 def _fmt_interval(record: dict) -> str:
-    low, high = wilson_interval(record["successes"], record["episodes"])
+    # The record's own interval; computed again only for records written before it was stored.
+    low, high = record.get("success_ci95") or wilson_interval(record["successes"], record["episodes"])
     return f"{100 * record['success_rate']:.1f}% [{100 * low:.1f}, {100 * high:.1f}]"
 
 

@@ -13,11 +13,11 @@ import scipy.stats
 from evaluation.cli import build_parser, check_outputs, main
 from evaluation.primitive_sets import PrimitiveSpec
 from evaluation.runner import TIMING_FIELDS, run_benchmark
-from evaluation.scenarios import episode_seed, make_scenario
+from evaluation.scenarios import episode_seed, make_scenario, plan_episode
 from evaluation.schema import RESULT_SCHEMA
 from evaluation.stats import mean_interval, paired_comparison, wilson_interval
 from evaluation.tables import format_comparison_table, format_tables
-from planner.search import PlanConfig
+from planner.search import PlanConfig, plan
 
 MD10 = PrimitiveSpec("min-dispersion", "10")
 MD50 = PrimitiveSpec("min-dispersion", "50")
@@ -37,6 +37,17 @@ def test_episode_seeds_are_distinct_and_reproducible():
     assert (a.start_lane, a.goal_lane) == (b.start_lane, b.goal_lane) and a.start_lane != a.goal_lane
 
 
+def test_the_run_seed_changes_the_scenarios_and_each_episode_seeds_its_own_search():
+    a, b = (run_benchmark([MD10], episodes=20, seed=s).episodes["min-dispersion-10"] for s in (0, 1))
+    assert [r["scenario_seed"] for r in a] == [episode_seed(0, i) for i in range(20)]
+    assert [(r["start_lane"], r["goal_lane"]) for r in a] != [(r["start_lane"], r["goal_lane"]) for r in b]
+    # Under random node picks each episode's search draws from a seed of its own, not config.seed.
+    config, primitives = PlanConfig(epsilon=0.5), MD10.load()
+    samples = [r["samples"] for r in run_benchmark([MD10], episodes=10, config=config).episodes["min-dispersion-10"]]
+    assert samples == [plan_episode(primitives, 0, i, config)[1].n_samples for i in range(10)]
+    assert samples != [plan(make_scenario(0, i), primitives, config).n_samples for i in range(10)]
+
+
 def test_goal_lanes_cover_all_other_lanes():
     pairs = {(make_scenario(0, i).start_lane, make_scenario(0, i).goal_lane) for i in range(400)}
     assert pairs == {(s, g) for s in range(5) for g in range(5) if s != g}
@@ -54,6 +65,17 @@ def test_json_identical_for_one_and_two_workers(tmp_path):
     assert docs[0]["results"][0]["episodes"] == 40
 
 
+def test_workers_get_the_search_settings_and_learned_sets_too():
+    config = PlanConfig(budget=300, expand="one", epsilon=0.3, lattice=(8.0, 1.0, 0.1, 2.0))
+    sets = [PrimitiveSpec("skills", "diayn_prior"), MD10]
+    one, two = (run_benchmark(sets, episodes=8, seed=3, config=config, workers=w) for w in (1, 2))
+    assert _without_timings(one.to_json()) == _without_timings(two.to_json())
+    strip = lambda records: [{k: v for k, v in r.items() if k not in TIMING_FIELDS} for r in records]  # noqa: E731
+    assert all(strip(one.episodes[name]) == strip(two.episodes[name]) for name in one.episodes)
+    default = run_benchmark(sets, episodes=8, seed=3)
+    assert strip(default.episodes["diayn_prior"]) != strip(one.episodes["diayn_prior"])  # the settings mattered
+
+
 def test_primitive_sets_meet_identical_scenarios():
     result = run_benchmark([MD10, MD50], episodes=30, seed=2)
     first, second = result.episodes.values()
@@ -69,6 +91,11 @@ def test_summary_counts_match_episode_records():
     solved = [r["samples"] for r in records if r["success"]]
     assert summary["successes"] == len(solved)
     assert summary["avg_samples"] == pytest.approx(np.mean(solved))
+    assert summary["samples_ci95"] == mean_interval(solved)  # the interval of the solved episodes only
+    samples = sum(r["samples"] for r in records)
+    assert summary["us_per_sample"] == pytest.approx(1e6 * sum(r["t_primitives"] for r in records) / samples)
+    total = sum(r["t_primitives"] + r["t_collision"] + r["t_search"] for r in records)
+    assert summary["us_per_sample_total"] == pytest.approx(1e6 * total / samples)
     assert all(r["reason"] == "" for r in records if r["success"])
     assert all(r["reason"] in ("budget", "tree_exhausted", "horizon") for r in records if not r["success"])
 
@@ -190,6 +217,8 @@ def test_benchmark_compares_every_two_sets_on_paired_episodes():
     tables = format_tables(result.results, result.config, result.comparisons)
     # Table 1 holds only the smallest min-dispersion set, so no pair of these is printed
     assert "Paired comparisons" not in tables
+    table1 = tables.split("**Table 2.")[0]
+    assert "| min-dispersion-10 |" in table1 and "min-dispersion-50" not in table1 and "-100" not in table1
     assert f"{ten['avg_samples']:.1f} [{low:.1f}, {high:.1f}]" in tables
 
 
@@ -211,6 +240,9 @@ def test_benchmark_compares_every_two_sets_on_paired_episodes():
         (["--lattice", "nan,1,1,1", "--min-dispersion", "10"], "lattice"),
         (["--json", str(Path(__file__).parent)], "is a directory"),  # refused before the run, not after it
         (["--plots", __file__], "is a file; give a directory"),
+        (["--json", f"{__file__}/out.json"], f"--json: cannot create folder {__file__}: a file of that name is in"),
+        (["--plots", f"{__file__}/figures"], f"--plots: cannot create folder {__file__}/figures: Not a directory"),
+        (["--skills", ""], "a skills set needs a skill file path or a shipped name, got ''"),
     ],
 )
 def test_bad_input_exits_with_one_clear_line(args, message):
@@ -239,7 +271,7 @@ def test_search_settings_reach_the_planner_and_the_report(tmp_path):
     [
         ([MD10], {"episodes": 2.5}, "episodes must be an integer, got 2.5"),
         ([MD10], {"episodes": 2, "workers": "2"}, "workers must be an integer, got '2'"),
-        (["diayn"], {"episodes": 2}, r"takes PrimitiveSpec entries.*got 'diayn'"),
+        (["diayn"], {"episodes": 2}, r"takes PrimitiveSpec entries.*or primitive sets.*got 'diayn'"),
         ([], {"episodes": 2}, "no primitive set"),
     ],
 )
@@ -269,13 +301,40 @@ def test_sets_with_the_same_name_are_kept_apart():
     assert len(result.episodes) == 2
 
 
-def test_default_comparison_is_min_dispersion_10_and_the_shipped_highway_sets():
+def test_default_comparison_is_min_dispersion_10_and_the_shipped_highway_sets(tmp_path, monkeypatch):
     from evaluation.cli import build_parser, primitive_specs
 
+    monkeypatch.chdir(tmp_path)  # a folder and a file named like shipped sets must not stand in for them
+    (tmp_path / "diayn").mkdir()
+    (tmp_path / "diayn_prior").write_bytes(b"not a skill file")
     specs = primitive_specs(build_parser().parse_args([]))
-    assert [(s.kind, s.value) for s in specs] == [
-        ("min-dispersion", "10"), ("skills", "diayn"), ("skills", "diayn_prior"), ("skills", "diayn_prior_tied")]
+    assert [(s.kind, Path(s.value).stem, s.shipped_name) for s in specs] == [
+        ("min-dispersion", "10", None), ("skills", "diayn", "diayn"), ("skills", "diayn_prior", "diayn_prior"),
+        ("skills", "diayn_prior_tied", "diayn_prior_tied")]
+    assert [s.load().name for s in specs] == ["min-dispersion-10", "diayn", "diayn_prior", "diayn_prior_tied"]
     assert all(s.load().n_primitives == 10 for s in specs)
+
+
+def test_a_users_own_primitive_set_is_benchmarked_as_it_is():
+    from planner.bench import LANE_CHANGE_STEER, lane_change_primitives
+
+    mine = lane_change_primitives([0.0, LANE_CHANGE_STEER, -LANE_CHANGE_STEER], name="mine")
+    one, two = (run_benchmark([mine, MD10], episodes=6, seed=np.int64(2), workers=w) for w in (1, 2))
+    assert _without_timings(one.to_json()) == _without_timings(two.to_json())
+    record = one.results[0]
+    assert (record["name"], record["kind"], record["shipped_name"]) == ("mine", "custom", None)
+    assert record["source"] == "planner.primitives.OpenLoopPrimitives"
+    assert json.loads(json.dumps(one.to_json()))["config"]["seed"] == 2  # numpy settings serialise
+    jsonschema.validate(one.to_json(), RESULT_SCHEMA)
+    assert "| mine |" in format_tables(one.results, one.config)
+
+    class Local(type(mine)):  # defined in a function: pickle cannot send it to a worker
+        pass
+
+    local = Local("local", mine.controls)
+    assert run_benchmark([local], episodes=2).results[0]["kind"] == "custom"
+    with pytest.raises(ValueError, match="'local' cannot be sent to worker processes.*run it with workers=1"):
+        run_benchmark([local], episodes=2, workers=2)
 
 
 def test_mirrored_skill_set_runs_beside_its_original():
@@ -310,6 +369,13 @@ def test_summary_figure_draws_both_intervals(tmp_path):
     paths = save_figures(result, tmp_path / "figs", [MD10, MD50], PlanConfig())
     assert [p.name for p in paths] == ["summary.png", "example_min-dispersion-10.png", "example_min-dispersion-50.png"]
     assert all(p.stat().st_size > 10_000 for p in paths)
+    # A set's name need not be a file name: its figure still gets one, in the folder asked for.
+    from planner.bench import lane_change_primitives
+
+    odd = lane_change_primitives([0.0, 0.3, -0.3], name="runs/a b")
+    result = run_benchmark([odd], episodes=2)
+    assert [p.name for p in save_figures(result, tmp_path / "odd", [odd], PlanConfig())] == [
+        "summary.png", "example_runs_a_b.png"]
 
 
 def test_each_set_is_warmed_up_before_its_episodes_are_timed(monkeypatch):

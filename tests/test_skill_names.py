@@ -38,4 +38,9 @@ def test_a_run_folder_names_its_row_but_never_as_a_shipped_set(tmp_path):
         (tmp_path / folder).mkdir()
         (tmp_path / folder / "skills.pt").write_bytes((SHIPPED_DIR / "diayn_prior.pt").read_bytes())
     assert PrimitiveSpec("skills", str(tmp_path / "my_run" / "skills.pt")).load().name == "my_run"
-    assert PrimitiveSpec("skills", str(tmp_path / "diayn" / "skills.pt")).load().name == "diayn/skills"
+    assert PrimitiveSpec("skills", str(tmp_path / "diayn" / "skills.pt")).load().name == "diayn-run"
+    # skill-train --export-every writes skills_<steps>.pt: the row names the run and the length
+    (tmp_path / "my_run" / "skills_150000.pt").write_bytes((SHIPPED_DIR / "diayn.pt").read_bytes())
+    assert PrimitiveSpec("skills", str(tmp_path / "my_run" / "skills_150000.pt")).load().name == "my_run@150000"
+    with pytest.raises(ValueError, match="a skills set needs a skill file path or a shipped name, got ''"):
+        PrimitiveSpec("skills", "")
