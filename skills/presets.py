@@ -58,7 +58,8 @@ class Preset:
         ``VALUE`` is read for the field's type (``planner.fields.coerce_text``): ``false`` is False
         for a bool, ``1e4`` is 10000 for an int, a Python literal where it is one (``0.02``,
         ``(256, 256)``) and a string otherwise (``env.start_lane=random``). The result is named
-        after its overrides, e.g. ``highway_prior+diayn.beta=0.02``, so a resumed run must repeat them.
+        after its overrides, e.g. ``highway_prior+diayn.beta=0.02``; a resumed run must repeat them
+        (in any order: resuming compares ``settings()``, not names).
         """
         preset, name = self, self.name
         for item in overrides:

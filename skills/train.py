@@ -16,7 +16,8 @@ continues from ``checkpoint.pt``: networks, optimisers, replay buffer, random
 generators, the episodes in flight, step count and the CSV rows up to that
 checkpoint come back, so only the steps since that checkpoint are lost and the
 finished run is the one that was never interrupted (tested bit for bit). A
-checkpoint that is incomplete, another run's, of other shapes or holding NaN is
+checkpoint that is incomplete, another run's (another seed, or other settings:
+each differing field is named), of other shapes or holding NaN is
 refused (``CheckpointError`` naming the file) before anything is written;
 ``--resume`` with no checkpoint starts afresh, unless ``DIR`` holds an
 earlier run's metrics, which it refuses to overwrite. A folder that holds a
