@@ -310,7 +310,8 @@ def skill_meta(
 ) -> dict:
     """The metadata dict of a skill file, built from plain values (see ``_SKILL_FIELDS``)."""
     return {
-        "env_id": env_id, "env_kwargs": plain_env_kwargs(env_id, env_kwargs), "layout": layout.to_dict(), "features": features,
+        "env_id": env_id, "env_kwargs": plain_env_kwargs(env_id, env_kwargs), "layout": layout.to_dict(),
+        "features": features,
         "n_skills": int(n_skills), "prior": prior, "beta": float(beta), "steps": int(steps), "seed": int(seed),
         "preset": preset, "log_std_bounds": [float(v) for v in log_std_bounds],
         "policy": [[w.detach().clone().float(), b.detach().clone().float()] for w, b in policy_state],

@@ -93,7 +93,8 @@ class HighwayConfig:
             except TypeError as exc:  # an unknown field name
                 raise ValueError(f"traffic_config: {exc}") from None
         elif not isinstance(self.traffic_config, TrafficConfig):
-            raise ValueError(f"traffic_config must be a TrafficConfig or a dict of its fields, got {self.traffic_config!r}")
+            raise ValueError(f"traffic_config must be a TrafficConfig or a dict of its fields, "
+                             f"got {self.traffic_config!r}")
         if isinstance(self.start_lane, str):
             if self.start_lane not in ("middle", "random"):
                 raise ValueError(f"start_lane must be 'middle', 'random' or a lane index, got {self.start_lane!r}")

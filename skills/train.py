@@ -66,7 +66,7 @@ def _read_rows(path: Path, up_to_iteration: int) -> list[dict]:
         with path.open(newline="") as f:
             reader = csv.DictReader(f)
             for row in reader:
-                complete = None not in row.values() and row["iteration"].isdigit()
+                complete = None not in row and None not in row.values() and row["iteration"].isdigit()
                 if torn:  # a malformed row that was not the last one
                     raise CheckpointError(f"{path}, line {torn[0]}: malformed metrics row (not {len(COLUMNS)} "
                                           f"fields, or no iteration number)")

@@ -59,24 +59,28 @@ def test_update_reward_uses_current_discriminator_and_stored_prior():
     assert diayn.disc_columns.tolist() == env.layout.select("speed,lane").tolist() and len(diayn.disc_columns) == 6
 
 
+def _recorded_steps(env) -> list[tuple]:
+    """What every later ``env.step`` call returns, in order (the env's step is wrapped)."""
+    steps, step = [], env.step
+
+    def recording_step(actions):
+        steps.append(step(actions))
+        return steps[-1]
+
+    env.step = recording_step
+    return steps
+
+
 @pytest.mark.parametrize("make_env", [make_gridworld_vec, make_highway_vec])
 def test_only_terminations_are_stored_as_done(make_env):
     # Gridworld episodes only truncate (40 steps); highway ones mostly terminate at x > 200 m.
     env = make_env(4)
     diayn = _small(env)
-    terminations = []
-    step = env.step
-
-    def recording_step(actions):
-        out = step(actions)
-        terminations.append(out[2])
-        return out
-
-    env.step = recording_step
+    steps = _recorded_steps(env)
     episodes = diayn.collect(4 * 60)["episodes"]
     assert episodes >= 4
     stored = diayn.buffer.data[: diayn.buffer.size, diayn.buffer.slices["done"]][:, 0].numpy()
-    np.testing.assert_array_equal(stored, np.concatenate(terminations).astype(np.float32))
+    np.testing.assert_array_equal(stored, np.concatenate([terminated for _, _, terminated, _, _ in steps]))
     assert (stored.sum() == 0) == (make_env is make_gridworld_vec)
 
 
@@ -84,15 +88,7 @@ def test_an_ended_episode_stores_its_final_observation_not_the_next_episodes_fir
     # Vector envs reset a row as it ends: the transition's s' is info["final_obs"], not the returned obs.
     env = make_highway_vec(2)
     diayn = _small(env)
-    steps = []
-    step = env.step
-
-    def recording_step(actions):
-        out = step(actions)
-        steps.append(out)
-        return out
-
-    env.step = recording_step
+    steps = _recorded_steps(env)
     diayn.collect(2 * 60)
     done = np.concatenate([terminated | truncated for _, _, terminated, truncated, _ in steps])
     final = np.concatenate([np.where((te | tr)[:, None], info["final_obs"], obs) if (te | tr).any() else obs
