@@ -38,7 +38,9 @@ def step(states: np.ndarray, actions: np.ndarray, dt: float = DT) -> np.ndarray:
 
     Leading dimensions broadcast. Actions outside ``[-1, 1]`` are clipped, as the
     actuators saturate. Only the shapes are checked here (this is the planner's
-    hot path); environments and the primitive interface check the values (NaN)
+    hot path); environments and the primitive interface check the values (NaN,
+    and start speeds outside ``[MIN_SPEED, MAX_SPEED]``, which no state of the
+    model can reach and for which the clamp would move the car inconsistently)
     at their boundaries.
 
     The arithmetic runs in one compiled loop (``_step``): for the planner's

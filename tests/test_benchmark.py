@@ -16,7 +16,7 @@ from evaluation.runner import TIMING_FIELDS, run_benchmark
 from evaluation.scenarios import episode_seed, make_scenario, plan_episode
 from evaluation.schema import RESULT_SCHEMA
 from evaluation.stats import mean_interval, paired_comparison, wilson_interval
-from evaluation.tables import format_comparison_table, format_tables
+from evaluation.tables import PAPER_ROWS, format_comparison_table, format_table, format_tables, paper_row
 from planner.search import PlanConfig, plan
 
 MD10 = PrimitiveSpec("min-dispersion", "10")
@@ -346,8 +346,6 @@ def test_mirrored_skill_set_runs_beside_its_original():
     result = run_benchmark(specs, episodes=4, seed=0)
     assert [(r["name"], r["n_primitives"]) for r in result.results] == [("diayn_prior", 10), ("diayn_prior+mirror", 20)]
     assert [r["mirrored"] for r in result.results] == [False, True]  # the JSON says which ran with mirrors
-    from evaluation.tables import format_table
-
     rows = format_table(result.results, "T").splitlines()
     assert "| 97.1% |" in rows[-2] and rows[-1].split(" | ")[2] == "-"  # no paper figure for the mirror
     with pytest.raises(ValueError, match="only skill sets"):
@@ -407,3 +405,56 @@ def test_the_writability_check_leaves_a_symbolic_link_and_its_target_alone(tmp_p
     args = build_parser().parse_args(["--json", str(link)])
     check_outputs(args)
     assert link.is_symlink() and not (tmp_path / "target.json").exists()
+
+def _summary(name: str, kind: str, n: int, shipped_name: str | None = None) -> dict:
+    """A result record as ``summarise`` writes it, with round, hand-picked figures."""
+    return {"name": name, "kind": kind, "n_primitives": n, "episodes": 200, "successes": 187,
+            "success_rate": 0.935, "success_ci95": [0.891, 0.962], "avg_samples": 73.9,
+            "samples_ci95": [65.2, 84.0], "us_per_sample": 6.4, "us_per_sample_total": 25.3, "wall_s": 3.2,
+            "shipped_name": shipped_name,
+            "by_lane_distance": {"1": {"episodes": 80, "successes": 79, "success_rate": 79 / 80, "avg_samples": 40.0}}}
+
+
+def test_no_discordant_episode_gives_a_mcnemar_p_of_one():
+    same = _records([(True, 10), (False, 2000), (True, 30)])
+    c = paired_comparison(same, same)
+    assert (c["only_a_solved"], c["only_b_solved"]) == (0, 0)
+    assert c["success_p"] == 1.0  # no evidence of any difference
+
+
+def test_two_values_have_a_mean_interval():
+    # None is only for fewer than two values.
+    interval = mean_interval([1.0, 3.0])
+    assert interval is not None and 1.0 <= interval[0] <= 2.0 <= interval[1] <= 3.0
+
+
+def test_the_report_records_the_search_horizon_and_budget():
+    result = run_benchmark([PrimitiveSpec("min-dispersion", "10")], episodes=1,
+                           config=PlanConfig(budget=300, horizon=40))
+    assert (result.config["budget"], result.config["horizon_steps"]) == (300, 40)
+
+
+def test_paper_rows_follow_the_shipped_name_not_the_display_name():
+    # A user's own set that happens to be called "diayn" has no paper figure; the second copy of a
+    # shipped set, renamed "diayn_prior (2)" by run_benchmark, still has its own.
+    assert paper_row(_summary("diayn", "custom", 10)) is None
+    assert paper_row(_summary("diayn_prior (2)", "skills", 10, shipped_name="diayn_prior")) == PAPER_ROWS["diayn_prior"]
+
+
+def test_table_rows_print_the_papers_figures_and_our_interval_in_order():
+    # Every cell in its column: ours with its interval (low, high), then the paper's figure beside it.
+    row = format_table([_summary("min-dispersion-10", "min-dispersion", 10)], "T").splitlines()[-1]
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells == ["min-dispersion-10", "93.5% [89.1, 96.2]", "86.0%", "73.9 [65.2, 84.0]", "140.5", "6.4", "5",
+                     "25.3", "3.2"]
+
+
+def test_table_2_and_its_distance_rows_need_several_min_dispersion_sizes():
+    one = format_tables([_summary("min-dispersion-10", "min-dispersion", 10)], {"episodes": 200})
+    assert "Table 2." not in one
+    both = format_tables([_summary("min-dispersion-50", "min-dispersion", 50),
+                          _summary("min-dispersion-10", "min-dispersion", 10)], {"episodes": 200})
+    assert "Table 2." in both
+    distance = both.split("**By lane distance")[1].split("\n\n")[1]  # the table under its title
+    rows = [line.split("|")[1].strip() for line in distance.splitlines() if line.startswith("| min-dispersion")]
+    assert rows == ["min-dispersion-10", "min-dispersion-50"]  # Table 1's set first, then Table 2's others

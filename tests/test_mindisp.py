@@ -254,3 +254,21 @@ def test_plot_names_the_file_it_writes(tmp_path, capsys):
     mindisp.main(["plot", "--n", "10", "--out", str(tmp_path / "figs" / "sets")])  # no extension, no folder yet
     assert capsys.readouterr().out.strip() == f"wrote {tmp_path / 'figs' / 'sets.png'}"
     assert (tmp_path / "figs" / "sets.png").stat().st_size > 0
+
+def test_indices_of_the_wrong_length_are_refused(tmp_path):
+    with np.load(mindisp.shipped_path(10), allow_pickle=False) as data:
+        fields = dict(data)
+    short = tmp_path / "short_indices.npz"
+    np.savez(short, **{**fields, "indices": fields["indices"][:5]})
+    with pytest.raises(ValueError, match="do not match n=10"):
+        mindisp.read_path_set(short)
+
+
+def test_loaded_sets_replay_the_stored_controls_in_insertion_order():
+    for n in mindisp.SHIPPED_N:
+        stored = mindisp.read_path_set(mindisp.shipped_path(n))
+        np.testing.assert_array_equal(mindisp.load_min_dispersion(n).controls, stored.controls)
+    # Primitive 0 is the greedy start, straight at constant speed; the sets are prefixes of each other.
+    ten, fifty = mindisp.load_min_dispersion(10), mindisp.load_min_dispersion(50)
+    assert np.all(ten.controls[0] == 0.0)
+    np.testing.assert_array_equal(fifty.controls[:10], ten.controls)

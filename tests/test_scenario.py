@@ -109,3 +109,8 @@ def test_heuristic_at_hand_computed_points():
         ]
     )
     np.testing.assert_allclose(scenario.heuristic(states), [0.0, 3.0, 4.0, 5.0, np.sqrt(2.0)])
+
+def test_from_seed_starts_at_the_given_speed():
+    scenario = Scenario.from_seed(0, speed=15.0)
+    assert scenario.start[3] == 15.0
+    assert Scenario.from_seed(0).start[3] == 21.0

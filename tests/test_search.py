@@ -240,15 +240,20 @@ def test_epsilon_makes_node_picks_random():
     assert len(greedy) == 1 and len(uniform) > 1  # under "all", only the epsilon picks use the seed
 
 
-def test_one_at_a_time_tries_each_primitive_of_a_node_once(monkeypatch):
-    trees = []
-    init = search._Tree.__init__
+@pytest.fixture
+def trees(monkeypatch) -> list:
+    """Every search tree ``plan`` builds during the test, in order."""
+    built, init = [], search._Tree.__init__
 
     def recording_init(self, *args):
         init(self, *args)
-        trees.append(self)
+        built.append(self)
 
     monkeypatch.setattr(search._Tree, "__init__", recording_init)
+    return built
+
+
+def test_one_at_a_time_tries_each_primitive_of_a_node_once(trees):
     primitives = lane_change_primitives(np.linspace(-1.0, 1.0, 7))
     for seed in range(5):
         plan(Scenario.from_seed(seed), primitives, PlanConfig(expand="one", budget=300, seed=seed))
@@ -368,3 +373,63 @@ def test_a_path_that_collides_only_after_its_goal_state_still_solves():
     assert result.success and result.n_samples == 1
     assert len(result.path) <= 11  # cut at the goal, before the car
     assert not collision.path_collides(result.path[None], 0, scenario.traffic)[0]
+
+def test_horizon_reason_holds_when_a_late_expansion_stays_inside_the_horizon():
+    # Horizon 30 = three primitives. Parked cars fill lanes 0 and 1 from x = 90 m, where the ego is
+    # during steps 20-30. Greedy order: left, left, then two children at the horizon (step 30) - the
+    # horizon is reached - then the root's keep-lane child is expanded last and adds children at step
+    # 20 that are still expandable; all their children hit the parked cars. The tree is used up
+    # *after* a branch was cut by the horizon, so the reason must stay "horizon".
+    x = np.arange(90.0, 131.0, 5.0)
+    parked = np.array([[xi, ROAD.lane_center(lane), 0.0, 0.0] for lane in (0, 1) for xi in x])
+    scenario = Scenario.from_vehicles(parked, start_state(0), goal_lane=4)
+    result = plan(scenario, lane_change_primitives([0.0, LANE_CHANGE_STEER]), PlanConfig(horizon=30))
+    assert (result.success, result.reason) == (False, "horizon")
+
+
+def test_segments_split_the_path_at_its_bounds():
+    scenario = Scenario.from_vehicles(np.zeros((0, 4)), start_state(0), goal_lane=3)
+    result = plan(scenario, lane_change_primitives([0.0, LANE_CHANGE_STEER, -LANE_CHANGE_STEER]))
+    assert result.success
+    segments = result.segments()
+    assert len(segments) == len(result.primitives) == 3
+    for segment, a, b in zip(segments, result.bounds[:-1], result.bounds[1:]):
+        assert len(segment) == b - a + 1  # both end states included
+        np.testing.assert_array_equal(segment[0], result.path[a])
+        np.testing.assert_array_equal(segment[-1], result.path[b])
+    for before, after in zip(segments[:-1], segments[1:]):
+        np.testing.assert_array_equal(before[-1], after[0])  # consecutive segments share their joint
+    np.testing.assert_array_equal(np.concatenate([segments[0]] + [s[1:] for s in segments[1:]]), result.path)
+
+
+def test_a_horizon_of_exactly_one_primitive_is_accepted():
+    scenario = Scenario.from_vehicles(np.zeros((0, 4)), start_state(2), goal_lane=3)
+    result = plan(scenario, lane_change_primitives([0.0, LANE_CHANGE_STEER, -LANE_CHANGE_STEER]),
+                  PlanConfig(horizon=10))
+    assert result.success and len(result.primitives) == 1
+
+
+def test_lattice_never_keeps_an_invalid_child(trees):
+    # A child that collides or leaves the road never enters the tree, even when its lattice cell is new.
+    # The swerve (primitive 0) leaves the road and ends in keep-lane's cell (as in
+    # test_only_valid_children_take_lattice_cells); every node of the tree must be keep-lane.
+    swerve, keep = np.zeros((10, 2)), np.zeros((10, 2))
+    swerve[:, 1] = [-1.0, -1.0, 0.0, 1.0, 1.0, 1.0, 1.0, 0.0, -1.0, -1.0]
+    primitives = OpenLoopPrimitives("swerve-keep", np.stack([swerve, keep]))
+    scenario = Scenario.from_vehicles(np.zeros((0, 4)), [0.0, 1.2, 0.0, 21.0], goal_lane=4)
+    plan(scenario, primitives, PlanConfig(lattice=(8.0, 1.0, 0.1, 2.0)))
+    tree = trees[-1]
+    assert tree.size == 6
+    np.testing.assert_array_equal(tree.primitive[1 : tree.size], 1)  # keep-lane only
+    assert not ROAD.off_road(tree.segment[1 : tree.size, :, 1]).any()
+
+
+def test_a_failed_search_may_end_at_the_start():
+    # Right-only lane changes from lane 2 with goal lane 4: every child is farther from the goal than
+    # the start, so the best node is the root and the failure path is the start alone.
+    scenario = Scenario.from_vehicles(np.zeros((0, 4)), start_state(2), goal_lane=4)
+    result = plan(scenario, lane_change_primitives([-LANE_CHANGE_STEER]))
+    assert (result.success, result.reason) == (False, "tree_exhausted")
+    assert result.n_nodes == 3  # lanes 1 and 0; the next change leaves the road
+    assert result.path.shape == (1, 4) and len(result.primitives) == 0
+    np.testing.assert_array_equal(result.path[0], scenario.start)

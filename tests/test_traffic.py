@@ -136,3 +136,33 @@ def test_bad_states_raise_value_error():
 def test_bad_traffic_config_names_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):
         TrafficConfig(**kwargs)
+
+def _lane_dx(scene, lane):
+    return np.sort(scene.initial[ROAD.lane_index(scene.initial[:, 1]) == lane, 0])
+
+
+@pytest.mark.parametrize("offset, removed", [(0.0, [0.0]), (15.0, [15.0])])
+def test_start_lane_clearing_removes_the_open_interval_minus_10_to_25(offset, removed):
+    # The start lane is cleared on the open interval (-10, 25) m (REFERENCE section 5). Every slot occupied, one fixed offset: slots land exactly on -10 (offset 15) and 25 (offset 0).
+    config = TrafficConfig(p_occupied=1.0, offset_range=(offset, offset))
+    scene = generate_traffic(0, 2, config=config)
+    slots = np.arange(-200.0, 200.0, 25.0) + offset
+    for lane in range(ROAD.n_lanes):
+        expected = np.setdiff1d(slots, removed) if lane == 2 else slots
+        np.testing.assert_array_equal(_lane_dx(scene, lane), expected)
+
+
+def test_max_vehicles_is_every_slot_of_every_lane():
+    assert TrafficConfig().max_vehicles() == 5 * 16
+    full = TrafficConfig(p_occupied=1.0, clear_behind=0.0, clear_ahead=0.0)
+    assert generate_traffic(0, 2, config=full).n_vehicles == full.max_vehicles() == 80
+
+
+def test_traffic_drives_at_the_configured_speed():
+    scene = generate_traffic(0, 2, config=TrafficConfig(speed=15.0))
+    assert scene.n_vehicles > 0 and np.all(scene.initial[:, 3] == 15.0)
+
+
+def test_negative_headings_are_refused_too():
+    with pytest.raises(ValueError, match="heading 0"):
+        TrafficScene(np.array([[0.0, 1.85, -0.1, 21.0]]))
