@@ -291,3 +291,49 @@ def test_rollout_refuses_a_bad_count(trained, n_per_skill):
     _, path = trained
     with pytest.raises(ValueError, match="n_per_skill must be an integer >= 0"):
         load_skills(path).rollout(n_per_skill)
+
+
+def test_stochastic_actions_are_tanh_of_a_gaussian_with_the_clamped_std(trained, tmp_path):
+    """the noise of act(deterministic=False) has std exp(clip(log_std))."""
+    diayn, path = trained
+    data = torch.load(path, weights_only=True)
+    save_atomic({**data, "log_std_bounds": [-20.0, -3.0]}, tmp_path / "narrow.pt")  # clamps every log std to -3
+    skills = load_skills(tmp_path / "narrow.pt")
+    obs = np.repeat(diayn.env.reset(seed=0)[0][:1], 4000, axis=0)
+    mean, log_std = skills.forward(skills.policy_input(obs[:1], np.array([4])))
+    np.testing.assert_array_equal(log_std, [[-3.0, -3.0]])
+    actions = skills.act(obs, 4, deterministic=False, rng=np.random.default_rng(0))
+    z = (np.arctanh(actions.astype(np.float64)) - mean) / np.exp(-3.0)
+    np.testing.assert_allclose(z.mean(0), 0.0, atol=0.1)
+    np.testing.assert_allclose(z.std(0), 1.0, rtol=0.05)
+
+
+def test_rollout_row_k_runs_skill_k(trained):
+    """states[k] are the episodes of skill k, the same as one environment running skill k."""
+    _, path = trained
+    skills = load_skills(path)
+    states, lengths = skills.rollout(n_per_skill=2, deterministic=True, seed=0)
+    np.testing.assert_array_equal(states[:, 0], states[:, 1])  # deterministic, same start: same episode
+    assert np.ptp(states[:, 0, -1, 1]) > 0.01  # the skills themselves differ
+    for k in (0, 7):
+        env = skills.make_env(1)
+        obs, info = env.reset(seed=0)
+        path_k = [info["state"][0]]
+        for _ in range(lengths[k, 0]):
+            obs, _, _, _, info = env.step(skills.act(obs, np.array([k])))
+            path_k.append(info.get("final_info", info)["state"][0])
+        np.testing.assert_allclose(states[k, 0, : lengths[k, 0] + 1], np.array(path_k), atol=1e-6)
+
+
+def test_rollout_seed_seeds_the_environments(trained):
+    """with random start lanes, rollout(seed=s) starts where make_env(n).reset(seed=s) does."""
+    _, path = trained
+    skills = load_skills(path)
+    skills.env_kwargs = {"start_lane": "random"}
+    starts = {}
+    for seed in (0, 5):
+        states, _ = skills.rollout(n_per_skill=2, seed=seed)
+        expected = skills.make_env(20).reset(seed=seed)[1]["state"]
+        np.testing.assert_array_equal(states[:, :, 0].reshape(20, 4), expected)
+        starts[seed] = states[:, :, 0, 1]
+    assert not np.array_equal(starts[0], starts[5])

@@ -168,3 +168,52 @@ def test_gridworld_skills_become_discriminable():
     print(f"gridworld DIAYN: disc accuracy {accuracy:.2f} after {diayn.total_steps} steps, {diayn.total_updates} updates")
     assert accuracy > 0.4, accuracy
     assert history[-1]["reward_disc"] > 0.5  # log D - log p > 0 means better than chance
+
+
+def test_features_not_named_relative_are_not_shifted_by_the_episode_start():
+    """only the relative columns are measured from the episode's start. The lane one-hot
+    (normalised -0.5 / 2.0, never 0) must reach the discriminator as it is."""
+    env = make_highway_vec(4, start_lane="random")
+    diayn = _small(env, features="y,lane", relative_features="y")
+    lanes = env.layout.select("lane")
+    at_lane = [diayn.disc_columns.tolist().index(c) for c in lanes]
+    diayn.collect(4)
+    rows = diayn.buffer.data[:4, diayn.buffer.slices["disc"]]
+    torch.testing.assert_close(rows[:, at_lane], diayn.normalise(diayn.obs)[:, lanes])
+
+
+def test_learning_starts_once_learning_starts_steps_are_collected():
+    """the iteration that reaches learning_starts steps already updates."""
+    env = make_gridworld_vec(2)
+    cfg = DIAYNConfig(num_envs=2, steps_per_iteration=20, updates_per_iteration=3, learning_starts=40,
+                      disc_hidden=(16, 16))
+    diayn = DIAYN(env, cfg, SACConfig(hidden=(16, 16), batch_size=8, buffer_size=500), seed=0)
+    assert diayn.iterate()["updates"] == 0  # 20 steps < 40
+    assert diayn.iterate()["updates"] == 3  # 40 steps: learning starts
+    assert diayn.iterate()["updates"] == 6
+
+
+def test_logged_episode_return_is_the_scaled_pseudo_reward():
+    """``episode_return`` is the sum over the episode of reward_scale * (r_disc + r_prior),
+    the reward SAC is trained on."""
+    env = make_gridworld_vec(2, max_steps=5)
+    diayn = _small(env, prior="diagonal", beta=0.05, reward_scale=0.5)
+    out = diayn.collect(10)  # one 5-step episode per env, no updates: the discriminator is fixed
+    assert out["episodes"] == 2
+    data = diayn.buffer.data[: diayn.buffer.size]
+    b = {k: data[:, s] for k, s in diayn.buffer.slices.items()}
+    with torch.no_grad():
+        r_disc, r_prior = pseudo_reward(diayn.disc_log_probs(b["disc"]), b["skill"][:, 0].long(),
+                                        b["prior_log_prob"][:, 0], 10, 0.05)
+    per_step = (0.5 * (r_disc + r_prior)).reshape(5, 2)  # (steps, envs)
+    assert abs(float(per_step.sum(0).mean()) - out["episode_return"]) < 1e-4
+
+
+def test_update_metrics_are_detached():
+    """the reward metrics carry no autograd graph, so
+    ``DIAYN.update`` does not keep every batch's discriminator graph alive while it sums them."""
+    env = make_highway_vec(4)
+    diayn = _small(env, features="speed,lane")
+    diayn.collect(40)
+    _, metrics = diayn.update_losses(diayn.buffer.sample(32, torch.Generator().manual_seed(0)))
+    assert not any(v.requires_grad for v in metrics.values())

@@ -318,3 +318,55 @@ def test_render_mode_none_is_accepted_and_others_refused(env_id):
     assert gym.make_vec(env_id, num_envs=2, render_mode=None).num_envs == 2
     with pytest.raises(ValueError, match="do not render"):
         gym.make(env_id, render_mode="rgb_array")
+
+
+def test_gridworld_clips_actions_to_the_unit_box():
+    """an action outside [-1, 1]^2 moves the point by at most 1 per axis."""
+    env = gym.make("skillplan/Gridworld-v0")
+    env.reset(seed=0)
+    *_, info = env.step(np.array([5.0, -3.0], dtype=np.float32))
+    np.testing.assert_array_equal(info["state"], [1.0, -1.0])
+
+
+def test_an_episode_ending_on_its_last_step_is_terminated_not_truncated():
+    """at 20.2 m/s x passes 200 m on step 50, the last step: terminated, not truncated."""
+    env = gym.make("skillplan/Highway-v0", start_speed=20.2)
+    env.reset(seed=0)
+    for t in range(1, 51):
+        _, _, terminated, truncated, info = env.step(np.zeros(2, dtype=np.float32))
+        if t < 50:
+            assert not (terminated or truncated)
+    assert info["state"][0] > 200.0 and terminated and not truncated
+
+
+def test_collision_flag_is_cleared_when_an_episode_restarts():
+    """after a collision the autoreset row's info is the new episode's (no collision);
+    the collision is reported in final_info."""
+    envs = gym.make_vec("skillplan/HighwayTraffic-v0", num_envs=2, start_lane="random")
+    envs.reset(seed=0)
+    traffic, valid = envs.core.traffic_now()
+    envs.core.states[0] = traffic[0, np.flatnonzero(valid[0])[0]]  # ego on top of a traffic vehicle
+    _, _, terminated, _, info = envs.step(np.zeros((2, 2)))
+    assert terminated[0] and info["final_info"]["collision"][0]
+    assert not info["collision"][0]
+    single = gym.make("skillplan/HighwayTraffic-v0").unwrapped
+    single.reset(seed=0)
+    traffic, valid = single.core.traffic_now()
+    single.core.states[0] = traffic[0, np.flatnonzero(valid[0])[0]]
+    assert single.step(np.zeros(2))[4]["collision"]
+    assert not single.reset(seed=1)[1]["collision"]
+
+
+def test_left_and_right_neighbour_slots_follow_the_lane_numbering():
+    """y grows to the left, so the lane to the left is lane index + 1 (REFERENCE 1, 2, 4)."""
+    ego = np.array([[0.0, ROAD.lane_center(2), 0.0, 21.0]])
+    others = np.array([[[10.0, ROAD.lane_center(3), 0.0, 21.0],     # left lane, ahead
+                        [20.0, ROAD.lane_center(1), 0.0, 23.0],     # right lane, ahead
+                        [-15.0, ROAD.lane_center(3), 0.0, 20.0]]])  # left lane, behind
+    obs = observe_neighbours(ego, others, np.ones((1, 3), dtype=bool)).reshape(6, 4)
+    front, rear, left_front, left_rear, right_front, right_rear = obs
+    np.testing.assert_allclose(left_front, [10.0, ROAD.lane_width, 0.0, 0.0], atol=1e-5)
+    np.testing.assert_allclose(left_rear, [-15.0, ROAD.lane_width, 0.0, -1.0], atol=1e-5)
+    np.testing.assert_allclose(right_front, [20.0, -ROAD.lane_width, 0.0, 2.0], atol=1e-5)
+    np.testing.assert_allclose(right_rear, [-SENSING_RANGE, -ROAD.lane_width, 0.0, 0.0], atol=1e-5)
+    np.testing.assert_allclose(front, [SENSING_RANGE, 0.0, 0.0, 0.0], atol=1e-5)

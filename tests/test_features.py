@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from skills.features import Feature, FeatureLayout, parse_names
-from skills.highway import EGO_LAYOUT, TRAFFIC_LAYOUT
+from skills.highway import EGO_FEATURES, EGO_LAYOUT, TRAFFIC_LAYOUT
 
 
 def test_ego_layout_columns():
@@ -71,3 +71,12 @@ def test_layout_round_trips_through_a_dict():
 def test_bad_features_raise_naming_the_problem(make, message):
     with pytest.raises(ValueError, match=message):
         make()
+
+
+def test_layouts_with_another_normaliser_are_not_equal():
+    """a layout is its names, widths, offsets and scales (a skill file whose layout
+    disagrees with the environment's on any of them is refused)."""
+    assert FeatureLayout([Feature("a", scale=2.0)]) != FeatureLayout([Feature("a")])
+    assert FeatureLayout([Feature("a", offset=1.0)]) != FeatureLayout([Feature("a")])
+    assert FeatureLayout([Feature("a", width=2)]) != FeatureLayout([Feature("a")])
+    assert FeatureLayout(list(EGO_FEATURES)) == EGO_LAYOUT

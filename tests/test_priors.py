@@ -196,3 +196,24 @@ def test_bad_input_raises_value_error_naming_it():
         RowPrior(GRID_LAYOUT, band=(3.0, -3.0))
     with pytest.raises(ValueError, match="steer_std"):
         PurePursuitConfig(steer_std=0.0)
+
+
+def test_row_prior_band_edges_are_inside_the_band():
+    """y = -3 and y = 3 are in the band [-3, 3] (mean 0, std 1); just outside they are not."""
+    obs = np.array([[0.0, 3.0], [0.0, -3.0], [0.0, 3.001], [0.0, -3.001]])
+    mean, std = RowPrior(GRID_LAYOUT).mean_std(obs)
+    np.testing.assert_array_equal(mean[:, 1], [0.0, 0.0, -0.5, 0.5])
+    np.testing.assert_array_equal(std[:, 1], [1.0, 1.0, 0.1, 0.1])
+
+
+def test_pure_pursuit_lookahead_has_a_floor_at_low_speed():
+    """below 5 m/s the lookahead is 5 m (PurePursuitConfig.min_lookahead), and a stopped
+    car on the centre line gets a finite, zero steering command."""
+    centre = ROAD.lane_center(2)
+    y = np.array([centre + 1.0, centre + 1.0, centre])
+    steer = pure_pursuit_steer(y, np.zeros(3), np.array([2.0, 5.0, 0.0]))
+    # At 2 m/s and at 5 m/s the goal point is the same, 5 m ahead: the same command.
+    assert steer[0] == steer[1]
+    alpha = np.arctan2(-1.0, 5.0)
+    assert steer[0] == np.clip(np.arctan(8.0 * np.sin(alpha) / np.hypot(5.0, 1.0)) / 0.0524, -1, 1)
+    assert steer[2] == 0.0

@@ -192,3 +192,82 @@ def test_sac_learns_point_reaching(fused_adam):
     returns = episode_returns(deterministic=True)
     print(f"point reaching: deterministic return {returns.mean():.2f}")
     assert returns.mean() > -2.0, returns.mean()
+
+
+def test_actor_log_std_is_clamped_to_its_bounds():
+    """the log std the policy samples with stays within (log_std_min, log_std_max)."""
+    torch.manual_seed(0)
+    actor = Actor(3, 2, (8,), (-5.0, 1.0))
+    x = torch.randn(32, 3)
+    for bias, bound in ((50.0, 1.0), (-50.0, -5.0)):
+        with torch.no_grad():
+            actor.net[-1].bias[2:] = bias  # the log-std half of the output layer
+        _, log_std = actor(x)
+        torch.testing.assert_close(log_std, torch.full_like(log_std, bound))
+        _, log_prob = actor.sample(x)
+        assert torch.isfinite(log_prob).all()
+
+
+def test_deterministic_action_is_tanh_of_the_mean_and_the_mean_is_the_first_half():
+    """the exported skill files (skills.checkpoint, skills.adapter) read the
+    first act_dim outputs of ``actor.net`` as the pre-squash mean and squash it with tanh."""
+    torch.manual_seed(0)
+    actor = Actor(3, 2, (8,), (-20.0, 2.0))
+    with torch.no_grad():
+        actor.net[-1].weight.mul_(30.0)  # means well beyond [-1, 1]
+    x = torch.randn(64, 3)
+    with torch.no_grad():
+        raw = actor.net(x)
+        mean, log_std = actor(x)
+        action = actor.act(x, deterministic=True)
+    torch.testing.assert_close(mean, raw[:, :2])
+    torch.testing.assert_close(log_std, raw[:, 2:].clamp(-20.0, 2.0))
+    assert mean.abs().max() > 1.5
+    torch.testing.assert_close(action, torch.tanh(raw[:, :2]))
+    assert action.abs().max() <= 1.0
+
+
+def test_each_loss_moves_only_its_own_parameters():
+    """the actor's gradient is that of the actor loss alone (the temperature loss
+    uses a detached log-prob), and log alpha's gradient is that of the temperature loss alone
+    (the actor loss uses a detached alpha)."""
+    torch.manual_seed(0)
+    cfg = SACConfig(hidden=(32, 32), batch_size=16, buffer_size=100, init_temperature=0.3)
+    sac = SAC(4, 2, cfg)
+    batch, reward = _batch(16), torch.randn(16)
+    actor_params = list(sac.actor.parameters())
+    torch.manual_seed(7)
+    loss, _ = sac.losses(batch, reward)
+    g_alpha, *g_actor = torch.autograd.grad(loss, [sac.log_alpha, *actor_params])
+    torch.manual_seed(7)  # the same draws: next_obs first, then obs
+    with torch.no_grad():
+        sac.actor.sample(batch["next_obs"])
+    pi, log_prob = sac.actor.sample(batch["obs"])
+    alpha = sac.log_alpha.detach().exp()
+    q_pi = sac.critic(torch.cat([batch["obs"], pi], -1), detach=True).amin(0).squeeze(-1)
+    expected_actor = torch.autograd.grad((alpha * log_prob - q_pi).mean(), actor_params)
+    for got, want in zip(g_actor, expected_actor):
+        torch.testing.assert_close(got, want)
+    torch.testing.assert_close(g_alpha, -(log_prob.detach() + cfg.target_entropy).mean())
+
+
+def test_target_critics_start_as_copies_of_the_critics():
+    """the Polyak targets start equal to the online critics."""
+    torch.manual_seed(0)
+    sac = SAC(4, 2, SACConfig(hidden=(16, 16), batch_size=8, buffer_size=100))
+    for target, critic in zip(sac.critic_target.parameters_list(), sac.critic.parameters_list()):
+        torch.testing.assert_close(target, critic, rtol=0, atol=0)
+        assert not target.requires_grad
+
+
+def test_replay_buffer_loaded_part_full_appends_after_its_rows():
+    """a buffer restored from a part-full state keeps writing after its last row."""
+    buf = ReplayBuffer(5, {"a": 1})
+    for i in range(3):
+        buf.add(a=torch.full((1, 1), float(i)))
+    other = ReplayBuffer(5, {"a": 1})
+    other.load_state_dict(buf.state_dict())
+    other.add(a=torch.full((1, 1), 3.0))
+    assert other.state_dict()["data"][:, 0].tolist() == [0.0, 1.0, 2.0, 3.0]
+    other.add(a=torch.tensor([[4.0], [5.0]]))  # wraps: the oldest row goes
+    assert other.state_dict()["data"][:, 0].tolist() == [1.0, 2.0, 3.0, 4.0, 5.0]
