@@ -96,12 +96,30 @@ def check_rollout_inputs(primitives: PrimitiveSet, states: np.ndarray, indices: 
     if indices.min() < 0 or indices.max() >= primitives.n_primitives:
         raise ValueError(f"primitive set {primitives.name!r}: indices must be in [0, {primitives.n_primitives - 1}], "
                          f"got {indices.min()}..{indices.max()}")
-    check_finite(f"start states given to {primitives.name!r}", states)
-    speed = states[:, 3]
-    if speed.min() < vehicle.MIN_SPEED or speed.max() > vehicle.MAX_SPEED:
+    problem = _start_problem(np.ascontiguousarray(states))
+    if problem == _NOT_FINITE:
+        check_finite(f"start states given to {primitives.name!r}", states)  # raises, naming the first bad entry
+    if problem == _BAD_SPEED:
+        speed = states[:, 3]
         raise ValueError(f"primitive set {primitives.name!r}: start speeds must be in [{vehicle.MIN_SPEED}, "
                          f"{vehicle.MAX_SPEED}] m/s, got {speed.min()}..{speed.max()}")
     return states, indices
+
+
+_BAD_SPEED = 3
+
+
+@numba.njit(cache=True)
+def _start_problem(states: np.ndarray) -> int:
+    """0 for finite ``(B, 4)`` states with speeds the vehicle model can hold, else ``_NOT_FINITE`` or
+    ``_BAD_SPEED``: one compiled pass (numpy's checks cost 6 us per call of ten states)."""
+    for b in range(states.shape[0]):
+        for d in range(states.shape[1]):
+            if not math.isfinite(states[b, d]):
+                return _NOT_FINITE
+        if not vehicle.MIN_SPEED <= states[b, 3] <= vehicle.MAX_SPEED:
+            return _BAD_SPEED
+    return 0
 
 
 class OpenLoopPrimitives:

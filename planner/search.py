@@ -181,16 +181,16 @@ class _Tree:
 
     def __init__(self, capacity: int, n_primitives: int, n_steps: int, start: np.ndarray, h_start: float) -> None:
         self.n_primitives, self.n_steps = n_primitives, n_steps
-        self.states = np.zeros((capacity, vehicle.STATE_DIM))
-        self.steps = np.zeros(capacity, dtype=np.int64)
-        self.parent = np.zeros(capacity, dtype=np.int64)
-        self.primitive = np.zeros(capacity, dtype=np.int64)
-        self.heuristic = np.zeros(capacity)
-        self.segment = np.zeros((capacity, n_steps + 1, vehicle.STATE_DIM))  # the path into each node
-        self.order = np.zeros((capacity, n_primitives), dtype=np.int64)  # random primitive order, drawn lazily
-        self.n_tried = np.zeros(capacity, dtype=np.int64)
+        self.states = np.empty((capacity, vehicle.STATE_DIM))
+        self.steps = np.empty(capacity, dtype=np.int64)
+        self.parent = np.empty(capacity, dtype=np.int64)
+        self.primitive = np.empty(capacity, dtype=np.int64)
+        self.heuristic = np.empty(capacity)
+        self.segment = np.empty((capacity, n_steps + 1, vehicle.STATE_DIM))  # the path into each node
+        self.order = np.empty((capacity, n_primitives), dtype=np.int64)  # random primitive order, drawn lazily
+        self.n_tried = np.zeros(capacity, dtype=np.int64)  # counted from 0, as is_open starts False
         self.is_open = np.zeros(capacity, dtype=bool)
-        self.open_pos = np.zeros(capacity, dtype=np.int64)
+        self.open_pos = np.empty(capacity, dtype=np.int64)
         self.all_indices = np.arange(n_primitives)
         self.states[0], self.steps[0], self.parent[0], self.heuristic[0] = start, 0, -1, h_start
         self.size = 1
@@ -249,7 +249,7 @@ class _Tree:
         capacity = max(needed, 2 * len(self.steps))
         for name in self._PER_NODE:
             old = getattr(self, name)
-            grown = np.zeros((capacity, *old.shape[1:]), dtype=old.dtype)
+            grown = (np.zeros if name in ("n_tried", "is_open") else np.empty)((capacity, *old.shape[1:]), old.dtype)
             grown[: len(old)] = old
             setattr(self, name, grown)
 
