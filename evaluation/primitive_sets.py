@@ -40,7 +40,7 @@ class PrimitiveSpec:
             raise ValueError(f"unknown primitive kind {self.kind!r}; known: {', '.join(KINDS)}")
         if not self.value.strip():
             raise ValueError(f"a {self.kind} set needs a "
-                             + ("skill file path or a shipped name" if self.kind == "skills" else "size") + ", got ''")
+                             + ("skill file path or a shipped name" if self.kind == "skills" else "size") + f", got {self.value!r}")
         if self.mirrored and self.kind != "skills":
             raise ValueError("only skill sets can be mirrored")
 
@@ -97,8 +97,9 @@ def load_entry(entry: Entry) -> PrimitiveSet:
 def provenance(entry: Entry) -> dict:
     """Where a benchmark entry came from, as its result record reports it."""
     if isinstance(entry, PrimitiveSpec):
-        return {"kind": entry.kind, "source": entry.value, "mirrored": entry.mirrored,
-                "shipped_name": entry.shipped_name}
+        shipped = entry.shipped_name  # a shipped file is reported by name, wherever it is installed
+        return {"kind": entry.kind, "source": shipped or entry.value, "mirrored": entry.mirrored,
+                "shipped_name": shipped}
     return {"kind": "custom", "source": f"{type(entry).__module__}.{type(entry).__qualname__}", "mirrored": False,
             "shipped_name": None}
 

@@ -131,7 +131,7 @@ def summarise(name: str, entry: Entry, n_primitives: int, records: list[dict], w
     return {
         "name": name,
         "kind": described["kind"],
-        "n_primitives": n_primitives,
+        "n_primitives": int(n_primitives),  # a user's set may declare a numpy integer
         **outcome,
         "success_ci95": [low, high],
         "samples_ci95": mean_interval([r["samples"] for r in records if r["success"]]),

@@ -105,7 +105,7 @@ def path_collides(paths: np.ndarray, start_step: int | np.ndarray, scene: Traffi
     if paths.ndim != 3 or paths.shape[2] != vehicle.STATE_DIM:  # not check_shape: this runs per expansion
         raise ValueError(f"paths must have shape (C, T + 1, 4), got {paths.shape}")
     start_steps = np.atleast_1d(np.asarray(start_step))
-    if start_steps.dtype.kind not in "iu":  # 0.9 would silently become step 0
+    if start_steps.size and start_steps.dtype.kind not in "iu":  # 0.9 would silently become step 0
         raise ValueError(f"start_step must be integer time steps, got dtype {start_steps.dtype}")
     start_steps = start_steps.astype(np.int64)
     if start_steps.ndim != 1 or len(start_steps) not in (1, len(paths)):
@@ -134,7 +134,7 @@ def egos_collide(egos: np.ndarray, times: np.ndarray, traffic: np.ndarray, count
     check_finite("egos", egos)  # the traffic rows are the caller's own (finite) arrays: not checked per step
     times, counts = np.asarray(times, dtype=float), np.asarray(counts)
     check_finite("ego times", times)
-    if counts.dtype.kind not in "iu":  # 0.9 would silently become 0 vehicles
+    if counts.size and counts.dtype.kind not in "iu":  # 0.9 would silently become 0 vehicles
         raise ValueError(f"vehicle counts must be integers, got dtype {counts.dtype}")
     counts = counts.astype(np.int64)
     if not len(egos) == len(times) == len(traffic) == len(counts):

@@ -81,9 +81,9 @@ def _path_problem(paths: np.ndarray, states: np.ndarray) -> int:
 
 
 def check_rollout_inputs(primitives: PrimitiveSet, states: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``rollout``'s arguments as float ``(B, 4)`` finite states and integer ``(B,)`` indices in
-    ``[0, n_primitives)``; a ``ValueError`` naming the set otherwise (a negative index would
-    otherwise silently run the last primitive)."""
+    """``rollout``'s arguments as float ``(B, 4)`` finite states with speeds in ``[MIN_SPEED, MAX_SPEED]``
+    and integer ``(B,)`` indices in ``[0, n_primitives)``; a ``ValueError`` naming the set otherwise (a
+    negative index would otherwise silently run the last primitive)."""
     states = np.asarray(states, dtype=float)
     indices = np.asarray(indices)
     if states.ndim != 2 or states.shape[1] != vehicle.STATE_DIM or indices.shape != (len(states),):
@@ -113,10 +113,10 @@ _BAD_SPEED = 3
 def _start_problem(states: np.ndarray) -> int:
     """0 for finite ``(B, 4)`` states with speeds the vehicle model can hold, else ``_NOT_FINITE`` or
     ``_BAD_SPEED``: one compiled pass (numpy's checks cost 6 us per call of ten states)."""
+    for value in states.ravel():
+        if not math.isfinite(value):
+            return _NOT_FINITE
     for b in range(states.shape[0]):
-        for d in range(states.shape[1]):
-            if not math.isfinite(states[b, d]):
-                return _NOT_FINITE
         if not vehicle.MIN_SPEED <= states[b, 3] <= vehicle.MAX_SPEED:
             return _BAD_SPEED
     return 0

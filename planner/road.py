@@ -80,13 +80,17 @@ class Road:
     def lane_center(self, lane: np.ndarray) -> np.ndarray:
         """Lateral position of the centre line of ``lane`` (integer lane numbers in ``[0, n_lanes)``)."""
         lane = np.asarray(lane)
-        if lane.dtype.kind not in "iu" or (lane.size and not 0 <= lane.min() <= lane.max() < self.n_lanes):
+        if lane.size and (lane.dtype.kind not in "iu" or not 0 <= lane.min() <= lane.max() < self.n_lanes):
             raise ValueError(f"lane must be integer lane numbers in [0, {self.n_lanes - 1}], got {lane!r}")
-        return np.asarray(center_of(lane, self.lane_width))[()]  # a numpy scalar for a scalar lane
+        return self._center(lane)
+
+    def _center(self, lane: np.ndarray) -> np.ndarray:
+        """``lane_center`` of lanes known to be valid: a numpy scalar for a scalar lane."""
+        return np.asarray(center_of(np.asarray(lane), self.lane_width))[()]
 
     def lane_offset(self, y: np.ndarray) -> np.ndarray:
         """Signed offset of ``y`` from its lane's centre line (positive to the left)."""
-        return np.asarray(y) - self.lane_center(self.lane_index(y))
+        return np.asarray(y) - self._center(self.lane_index(y))
 
     def line_distances(self, y: np.ndarray, heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Distances from the body's left and right edges to its lane's left and right lines.

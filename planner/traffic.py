@@ -114,7 +114,7 @@ def generate_traffic(
     road: Road = ROAD,
 ) -> TrafficScene:
     """Draw a traffic scene around an ego at ``(ego_x, centre of ego_lane)``."""
-    if not (isinstance(ego_lane, (int, np.integer)) and 0 <= ego_lane < road.n_lanes):
+    if np.ndim(ego_lane) or np.asarray(ego_lane).dtype.kind not in "iu" or not 0 <= ego_lane < road.n_lanes:
         raise ValueError(f"ego_lane must be an integer lane in [0, {road.n_lanes - 1}], got {ego_lane!r}")
     rng = np.random.default_rng(rng)
     slots = config.slots()

@@ -33,7 +33,7 @@ import torch
 
 from planner.fields import check_finite, is_int
 from planner.vehicle import ACTION_DIM
-from skills.envs import ENV_IDS, BatchVectorEnv, check_env_kwargs, plain_env_kwargs
+from skills.envs import ENV_IDS, BatchVectorEnv, plain_env_kwargs
 from skills.features import FeatureLayout
 from skills.mirror import ObsMirror, split_skills
 from skills.priors import PRIORS
@@ -186,10 +186,10 @@ class SkillSet:
         if not (np.isfinite(self.log_std_min) and np.isfinite(self.log_std_max) and self.log_std_min < self.log_std_max):
             raise bad(f"log_std_bounds must be finite with min < max, got {[self.log_std_min, self.log_std_max]}")
         try:  # settings the environment would reject later, in a rollout or a plot
-            check_env_kwargs(self.env_id, self.env_kwargs)
-        except ValueError as exc:
+            plain_env_kwargs(self.env_id, self.env_kwargs)  # an unknown, fixed or bad setting, by name
+            env_layout = self.make_env(1).layout  # and what building the environment refuses
+        except (TypeError, ValueError) as exc:
             raise bad(f"env_kwargs: {exc}") from None
-        env_layout = self.make_env(1).layout
         if self.layout != env_layout:
             raise bad(f"observation layout {self.layout} is not that of {self.env_id!r} ({env_layout})")
         try:

@@ -85,7 +85,7 @@ class BatchVectorEnv(VectorEnv):
         if seed is not None:
             if is_int(seed):
                 seeds = [int(seed) + i for i in range(self.num_envs)]
-            elif isinstance(seed, (list, tuple, np.ndarray)) and all(is_int(s) for s in seed):
+            elif isinstance(seed, (list, tuple, range, np.ndarray)) and all(is_int(s) for s in seed):
                 seeds = [int(s) for s in seed]
             else:
                 raise ValueError(f"seed must be an integer or one integer per environment, got {seed!r}")
@@ -143,7 +143,9 @@ class SingleEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         _check_options(options)
-        super().reset(seed=seed)
+        if seed is not None and not is_int(seed):
+            raise ValueError(f"seed must be an integer, got {seed!r}")
+        super().reset(seed=None if seed is None else int(seed))  # gymnasium takes Python ints only
         self.core.reset(np.ones(1, dtype=bool), [self.np_random])
         return self.core.observe()[0], _first(self.core.info())
 

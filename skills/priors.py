@@ -135,6 +135,13 @@ def pure_pursuit_steer(
     """
     for name, value in (("y", y), ("heading", heading), ("speed", speed)):
         check_finite(f"pure pursuit {name}", np.asarray(value))  # NaN would give a NaN steering, silently
+    return _pure_pursuit_steer(y, heading, speed, config, road)
+
+
+def _pure_pursuit_steer(
+    y: np.ndarray, heading: np.ndarray, speed: np.ndarray, config: PurePursuitConfig, road: Road
+) -> np.ndarray:
+    """``pure_pursuit_steer`` of inputs already checked (the prior's observations are)."""
     lookahead = np.maximum(config.lookahead_time * speed, config.min_lookahead)
     lateral = -road.lane_offset(y)
     alpha = np.arctan2(lateral, lookahead) - heading
@@ -156,7 +163,7 @@ class LaneKeepingPrior(GaussianPrior):
     def mean_std(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         y, heading, speed = (self._feature(obs, n)[:, 0] for n in ("y", "heading", "speed"))
         mean = np.zeros((len(obs), 2))
-        mean[:, 1] = pure_pursuit_steer(y, heading, speed, self.config)
+        mean[:, 1] = _pure_pursuit_steer(y, heading, speed, self.config, ROAD)
         std = np.empty_like(mean)
         std[:, 0], std[:, 1] = self.config.accel_std, self.config.steer_std
         return mean, std

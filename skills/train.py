@@ -65,16 +65,18 @@ def _read_rows(path: Path, up_to_iteration: int) -> list[dict]:
     try:
         with path.open(newline="") as f:
             reader = csv.DictReader(f)
+            if "iteration" not in (reader.fieldnames or []):
+                raise CheckpointError(f"{path}: not a metrics CSV file (no 'iteration' column in its header)")
             for row in reader:
                 complete = None not in row and None not in row.values() and row["iteration"].isdigit()
                 if torn:  # a malformed row that was not the last one
-                    raise CheckpointError(f"{path}, line {torn[0]}: malformed metrics row (not {len(COLUMNS)} "
-                                          f"fields, or no iteration number)")
+                    raise CheckpointError(f"{path}, line {torn[0]}: malformed metrics row (not the header's "
+                                          f"{len(reader.fieldnames)} fields, or no iteration number)")
                 if not complete:
                     torn.append(reader.line_num)
                 elif int(row["iteration"]) <= up_to_iteration:
                     rows.append(row)
-    except (csv.Error, UnicodeDecodeError, AttributeError) as err:
+    except (csv.Error, UnicodeDecodeError) as err:
         raise CheckpointError(f"{path}: not a metrics CSV file ({err})") from None
     return rows
 

@@ -240,9 +240,6 @@ def test_benchmark_compares_every_two_sets_on_paired_episodes():
         (["--lattice", "nan,1,1,1", "--min-dispersion", "10"], "lattice"),
         (["--json", str(Path(__file__).parent)], "is a directory"),  # refused before the run, not after it
         (["--plots", __file__], "is a file; give a directory"),
-        (["--json", f"{__file__}/out.json"], f"--json: cannot create folder {__file__}: a file of that name is in"),
-        (["--plots", f"{__file__}/figures"], f"--plots: cannot create folder {__file__}/figures: Not a directory"),
-        (["--skills", ""], "a skills set needs a skill file path or a shipped name, got ''"),
     ],
 )
 def test_bad_input_exits_with_one_clear_line(args, message):
@@ -312,6 +309,8 @@ def test_default_comparison_is_min_dispersion_10_and_the_shipped_highway_sets(tm
         ("min-dispersion", "10", None), ("skills", "diayn", "diayn"), ("skills", "diayn_prior", "diayn_prior"),
         ("skills", "diayn_prior_tied", "diayn_prior_tied")]
     assert [s.load().name for s in specs] == ["min-dispersion-10", "diayn", "diayn_prior", "diayn_prior_tied"]
+    result = run_benchmark(specs[1:2], episodes=1)
+    assert result.results[0]["source"] == "diayn"  # by name, not by the install path
     assert all(s.load().n_primitives == 10 for s in specs)
 
 
@@ -325,6 +324,8 @@ def test_a_users_own_primitive_set_is_benchmarked_as_it_is():
     assert (record["name"], record["kind"], record["shipped_name"]) == ("mine", "custom", None)
     assert record["source"] == "planner.primitives.OpenLoopPrimitives"
     assert json.loads(json.dumps(one.to_json()))["config"]["seed"] == 2  # numpy settings serialise
+    mine.n_primitives = np.int64(3)  # a set may declare its size as a numpy integer
+    assert json.loads(json.dumps(run_benchmark([mine], episodes=1).to_json()))["results"][0]["n_primitives"] == 3
     jsonschema.validate(one.to_json(), RESULT_SCHEMA)
     assert "| mine |" in format_tables(one.results, one.config)
 
@@ -393,6 +394,18 @@ def test_run_benchmark_refuses_a_search_seed_it_would_ignore():
 
 
 @pytest.mark.skipif(sys.platform != "linux", reason="/proc refuses new files on Linux, even to root")
+@pytest.mark.parametrize("args, message", [
+    (["--json", f"{__file__}/out.json"], f"--json: cannot create folder {__file__}: a file of that name is in the way"),
+    (["--plots", f"{__file__}/figures"], f"--plots: cannot create folder {__file__}/figures: "),
+    (["--skills", ""], "a skills set needs a skill file path or a shipped name, got ''"),
+    (["--skills", "  "], "a skills set needs a skill file path or a shipped name, got '  '"),
+])
+def test_outputs_and_sets_that_cannot_be_used_are_refused_in_one_line(args, message, capsys):
+    assert main(["--quiet", "--episodes", "2", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"plan-bench: error: {message}") and err.count("\n") == 1
+
+
 def test_an_output_that_cannot_be_written_is_refused_before_the_run(capsys):
     assert main(["--min-dispersion", "10", "--episodes", "2", "--quiet", "--json", "/proc/skillplan.json"]) == 2
     captured = capsys.readouterr()

@@ -166,6 +166,9 @@ def test_non_finite_states_count_as_hits_and_fractional_steps_are_refused():
         collision.egos_collide(ego, [np.nan], car, [1])
     with pytest.raises(ValueError, match="vehicle counts must be integers"):
         collision.egos_collide(ego, [0.0], car, [0.9])
+    # Empty batches given as lists are still batches
+    assert collision.path_collides(np.zeros((0, 11, 4)), [], scene).shape == (0,)
+    assert collision.egos_collide(np.zeros((0, 4)), [], np.zeros((0, 1, 4)), []).shape == (0,)
 
 
 def test_path_collides_refuses_a_start_step_per_wrong_number_of_paths():

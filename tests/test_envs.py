@@ -261,9 +261,14 @@ def test_vector_reset_takes_numpy_integer_seeds_and_refuses_others():
     envs = gym.make_vec("skillplan/Highway-v0", num_envs=2, start_lane="random")
     np.testing.assert_array_equal(envs.reset(seed=np.int64(3))[0], envs.reset(seed=3)[0])
     np.testing.assert_array_equal(envs.reset(seed=np.array([3, 4]))[0], envs.reset(seed=[3, 4])[0])
+    np.testing.assert_array_equal(envs.reset(seed=range(3, 5))[0], envs.reset(seed=[3, 4])[0])
     for bad in (True, 2.0, "3", [1, 2.5]):
         with pytest.raises(ValueError, match="seed must be an integer or one integer per environment"):
             envs.reset(seed=bad)
+    env = gym.make("skillplan/Highway-v0", start_lane="random")
+    np.testing.assert_array_equal(env.reset(seed=np.int64(3))[0], env.reset(seed=3)[0])
+    with pytest.raises(ValueError, match="seed must be an integer, got 2.0"):
+        env.reset(seed=2.0)
 
 
 def test_preset_make_env_refuses_zero_environments():

@@ -151,6 +151,8 @@ def primitive_sets():
         (np.array([[0.0, np.nan, 0.0, 21.0]]), np.array([0]), "NaN or infinite"),
         (np.array([[0.0, 5.55, 0.0, -5.0]]), np.array([0]), r"start speeds must be in \[0.0, 40.0\]"),
         (np.array([[0.0, 5.55, 0.0, 50.0]]), np.array([0]), r"start speeds must be in \[0.0, 40.0\]"),
+        (np.array([[0.0, 5.55, 0.0, 50.0], [0.0, np.nan, 0.0, 21.0]]), np.array([0, 0]),
+         r"NaN or infinite values \(first at index \[1, 1\]\)"),  # a NaN is named whatever else is wrong
     ],
 )
 def test_every_primitive_set_refuses_the_same_bad_rollout_calls(primitive_sets, states, indices, message):

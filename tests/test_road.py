@@ -78,6 +78,7 @@ def test_bad_road_settings_name_the_field(kwargs, field):
 def test_lane_center_refuses_what_is_not_a_lane(lane):
     with pytest.raises(ValueError, match=r"lane must be integer lane numbers in \[0, 4\]"):
         ROAD.lane_center(lane)
+    assert ROAD.lane_center([]).shape == (0,) and ROAD.lane_center(np.array([[0, 4]])).shape == (1, 2)
 
 
 def test_scalars_give_numpy_float64_scalars():

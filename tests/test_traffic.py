@@ -118,9 +118,10 @@ def test_bad_states_raise_value_error():
         TrafficScene(np.array([[0.0, 1.85, 0.0, 21.0], [50.0, -30.0, 0.0, 20.0]]))
     with pytest.raises(ValueError, match="vehicle 0 has speed -20.0"):
         TrafficScene(np.array([[0.0, 1.85, 0.0, -20.0]]))
-    for lane in (5, -1, 2.5):
+    for lane in (5, -1, 2.5, True, np.array([2])):
         with pytest.raises(ValueError, match="ego_lane must be an integer lane"):
             generate_traffic(0, lane)
+    np.testing.assert_array_equal(generate_traffic(0, np.array(2)).initial, generate_traffic(0, np.int64(2)).initial)
 
 
 @pytest.mark.parametrize(
@@ -143,7 +144,8 @@ def _lane_dx(scene, lane):
 
 @pytest.mark.parametrize("offset, removed", [(0.0, [0.0]), (15.0, [15.0])])
 def test_start_lane_clearing_removes_the_open_interval_minus_10_to_25(offset, removed):
-    # The start lane is cleared on the open interval (-10, 25) m (REFERENCE section 5). Every slot occupied, one fixed offset: slots land exactly on -10 (offset 15) and 25 (offset 0).
+    # The start lane is cleared on the open interval (-10, 25) m (REFERENCE section 5). With every slot
+    # occupied and one fixed offset, slots land exactly on -10 (offset 15) and 25 (offset 0) and stay.
     config = TrafficConfig(p_occupied=1.0, offset_range=(offset, offset))
     scene = generate_traffic(0, 2, config=config)
     slots = np.arange(-200.0, 200.0, 25.0) + offset

@@ -410,6 +410,9 @@ def test_a_torn_last_metrics_row_is_dropped_and_a_malformed_earlier_one_refused(
     with pytest.raises(CheckpointError, match=r"metrics.csv, line 3: malformed metrics row"):
         train(preset, tmp_path, steps=800, seed=0, resume=True, progress=False)
     assert csv_path.read_bytes() == before
+    csv_path.write_text("step,loss\n1,0.5\n")  # another program's CSV
+    with pytest.raises(CheckpointError, match="metrics.csv: not a metrics CSV file .no 'iteration' column"):
+        train(preset, tmp_path, steps=800, seed=0, resume=True, progress=False)
 
 
 def test_a_checkpoint_without_the_episodes_in_flight_still_resumes(tmp_path):
