@@ -14,7 +14,7 @@ import numba
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_fields
+from planner.fields import check_fields, is_int
 
 
 # The lane formulas, compiled so that compiled loops (``skills.highway.observe_ego``)
@@ -79,6 +79,8 @@ class Road:
 
     def lane_center(self, lane: np.ndarray) -> np.ndarray:
         """Lateral position of the centre line of ``lane`` (integer lane numbers in ``[0, n_lanes)``)."""
+        if is_int(lane) and 0 <= lane < self.n_lanes:  # one lane number: the common case, checked cheaply
+            return self._center(lane)
         lane = np.asarray(lane)
         if lane.size and (lane.dtype.kind not in "iu" or not 0 <= lane.min() <= lane.max() < self.n_lanes):
             raise ValueError(f"lane must be integer lane numbers in [0, {self.n_lanes - 1}], got {lane!r}")
