@@ -1,5 +1,6 @@
 """DIAYN: the pseudo-reward, the stored prior term, and skills becoming discriminable."""
 
+import copy
 import math
 
 import numpy as np
@@ -217,3 +218,22 @@ def test_update_metrics_are_detached():
     diayn.collect(40)
     _, metrics = diayn.update_losses(diayn.buffer.sample(32, torch.Generator().manual_seed(0)))
     assert not any(v.requires_grad for v in metrics.values())
+
+
+def test_each_update_steps_the_discriminator_on_its_own_batch_gradient():
+    # The discriminator's gradient is that of this batch's loss alone: zeroed before, not after, the step.
+    env = make_highway_vec(4)
+    diayn = _small(env, features="speed,lane")
+    diayn.collect(80)
+    batch = diayn.buffer.sample(32, torch.Generator().manual_seed(0))
+    diayn.buffer.sample = lambda *args, **kwargs: batch
+    diayn.update(1)
+    before = copy.deepcopy(diayn.discriminator)
+    diayn.update(1)
+    log_probs = torch.log_softmax(before(batch["disc"]), dim=-1)
+    loss = torch.nn.functional.nll_loss(log_probs, batch["skill"].squeeze(1).long())
+    expected = torch.autograd.grad(loss, list(before.parameters()))
+    for param, grad in zip(diayn.discriminator.parameters(), expected):
+        torch.testing.assert_close(param.grad, grad)
+    assert any(not torch.equal(a, b) for a, b in zip(diayn.discriminator.parameters(), before.parameters()))
+

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from skills.sac import SAC, Actor, ReplayBuffer, SACConfig
+from skills.sac import SAC, Actor, ReplayBuffer, SACConfig, mlp
 
 
 def test_config_names_the_bad_field():
@@ -271,3 +271,15 @@ def test_replay_buffer_loaded_part_full_appends_after_its_rows():
     assert other.state_dict()["data"][:, 0].tolist() == [0.0, 1.0, 2.0, 3.0]
     other.add(a=torch.tensor([[4.0], [5.0]]))  # wraps: the oldest row goes
     assert other.state_dict()["data"][:, 0].tolist() == [1.0, 2.0, 3.0, 4.0, 5.0]
+
+
+def test_networks_end_in_a_linear_layer():
+    # Critics estimate returns of any size and the actor's head is a mean and a log std: no tanh at the end.
+    assert [type(m).__name__ for m in mlp([3, 8, 8, 2])] == ["Linear", "Tanh", "Linear", "Tanh", "Linear"]
+    torch.manual_seed(0)
+    sac = SAC(4, 2, SACConfig(hidden=(8, 8), batch_size=8, buffer_size=100))
+    with torch.no_grad():
+        sac.critic.biases[-1].fill_(50.0)
+    q = sac.critic(torch.randn(5, 6))
+    torch.testing.assert_close(q, torch.full_like(q, 50.0), atol=10.0, rtol=0)  # far outside (-1, 1)
+
