@@ -39,8 +39,8 @@ class PrimitiveSpec:
         if self.kind not in KINDS:
             raise ValueError(f"unknown primitive kind {self.kind!r}; known: {', '.join(KINDS)}")
         if not self.value.strip():
-            raise ValueError(f"a {self.kind} set needs a "
-                             + ("skill file path or a shipped name" if self.kind == "skills" else "size") + f", got {self.value!r}")
+            needs = "skill file path or a shipped name" if self.kind == "skills" else "size"
+            raise ValueError(f"a {self.kind} set needs a {needs}, got {self.value!r}")
         if self.mirrored and self.kind != "skills":
             raise ValueError("only skill sets can be mirrored")
 

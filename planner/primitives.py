@@ -63,16 +63,24 @@ def check_paths(primitives: PrimitiveSet, states: np.ndarray, paths: np.ndarray)
     return paths
 
 
-_NOT_FINITE, _OTHER_START = 1, 2
+_NOT_FINITE, _OTHER_START, _BAD_SPEED = 1, 2, 3  #: what the compiled checks below find (0: nothing)
+
+
+@numba.njit(cache=True)
+def _all_finite(values: np.ndarray) -> bool:
+    """Whether every entry of ``values`` is a finite number (a compiled scan, shared by the checks below)."""
+    for value in values.ravel():
+        if not math.isfinite(value):
+            return False
+    return True
 
 
 @numba.njit(cache=True)
 def _path_problem(paths: np.ndarray, states: np.ndarray) -> int:
     """0 for finite paths that start at ``states`` (within 1e-9), else ``_NOT_FINITE`` or ``_OTHER_START``:
     one compiled pass, as this runs on every expansion (numpy's version cost 8 us per call of ten paths)."""
-    for value in paths.ravel():
-        if not math.isfinite(value):
-            return _NOT_FINITE
+    if not _all_finite(paths):
+        return _NOT_FINITE
     for b in range(paths.shape[0]):
         for d in range(paths.shape[2]):
             if not abs(paths[b, 0, d] - states[b, d]) <= 1e-9:
@@ -106,16 +114,12 @@ def check_rollout_inputs(primitives: PrimitiveSet, states: np.ndarray, indices: 
     return states, indices
 
 
-_BAD_SPEED = 3
-
-
 @numba.njit(cache=True)
 def _start_problem(states: np.ndarray) -> int:
     """0 for finite ``(B, 4)`` states with speeds the vehicle model can hold, else ``_NOT_FINITE`` or
     ``_BAD_SPEED``: one compiled pass (numpy's checks cost 6 us per call of ten states)."""
-    for value in states.ravel():
-        if not math.isfinite(value):
-            return _NOT_FINITE
+    if not _all_finite(states):
+        return _NOT_FINITE
     for b in range(states.shape[0]):
         if not vehicle.MIN_SPEED <= states[b, 3] <= vehicle.MAX_SPEED:
             return _BAD_SPEED

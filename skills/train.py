@@ -61,7 +61,7 @@ def _read_rows(path: Path, up_to_iteration: int) -> list[dict]:
     """
     if not path.is_file():
         return []
-    rows, torn = [], []
+    rows, torn_line = [], None
     try:
         with path.open(newline="") as f:
             reader = csv.DictReader(f)
@@ -69,11 +69,11 @@ def _read_rows(path: Path, up_to_iteration: int) -> list[dict]:
                 raise CheckpointError(f"{path}: not a metrics CSV file (no 'iteration' column in its header)")
             for row in reader:
                 complete = None not in row and None not in row.values() and row["iteration"].isdigit()
-                if torn:  # a malformed row that was not the last one
-                    raise CheckpointError(f"{path}, line {torn[0]}: malformed metrics row (not the header's "
+                if torn_line is not None:  # a malformed row that was not the last one
+                    raise CheckpointError(f"{path}, line {torn_line}: malformed metrics row (not the header's "
                                           f"{len(reader.fieldnames)} fields, or no iteration number)")
                 if not complete:
-                    torn.append(reader.line_num)
+                    torn_line = reader.line_num
                 elif int(row["iteration"]) <= up_to_iteration:
                     rows.append(row)
     except (csv.Error, UnicodeDecodeError) as err:
@@ -84,14 +84,14 @@ def _read_rows(path: Path, up_to_iteration: int) -> list[dict]:
 def _write_rows(path: Path, rows: list[dict], mode: str) -> None:
     """Append ``rows`` to ``path`` (mode "a"), or rewrite it with a header (mode "w"), atomically:
     a kill during a rewrite leaves the old file whole."""
-    target, path = path, (path.with_name(path.name + ".tmp") if mode == "w" else path)
-    with path.open(mode, newline="") as f:
+    written = path.with_name(path.name + ".tmp") if mode == "w" else path
+    with written.open(mode, newline="") as f:
         writer = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
         if mode == "w":
             writer.writeheader()
         writer.writerows(rows)
-    if path != target:
-        os.replace(path, target)
+    if written != path:
+        os.replace(written, path)
 
 
 def _nonfinite(state: object, where: str) -> str | None:

@@ -294,7 +294,7 @@ def test_rollout_refuses_a_bad_count(trained, n_per_skill):
 
 
 def test_stochastic_actions_are_tanh_of_a_gaussian_with_the_clamped_std(trained, tmp_path):
-    """the noise of act(deterministic=False) has std exp(clip(log_std))."""
+    """The noise of act(deterministic=False) has std exp(clip(log_std))."""
     diayn, path = trained
     data = torch.load(path, weights_only=True)
     save_atomic({**data, "log_std_bounds": [-20.0, -3.0]}, tmp_path / "narrow.pt")  # clamps every log std to -3
@@ -326,7 +326,7 @@ def test_rollout_row_k_runs_skill_k(trained):
 
 
 def test_rollout_seed_seeds_the_environments(trained):
-    """with random start lanes, rollout(seed=s) starts where make_env(n).reset(seed=s) does."""
+    """With random start lanes, rollout(seed=s) starts where make_env(n).reset(seed=s) does."""
     _, path = trained
     skills = load_skills(path)
     skills.env_kwargs = {"start_lane": "random"}

@@ -172,7 +172,7 @@ def test_gridworld_skills_become_discriminable():
 
 
 def test_features_not_named_relative_are_not_shifted_by_the_episode_start():
-    """only the relative columns are measured from the episode's start. The lane one-hot
+    """Only the relative columns are measured from the episode's start. The lane one-hot
     (normalised -0.5 / 2.0, never 0) must reach the discriminator as it is."""
     env = make_highway_vec(4, start_lane="random")
     diayn = _small(env, features="y,lane", relative_features="y")
@@ -184,7 +184,7 @@ def test_features_not_named_relative_are_not_shifted_by_the_episode_start():
 
 
 def test_learning_starts_once_learning_starts_steps_are_collected():
-    """the iteration that reaches learning_starts steps already updates."""
+    """The iteration that reaches learning_starts steps already updates."""
     env = make_gridworld_vec(2)
     cfg = DIAYNConfig(num_envs=2, steps_per_iteration=20, updates_per_iteration=3, learning_starts=40,
                       disc_hidden=(16, 16))
@@ -211,7 +211,7 @@ def test_logged_episode_return_is_the_scaled_pseudo_reward():
 
 
 def test_update_metrics_are_detached():
-    """the reward metrics carry no autograd graph, so
+    """The reward metrics carry no autograd graph, so
     ``DIAYN.update`` does not keep every batch's discriminator graph alive while it sums them."""
     env = make_highway_vec(4)
     diayn = _small(env, features="speed,lane")

@@ -326,7 +326,7 @@ def test_render_mode_none_is_accepted_and_others_refused(env_id):
 
 
 def test_gridworld_clips_actions_to_the_unit_box():
-    """an action outside [-1, 1]^2 moves the point by at most 1 per axis."""
+    """An action outside [-1, 1]^2 moves the point by at most 1 per axis."""
     env = gym.make("skillplan/Gridworld-v0")
     env.reset(seed=0)
     *_, info = env.step(np.array([5.0, -3.0], dtype=np.float32))
@@ -334,7 +334,7 @@ def test_gridworld_clips_actions_to_the_unit_box():
 
 
 def test_an_episode_ending_on_its_last_step_is_terminated_not_truncated():
-    """at 20.2 m/s x passes 200 m on step 50, the last step: terminated, not truncated."""
+    """At 20.2 m/s x passes 200 m on step 50, the last step: terminated, not truncated."""
     env = gym.make("skillplan/Highway-v0", start_speed=20.2)
     env.reset(seed=0)
     for t in range(1, 51):
@@ -345,7 +345,7 @@ def test_an_episode_ending_on_its_last_step_is_terminated_not_truncated():
 
 
 def test_collision_flag_is_cleared_when_an_episode_restarts():
-    """after a collision the autoreset row's info is the new episode's (no collision);
+    """After a collision the autoreset row's info is the new episode's (no collision);
     the collision is reported in final_info."""
     envs = gym.make_vec("skillplan/HighwayTraffic-v0", num_envs=2, start_lane="random")
     envs.reset(seed=0)

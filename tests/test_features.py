@@ -74,7 +74,7 @@ def test_bad_features_raise_naming_the_problem(make, message):
 
 
 def test_layouts_with_another_normaliser_are_not_equal():
-    """a layout is its names, widths, offsets and scales (a skill file whose layout
+    """A layout is its names, widths, offsets and scales (a skill file whose layout
     disagrees with the environment's on any of them is refused)."""
     assert FeatureLayout([Feature("a", scale=2.0)]) != FeatureLayout([Feature("a")])
     assert FeatureLayout([Feature("a", offset=1.0)]) != FeatureLayout([Feature("a")])

@@ -207,7 +207,7 @@ def test_row_prior_band_edges_are_inside_the_band():
 
 
 def test_pure_pursuit_lookahead_has_a_floor_at_low_speed():
-    """below 5 m/s the lookahead is 5 m (PurePursuitConfig.min_lookahead), and a stopped
+    """Below 5 m/s the lookahead is 5 m (PurePursuitConfig.min_lookahead), and a stopped
     car on the centre line gets a finite, zero steering command."""
     centre = ROAD.lane_center(2)
     y = np.array([centre + 1.0, centre + 1.0, centre])

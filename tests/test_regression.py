@@ -3,7 +3,8 @@
 A fixed seed and the first EPISODES scenarios of it; the shipped skill sets and
 min-dispersion n = 10. Thresholds sit 2.5-5 points under the success rates and
 10-13 samples above the sample counts measured when the sets were shipped (see
-the README), so a change that makes planning or the shipped skills worse fails here. They are never loosened to make a run pass.
+the README), so a change that makes planning or the shipped skills worse fails
+here. They are never loosened to make a run pass.
 """
 
 import pytest

@@ -195,7 +195,7 @@ def test_sac_learns_point_reaching(fused_adam):
 
 
 def test_actor_log_std_is_clamped_to_its_bounds():
-    """the log std the policy samples with stays within (log_std_min, log_std_max)."""
+    """The log std the policy samples with stays within (log_std_min, log_std_max)."""
     torch.manual_seed(0)
     actor = Actor(3, 2, (8,), (-5.0, 1.0))
     x = torch.randn(32, 3)
@@ -209,7 +209,7 @@ def test_actor_log_std_is_clamped_to_its_bounds():
 
 
 def test_deterministic_action_is_tanh_of_the_mean_and_the_mean_is_the_first_half():
-    """the exported skill files (skills.checkpoint, skills.adapter) read the
+    """The exported skill files (skills.checkpoint, skills.adapter) read the
     first act_dim outputs of ``actor.net`` as the pre-squash mean and squash it with tanh."""
     torch.manual_seed(0)
     actor = Actor(3, 2, (8,), (-20.0, 2.0))
@@ -228,7 +228,7 @@ def test_deterministic_action_is_tanh_of_the_mean_and_the_mean_is_the_first_half
 
 
 def test_each_loss_moves_only_its_own_parameters():
-    """the actor's gradient is that of the actor loss alone (the temperature loss
+    """The actor's gradient is that of the actor loss alone (the temperature loss
     uses a detached log-prob), and log alpha's gradient is that of the temperature loss alone
     (the actor loss uses a detached alpha)."""
     torch.manual_seed(0)
@@ -252,7 +252,7 @@ def test_each_loss_moves_only_its_own_parameters():
 
 
 def test_target_critics_start_as_copies_of_the_critics():
-    """the Polyak targets start equal to the online critics."""
+    """The Polyak targets start equal to the online critics."""
     torch.manual_seed(0)
     sac = SAC(4, 2, SACConfig(hidden=(16, 16), batch_size=8, buffer_size=100))
     for target, critic in zip(sac.critic_target.parameters_list(), sac.critic.parameters_list()):
@@ -261,7 +261,7 @@ def test_target_critics_start_as_copies_of_the_critics():
 
 
 def test_replay_buffer_loaded_part_full_appends_after_its_rows():
-    """a buffer restored from a part-full state keeps writing after its last row."""
+    """A buffer restored from a part-full state keeps writing after its last row."""
     buf = ReplayBuffer(5, {"a": 1})
     for i in range(3):
         buf.add(a=torch.full((1, 1), float(i)))
