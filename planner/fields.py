@@ -22,7 +22,8 @@ field's type (``"false"`` -> ``False``, ``"1e4"`` -> ``10000`` for an ``int``),
 so that command lines and configs share these rules; ``positive_int`` and its
 kin are the ``argparse`` types of every command's counts. ``check_shape`` and
 ``check_finite`` are the array checks every public function of the package uses,
-so that a bad array is refused with the same message everywhere.
+so that a bad array is refused with the same message everywhere; ``check_widths``
+checks the hidden layer sizes of every network config.
 """
 
 from __future__ import annotations
@@ -167,6 +168,12 @@ def _problem(value: object, annotation: object) -> str | None:
                 return f"a tuple of items that are each {problem}"
         return None
     return None
+
+
+def check_widths(name: str, widths: tuple[int, ...]) -> None:
+    """Raise ``ValueError`` unless ``widths`` (a network's hidden layer sizes) is non-empty and all >= 1."""
+    if not widths or min(widths) < 1:
+        raise ValueError(f"{name} must be a non-empty tuple of positive widths, got {widths}")
 
 
 def check_finite(name: str, array: np.ndarray) -> None:

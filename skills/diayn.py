@@ -27,7 +27,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from planner.fields import check_fields, plain_dict
+from planner.fields import check_fields, check_widths, plain_dict
 from skills.envs import BatchVectorEnv
 from skills.features import parse_names
 from skills.mirror import MirroredActor
@@ -92,8 +92,7 @@ class DIAYNConfig:
             )
         if self.mirror_skills and self.n_skills % 2:
             raise ValueError(f"mirror_skills needs an even n_skills, got {self.n_skills}")
-        if not self.disc_hidden or min(self.disc_hidden) < 1:
-            raise ValueError(f"disc_hidden must be a non-empty tuple of positive widths, got {self.disc_hidden}")
+        check_widths("disc_hidden", self.disc_hidden)
 
     def to_dict(self) -> dict:
         return plain_dict(self)

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from planner.fields import check_fields, plain_dict
+from planner.fields import check_fields, check_widths, plain_dict
 
 LOG_2 = math.log(2.0)
 
@@ -58,8 +58,7 @@ class SACConfig:
 
     def __post_init__(self) -> None:
         check_fields(self)
-        if not self.hidden or min(self.hidden) < 1:
-            raise ValueError(f"hidden must be a non-empty tuple of positive widths, got {self.hidden}")
+        check_widths("hidden", self.hidden)
         positive = ("lr", "batch_size", "buffer_size", "init_temperature")
         for name in positive:
             if not getattr(self, name) > 0:

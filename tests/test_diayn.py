@@ -22,6 +22,9 @@ def test_config_names_the_bad_field():
         DIAYNConfig(beta=-1.0)
     with pytest.raises(ValueError, match="multiple of num_envs"):
         DIAYNConfig(num_envs=3, steps_per_iteration=1000)
+    for widths in [(), (0, 300)]:
+        with pytest.raises(ValueError, match=r"disc_hidden must be a non-empty tuple of positive widths"):
+            DIAYNConfig(disc_hidden=widths)
     assert DIAYNConfig(features=" speed , lane").features == "speed,lane"
 
 

@@ -18,6 +18,9 @@ def test_config_names_the_bad_field():
         SACConfig(tau=0.0)
     with pytest.raises(ValueError, match="batch_size"):
         SACConfig(batch_size=512, buffer_size=100)
+    for widths in [(), (300, 0)]:
+        with pytest.raises(ValueError, match=r"hidden must be a non-empty tuple of positive widths"):
+            SACConfig(hidden=widths)
     assert SACConfig().hidden == (300, 300) and SACConfig().lr == 5e-4 and SACConfig().target_entropy == -2.0
 
 
