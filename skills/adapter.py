@@ -30,7 +30,6 @@ from planner.fields import is_int
 from planner.primitives import check_rollout_inputs
 from skills.checkpoint import SkillSet
 from skills.highway import EGO_LAYOUT, EGO_MIRROR, observe_ego
-from skills.mirror import split_skills
 
 HIGHWAY_ENV = "skillplan/Highway-v0"
 
@@ -67,16 +66,24 @@ class SkillPrimitives:
         self.name = (name or f"diayn:{skills.preset}") + ("+mirror" if mirrored else "")
         self.mirrored = mirrored
         self.n_primitives = skills.n_skills * (2 if mirrored else 1)
-        # Primitive k runs policy skill k mod n_base, mirrored where k >= n_base.
-        self._n_base = skills.n_policy_skills
-        self._mirror = skills.mirror or (EGO_MIRROR if mirrored else None)
         self.n_steps = n_steps
         (w1, b1), *middle, (w_out, b_out) = skills.layers
         dim = skills.layout.dim
         # (obs - offset) / scale @ W1[:dim] + W1[dim + k] + b1  ==  obs @ W1' + bias[k]
         w_obs = w1[:dim] / skills.obs_scale[:, None]
         self._w1 = np.ascontiguousarray(w_obs, dtype=np.float32)
-        self._skill_bias = (b1 + w1[dim:] - (skills.obs_offset @ w_obs)).astype(np.float32)  # (n_base, h)
+        self._bias = (b1 + w1[dim:] - (skills.obs_offset @ w_obs)).astype(np.float32)  # (n_policy_skills, h)
+        mirror = skills.mirror or (EGO_MIRROR if mirrored else None)
+        self._w1_mirror = None
+        if mirror is not None:
+            # Primitive n_policy_skills + k runs skill k on mirror(obs) = obs @ M + shift and flips its action,
+            # so the mirror folds into the first layer too: obs @ (M W1') + (bias[k] + shift W1').
+            self._w1_mirror = np.ascontiguousarray(mirror.matrix() @ w_obs, dtype=np.float32)
+            shifted = (self._bias + np.asarray(mirror.shift) @ w_obs).astype(np.float32)
+            self._bias = np.concatenate([self._bias, shifted])  # (n_primitives, h)
+            self._flipped = np.arange(self.n_primitives) >= skills.n_policy_skills
+            self._action_sign = np.where(self._flipped[:, None], np.asarray(mirror.action_sign, np.float32),
+                                         np.float32(1.0))
         self._middle = middle
         act = skills.act_dim
         self._w_out = np.ascontiguousarray(w_out[:, :act])  # the mean half only
@@ -90,23 +97,19 @@ class SkillPrimitives:
     def _actions(self, states: np.ndarray, indices: np.ndarray) -> np.ndarray:
         """``actions`` of checked inputs: ``rollout`` checks them once, then calls this every period."""
         obs = observe_ego(states)
-        flip = None
-        if self._mirror:
-            indices, flip = split_skills(indices, self._n_base)
-            if flip.any():
-                obs[flip] = self._mirror(obs[flip])
-            else:
-                flip = None
         h = obs @ self._w1
-        h += self._skill_bias[indices]
+        if self._w1_mirror is not None:
+            flipped = self._flipped[indices]
+            h[flipped] = obs[flipped] @ self._w1_mirror
+        h += self._bias[indices]
         np.tanh(h, out=h)
         for w, b in self._middle:
             h = h @ w
             h += b
             np.tanh(h, out=h)
         actions = np.tanh(h @ self._w_out + self._b_out)
-        if flip is not None:
-            actions[flip] = self._mirror.actions(actions[flip])
+        if self._w1_mirror is not None:
+            actions *= self._action_sign[indices]
         return actions
 
     def rollout(self, states: np.ndarray, indices: np.ndarray) -> np.ndarray:

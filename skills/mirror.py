@@ -50,6 +50,13 @@ class ObsMirror:
         obs = np.asarray(obs, dtype=np.float32)
         return obs[..., list(self.perm)] * np.asarray(self.sign, np.float32) + np.asarray(self.shift, np.float32)
 
+    def matrix(self) -> np.ndarray:
+        """The signed permutation ``M`` ``(dim, dim)`` with ``mirror(obs) == obs @ M + shift``: a linear
+        layer after the mirror folds it into its weights (``skills.adapter``)."""
+        m = np.zeros((len(self.perm), len(self.perm)))
+        m[list(self.perm), np.arange(len(self.perm))] = self.sign
+        return m
+
     def actions(self, actions: np.ndarray) -> np.ndarray:
         """The mirrored actions (or pre-squash means), ``(..., act_dim)``."""
         return actions * np.asarray(self.action_sign, dtype=np.float32)
