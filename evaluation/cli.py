@@ -43,7 +43,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="skill checkpoint file or shipped name (repeatable)")
     parser.add_argument("--mirrored-skills", action="append", default=[], metavar="PATH_OR_NAME",
                         help="a skill set plus the mirror image of each skill, 2 x n primitives (repeatable)")
-    parser.add_argument("--min-dispersion", metavar="N[,N...]", help="min-dispersion set sizes, e.g. 10,50,100")
+    parser.add_argument("--min-dispersion", metavar="N[,N...]",
+                        help="min-dispersion set sizes, e.g. 10,50,100, or .npz files (python -m baselines.mindisp build --out DIR)")
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=0, help="run seed; episode i uses a seed derived from (seed, i)")
     parser.add_argument("--workers", type=int, default=1, help="processes (results do not depend on it)")

@@ -52,9 +52,10 @@ def plot_example(entry: Entry, run_seed: int, config: PlanConfig, episode: int =
     return plot_plan(scenario, result, label=f"{primitives.name}, episode {episode}: ").figure
 
 
-def save_figures(result: BenchmarkResult, out_dir: Path, entries: list[Entry], config: PlanConfig) -> list[Path]:
+def save_figures(result: BenchmarkResult, out_dir: str | Path, entries: list[Entry], config: PlanConfig) -> list[Path]:
     """Write ``summary.png`` and one ``example_<set>.png`` per primitive set into ``out_dir``
     (characters of a set's name that a file name cannot hold, such as ``/``, become ``_``)."""
+    out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / "summary.png"]
     plot_summary(result).savefig(paths[0], dpi=120)

@@ -62,11 +62,12 @@ class PrimitiveSpec:
         if self.kind == "min-dispersion":
             from baselines.mindisp import load_min_dispersion
 
-            try:
-                n = int(self.value)
-            except ValueError:
-                raise ValueError(f"min-dispersion size must be an integer, got {self.value!r}") from None
-            return load_min_dispersion(n)
+            value = self.value.strip()
+            if value.isdigit():
+                return load_min_dispersion(int(value))
+            if value.endswith(".npz") or os.sep in value:  # a set built with `mindisp build --out DIR`
+                return load_min_dispersion(value)
+            raise ValueError(f"a min-dispersion set is a size (10, 50, 100) or a .npz file, got {self.value!r}")
         from skills.adapter import SkillPrimitives
         from skills.checkpoint import load_skills
         from skills.shipped import resolve_skill_file, shipped_skill_names

@@ -22,7 +22,7 @@ from evaluation.stats import mean_interval, paired_comparison, wilson_interval
 from planner import vehicle
 from planner.fields import is_int
 from planner.primitives import PrimitiveSet
-from planner.search import PlanConfig
+from planner.search import PlanConfig, check_plan_config
 
 #: record fields that are wall-clock measurements: they differ between runs of the same seed
 TIMING_FIELDS = ("t_primitives", "t_collision", "t_search", "us_per_sample", "us_per_sample_total", "wall_s")
@@ -168,6 +168,8 @@ def run_benchmark(
     seeded from ``(seed, i)``, so ``config.seed`` must stay at its default 0.
     """
     check_run_settings(episodes, seed, workers)
+    check_plan_config(config)
+    primitive_sets = list(primitive_sets)  # a generator would be used up by the checks below
     if config.seed != PlanConfig.seed:
         raise ValueError(f"run_benchmark seeds each episode's search from the run seed (seed=...); "
                          f"config.seed={config.seed} would be ignored, leave it at {PlanConfig.seed}")

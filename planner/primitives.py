@@ -39,6 +39,12 @@ class PrimitiveSet(Protocol):
         ...
 
 
+def check_name(name: object) -> None:
+    """Refuse a primitive set's name that is not a non-empty string (tables, figures and JSON show it)."""
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"a primitive set's name must be a non-empty string, got {name!r}")
+
+
 def checked_rollout(primitives: PrimitiveSet, states: np.ndarray, indices: np.ndarray) -> np.ndarray:
     """Call ``primitives.rollout`` and refuse output of the wrong shape, start or values (for callers
     outside the planner, which times the call and the check apart)."""
@@ -46,20 +52,30 @@ def checked_rollout(primitives: PrimitiveSet, states: np.ndarray, indices: np.nd
 
 
 def check_paths(primitives: PrimitiveSet, states: np.ndarray, paths: np.ndarray) -> np.ndarray:
-    """``paths`` returned by ``primitives`` from ``states``, refused unless ``(B, n_steps + 1, 4)``,
-    finite and starting at ``states``."""
-    paths = np.asarray(paths)
+    """``paths`` returned by ``primitives`` from ``states`` as float64, refused unless real numbers of shape
+    ``(B, n_steps + 1, 4)``, finite and starting at ``states`` (to the precision of the paths' type: float32
+    paths, as a torch model returns them, start within float32 rounding of the float64 start)."""
+    try:
+        paths = np.asarray(paths)
+    except ValueError as exc:  # ragged nested lists
+        raise ValueError(f"primitive set {primitives.name!r} returned paths that are not an array ({exc})") from None
+    if paths.dtype.kind not in "fiu":
+        raise ValueError(f"primitive set {primitives.name!r} returned paths of dtype {paths.dtype}, expected real numbers")
     expected = (len(states), primitives.n_steps + 1, vehicle.STATE_DIM)
     if paths.shape != expected:
         raise ValueError(
             f"primitive set {primitives.name!r} returned paths of shape {paths.shape}, "
             f"expected {expected} (B, n_steps + 1, 4) for its declared n_steps={primitives.n_steps}"
         )
-    problem = _path_problem(np.ascontiguousarray(paths, dtype=float), np.ascontiguousarray(states, dtype=float))
+    tolerance = 1e-9 if paths.dtype.itemsize >= 8 else 4.0 * float(np.finfo(np.float32).eps)
+    paths, states = np.ascontiguousarray(paths, dtype=float), np.ascontiguousarray(states, dtype=float)
+    problem = _path_problem(paths, states, tolerance)
     if problem == _NOT_FINITE:
         raise ValueError(f"primitive set {primitives.name!r} returned NaN or infinite states")
     if problem == _OTHER_START:
-        raise ValueError(f"primitive set {primitives.name!r} returned paths that do not start at the given states")
+        worst = float(np.abs(paths[:, 0] - states).max())
+        raise ValueError(f"primitive set {primitives.name!r} returned paths that do not start at the given states "
+                         f"(row 0 is up to {worst:.3g} off; allowed: {tolerance:.3g} x max(1, |state|))")
     return paths
 
 
@@ -76,14 +92,15 @@ def _all_finite(values: np.ndarray) -> bool:
 
 
 @numba.njit(cache=True)
-def _path_problem(paths: np.ndarray, states: np.ndarray) -> int:
-    """0 for finite paths that start at ``states`` (within 1e-9), else ``_NOT_FINITE`` or ``_OTHER_START``:
-    one compiled pass, as this runs on every expansion (numpy's version cost 8 us per call of ten paths)."""
+def _path_problem(paths: np.ndarray, states: np.ndarray, tolerance: float) -> int:
+    """0 for finite paths that start at ``states`` (within ``tolerance x max(1, |state|)``), else
+    ``_NOT_FINITE`` or ``_OTHER_START``: one compiled pass, as this runs on every expansion (numpy's
+    version cost 8 us per call of ten paths)."""
     if not _all_finite(paths):
         return _NOT_FINITE
     for b in range(paths.shape[0]):
         for d in range(paths.shape[2]):
-            if not abs(paths[b, 0, d] - states[b, d]) <= 1e-9:
+            if not abs(paths[b, 0, d] - states[b, d]) <= tolerance * max(1.0, abs(states[b, d])):
                 return _OTHER_START
     return 0
 
@@ -136,8 +153,7 @@ class OpenLoopPrimitives:
     adaptive = False
 
     def __init__(self, name: str, controls: np.ndarray) -> None:
-        if not isinstance(name, str) or not name:
-            raise ValueError(f"a primitive set's name must be a non-empty string, got {name!r}")
+        check_name(name)
         controls = np.asarray(controls, dtype=float)
         check_shape(f"controls of {name!r}", controls, ("P", "T", vehicle.ACTION_DIM))
         check_finite(f"controls of {name!r}", controls)

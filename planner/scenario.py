@@ -108,7 +108,11 @@ class Scenario:
         """
         if road.n_lanes < 2:
             raise ValueError("a lane-change scenario needs a road of at least 2 lanes")
-        rng = np.random.default_rng(seed)
+        try:
+            rng = np.random.default_rng(seed)
+        except (TypeError, ValueError) as exc:  # numpy's message does not say which argument
+            raise ValueError(f"Scenario.from_seed: seed must be integers >= 0 or a SeedSequence, got {seed!r} "
+                             f"({exc})") from None
         start_lane = int(rng.integers(road.n_lanes))
         goal_lane = int(rng.choice([lane for lane in range(road.n_lanes) if lane != start_lane]))
         traffic = generate_traffic(rng, start_lane, ego_x=0.0, config=traffic_config, road=road)

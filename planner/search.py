@@ -32,7 +32,7 @@ import numpy as np
 
 from planner import collision, vehicle
 from planner.fields import check_fields
-from planner.primitives import PrimitiveSet, check_paths
+from planner.primitives import PrimitiveSet, check_name, check_paths
 from planner.scenario import Scenario
 
 EXPANSIONS = ("all", "one")
@@ -133,12 +133,20 @@ def check_primitive_set(primitives: PrimitiveSet) -> None:
         what = f"primitive set {name!r}" if isinstance(name, str) else f"a {type(primitives).__name__}"
         raise ValueError(f"{what} lacks the PrimitiveSet interface (name, n_primitives, n_steps, adaptive, rollout)")
     name = primitives.name
+    check_name(name)
     for attr in ("n_primitives", "n_steps"):
         value = getattr(primitives, attr)
         if isinstance(value, bool) or not (isinstance(value, (int, np.integer)) and value >= 1):
             raise ValueError(f"primitive set {name!r} declares {attr}={value!r}, expected an integer >= 1")
     if not isinstance(primitives.adaptive, (bool, np.bool_)):
         raise ValueError(f"primitive set {name!r} declares adaptive={primitives.adaptive!r}, expected True or False")
+
+
+def check_plan_config(config: PlanConfig) -> None:
+    """Refuse a search config that is not a ``PlanConfig`` (a dict of its fields would fail later, obscurely)."""
+    if not isinstance(config, PlanConfig):
+        hint = " (build one with PlanConfig(**settings))" if isinstance(config, dict) else ""
+        raise ValueError(f"config must be a planner.search.PlanConfig, got a {type(config).__name__}{hint}")
 
 
 def check_horizon(config: PlanConfig, primitives: PrimitiveSet) -> None:
@@ -272,6 +280,7 @@ def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = Plan
     """Search a collision-free path of primitives from ``scenario.start`` to its goal lane."""
     if not isinstance(scenario, Scenario):
         raise ValueError(f"plan(scenario, primitives, config): scenario must be a Scenario, got a {type(scenario).__name__}")
+    check_plan_config(config)
     check_primitive_set(primitives)
     check_horizon(config, primitives)
     n_prims, n_steps = int(primitives.n_primitives), int(primitives.n_steps)

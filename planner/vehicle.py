@@ -16,6 +16,7 @@ exact arc removes that step's heading lag at the same cost.
 from __future__ import annotations
 
 import math
+import numbers
 
 import numba
 import numpy as np
@@ -54,6 +55,7 @@ def step(states: np.ndarray, actions: np.ndarray, dt: float = DT) -> np.ndarray:
     the C library's ``tan``, which compiled code calls. States of other types
     are cast to float64, and so are actions that are neither float32 nor float64.
     """
+    _check_dt(dt)
     states = np.asarray(states, dtype=float)
     actions = np.asarray(actions)
     if actions.dtype not in (np.float32, np.float64):
@@ -72,6 +74,15 @@ def step(states: np.ndarray, actions: np.ndarray, dt: float = DT) -> np.ndarray:
     out = np.empty((len(flat_states), STATE_DIM))
     _step(flat_states, flat_actions, np.tan(steer), max_accel, wheelbase, dt_typed, low, high, float(dt), out)
     return out.reshape(*lead, STATE_DIM)
+
+
+def _check_dt(dt: float) -> None:
+    """Refuse a period that is not a finite number > 0 (a zero or negative one would silently freeze or
+    reverse the car)."""
+    if type(dt) is float and 0.0 < dt < math.inf:  # every caller's case, tested first: this is the hot path
+        return
+    if isinstance(dt, bool) or not (isinstance(dt, numbers.Real) and 0.0 < dt < math.inf):
+        raise ValueError(f"dt must be a finite number of seconds > 0, got {dt!r}")
 
 
 @numba.njit(cache=True)
@@ -129,6 +140,7 @@ def rollout(states: np.ndarray, controls: np.ndarray, dt: float = DT) -> np.ndar
     place of the loop, which is several times faster for open-loop primitives.
     Controls are computed in float64 (``step`` keeps float32 actions float32).
     """
+    _check_dt(dt)
     states = np.asarray(states, dtype=float)
     controls = np.asarray(controls, dtype=float)
     if states.shape[-1:] != (STATE_DIM,) or controls.shape[-1:] != (ACTION_DIM,) or states.shape[:-1] != controls.shape[:-2]:

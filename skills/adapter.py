@@ -27,7 +27,7 @@ import numpy as np
 
 from planner import vehicle
 from planner.fields import is_int
-from planner.primitives import check_rollout_inputs
+from planner.primitives import check_name, check_rollout_inputs
 from skills.checkpoint import SkillSet
 from skills.highway import EGO_LAYOUT, EGO_MIRROR, observe_ego
 
@@ -62,8 +62,10 @@ class SkillPrimitives:
             raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
         if mirrored and skills.mirror:
             raise ValueError(f"{skills.source}: this set was trained with its mirror images; mirrored=True would repeat them")
+        if name is not None:
+            check_name(name)
         self.skills = skills
-        self.name = (name or f"diayn:{skills.preset}") + ("+mirror" if mirrored else "")
+        self.name = (f"diayn:{skills.preset}" if name is None else name) + ("+mirror" if mirrored else "")
         self.mirrored = mirrored
         self.n_primitives = skills.n_skills * (2 if mirrored else 1)
         self.n_steps = n_steps

@@ -36,8 +36,9 @@ def test_shape_start_row_and_protocol(skills_of):
     assert np.ptp(paths[:, -1, 1] - paths[:, 0, 1]) > 0.05  # skills differ
 
 
-def test_agrees_with_skillset_act_and_vehicle_step(skills_of):
-    skills = skills_of("highway_speed_lane")
+@pytest.mark.parametrize("preset", ["highway_speed_lane", "highway_prior_tied"])  # tied: mirrors in the first layer
+def test_agrees_with_skillset_act_and_vehicle_step(skills_of, preset):
+    skills = skills_of(preset)
     prims = SkillPrimitives(skills)
     states, idx = _starts(10, seed=1), np.arange(10)
     paths = prims.rollout(states, idx)
@@ -61,6 +62,9 @@ def test_refuses_traffic_and_gridworld_skills_and_bad_input(skills_of):
     reordered.layout = FeatureLayout(EGO_FEATURES[::-1])
     with pytest.raises(ValueError, match="observation layout .* is not this version's ego observation"):
         SkillPrimitives(reordered)
+    for name in ["", 3]:
+        with pytest.raises(ValueError, match="a primitive set's name must be a non-empty string"):
+            SkillPrimitives(skills_of("highway_prior"), name=name)
     prims = SkillPrimitives(skills_of("highway_prior"))
     with pytest.raises(ValueError, match="indices"):
         prims.rollout(_starts(2), np.array([0, 10]))

@@ -270,6 +270,7 @@ def test_search_settings_reach_the_planner_and_the_report(tmp_path):
         ([MD10], {"episodes": 2, "workers": "2"}, "workers must be an integer, got '2'"),
         (["diayn"], {"episodes": 2}, r"takes PrimitiveSpec entries.*or primitive sets.*got 'diayn'"),
         ([], {"episodes": 2}, "no primitive set"),
+        ([MD10], {"episodes": 2, "config": {"budget": 10}}, r"config must be a planner.search.PlanConfig, got a dict"),
     ],
 )
 def test_run_benchmark_refuses_bad_arguments_by_name(sets, kwargs, message):
@@ -290,6 +291,26 @@ def test_corrupt_skill_file_is_refused_in_one_line(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode != 0 and len(proc.stderr.strip().splitlines()) == 1
     assert str(bad) in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_a_generator_of_sets_is_run_like_a_list():
+    from_list = run_benchmark([MD10, MD50], episodes=2)
+    from_generator = run_benchmark((spec for spec in (MD10, MD50)), episodes=2)
+    assert [r["name"] for r in from_generator.results] == ["min-dispersion-10", "min-dispersion-50"]
+    assert [r["avg_samples"] for r in from_generator.results] == [r["avg_samples"] for r in from_list.results]
+
+
+def test_a_min_dispersion_set_built_elsewhere_is_given_by_its_file(tmp_path):
+    from baselines.mindisp import shipped_path
+
+    own = tmp_path / "sets" / "my_set.npz"
+    own.parent.mkdir()
+    own.write_bytes(shipped_path(10).read_bytes())
+    by_file = run_benchmark([PrimitiveSpec("min-dispersion", str(own))], episodes=3).results[0]
+    assert by_file["source"] == str(own) and by_file["avg_samples"] == run_benchmark([MD10], episodes=3).results[0]["avg_samples"]
+    for bad in ["ten", "-5"]:
+        with pytest.raises(ValueError, match="a min-dispersion set is a size .10, 50, 100. or a .npz file, got"):
+            PrimitiveSpec("min-dispersion", bad).load()
 
 
 def test_sets_with_the_same_name_are_kept_apart():
@@ -365,7 +386,7 @@ def test_summary_figure_draws_both_intervals(tmp_path):
         drawn = [sorted(seg[:, 1]) for seg in segments]
         expected = [[scale * b for b in r[key]] for r in result.results]
         np.testing.assert_allclose(drawn, expected)
-    paths = save_figures(result, tmp_path / "figs", [MD10, MD50], PlanConfig())
+    paths = save_figures(result, str(tmp_path / "figs"), [MD10, MD50], PlanConfig())  # a str folder works too
     assert [p.name for p in paths] == ["summary.png", "example_min-dispersion-10.png", "example_min-dispersion-50.png"]
     assert all(p.stat().st_size > 10_000 for p in paths)
     # A set's name need not be a file name: its figure still gets one, in the folder asked for.

@@ -78,6 +78,12 @@ def test_from_seed_accepts_a_seed_sequence_like_tuple():
     np.testing.assert_array_equal(a.traffic.initial, Scenario.from_seed((7, 3)).traffic.initial)
 
 
+@pytest.mark.parametrize("seed", [-1, 1.5, "3", (7, -3)])
+def test_from_seed_names_a_bad_seed(seed):
+    with pytest.raises(ValueError, match=r"Scenario.from_seed: seed must be integers >= 0 or a SeedSequence, got"):
+        Scenario.from_seed(seed)
+
+
 def test_goal_test_at_its_boundaries():
     scenario = empty(goal_lane=3)
     eps = 1e-9

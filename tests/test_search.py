@@ -57,6 +57,10 @@ class Faulty(OpenLoopPrimitives):
         if self.fault == "nan":
             paths[:, 4, 1] = np.nan
             return paths
+        if self.fault == "ragged":
+            return [p.tolist() for p in paths[:-1]] + [paths[-1, :5].tolist()]
+        if self.fault == "text":
+            return paths.astype(str)
         return paths[:, :7]  # "duration": 6 steps instead of the declared 10
 
 
@@ -160,7 +164,8 @@ def test_same_seed_same_plan():
     assert differs  # the seed does drive the search
 
 
-@pytest.mark.parametrize("fault, message", [("shape", "shape"), ("nan", "NaN"), ("duration", "n_steps=10")])
+@pytest.mark.parametrize("fault, message", [("shape", "shape"), ("nan", "NaN"), ("duration", "n_steps=10"),
+                                            ("ragged", "not an array"), ("text", "dtype <U32, expected real numbers")])
 def test_faulty_primitive_sets_are_refused_by_name(fault, message):
     scenario = Scenario.from_vehicles(np.zeros((0, 4)), start_state(0), goal_lane=2)
     with pytest.raises(ValueError, match=f"faulty-{fault}.*{message}"):
@@ -179,6 +184,12 @@ def test_objects_without_the_interface_and_short_horizons_are_refused():
         plan(scenario, scenario)
     with pytest.raises(ValueError, match="horizon=5 .*keep-left-right"):
         plan(scenario, keep_left_right(), PlanConfig(horizon=5))
+    with pytest.raises(ValueError, match=r"config must be a planner.search.PlanConfig, got a dict \(build one with PlanConfig"):
+        plan(scenario, keep_left_right(), {"budget": 10})
+    unnamed = Counting(keep_left_right())
+    unnamed.name = 5
+    with pytest.raises(ValueError, match="a primitive set's name must be a non-empty string, got 5"):
+        plan(scenario, unnamed)
 
 
 @pytest.mark.parametrize(
@@ -288,6 +299,29 @@ def test_paths_that_do_not_start_at_the_given_states_are_refused():
     primitives = WrongStart("wrong-start", lane_change_primitives([0.0, LANE_CHANGE_STEER]).controls)
     with pytest.raises(ValueError, match="'wrong-start' returned paths that do not start at the given states"):
         plan(scenario, primitives)
+
+
+class Float32Paths(OpenLoopPrimitives):
+    """Paths in float32, as a torch model returns them: row 0 is the start to float32 rounding only."""
+
+    def rollout(self, states, indices):
+        return super().rollout(states, indices).astype(np.float32)
+
+
+def test_float32_paths_are_accepted_within_their_rounding_and_planned_in_float64():
+    start = start_state(0)  # y = 1.85 m: 2.4e-8 m off in float32
+    assert float(np.float32(start[1])) != start[1]
+    scenario = Scenario.from_vehicles(np.zeros((0, 4)), start, goal_lane=2)
+    primitives = Float32Paths("f32", keep_left_right().controls)
+    result = plan(scenario, primitives)
+    assert result.success and result.path.dtype == np.float64
+    reference = plan(scenario, keep_left_right())
+    np.testing.assert_array_equal(result.primitives, reference.primitives)
+    np.testing.assert_allclose(result.path, reference.path, atol=1e-4)
+    # float32 rounding is allowed, a real offset still is not, and the message says by how much.
+    shifted = WrongStart("wrong-start", keep_left_right().controls)
+    with pytest.raises(ValueError, match=r"row 0 is up to 1 off; allowed: 1e-09"):
+        plan(scenario, shifted)
 
 
 @pytest.mark.parametrize("attr, value", [("n_primitives", True), ("adaptive", "no")])

@@ -155,6 +155,14 @@ def test_step_refuses_states_or_actions_of_the_wrong_width():
         vehicle.step(np.zeros((4, 3)), np.zeros((4, 2)))
 
 
+@pytest.mark.parametrize("dt", [0.0, -0.2, float("nan"), float("inf"), True, "0.2"])
+def test_step_and_rollout_refuse_a_period_that_is_not_positive(dt):
+    with pytest.raises(ValueError, match="dt must be a finite number of seconds > 0, got"):
+        vehicle.step(np.zeros((1, 4)), np.zeros((1, 2)), dt=dt)
+    with pytest.raises(ValueError, match="dt must be a finite number of seconds > 0, got"):
+        vehicle.rollout(np.zeros((1, 4)), np.zeros((1, 3, 2)), dt=dt)
+
+
 @pytest.mark.parametrize("states, controls", [((2, 3), (2, 5, 2)), ((2, 4), (3, 5, 2)), ((2, 4), (2, 5, 1))])
 def test_rollout_refuses_mismatched_shapes(states, controls):
     with pytest.raises(ValueError, match=r"rollout needs states \(B, 4\) and controls \(B, T, 2\)"):
