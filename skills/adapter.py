@@ -6,7 +6,9 @@ deterministic policy acts on ``skills.highway.observe_ego`` of the current
 states and ``planner.vehicle.step`` moves them. All ``B`` rows share one forward
 pass per period. This is the planner's hot path (about ten rows per call), so
 inference is plain numpy with the observation normaliser and the one-hot skill
-folded into the first layer: ``x @ W1`` becomes ``obs @ W1' + bias[skill]``.
+folded into the first layer: ``x @ W1`` becomes ``obs @ W1' + bias[skill]``. A
+mirror image's observation map is affine, so it folds in as well (its own first
+layer and biases; ``ObsMirror.matrix``).
 
 ``mirrored=True`` adds each skill's mirror image across the road's centre line
 (primitive ``n_skills + k`` runs skill ``k`` on the mirrored observation and

@@ -106,3 +106,13 @@ def test_bad_mirror_field_names_the_file(tied, tmp_path):
     save_atomic({**data, "n_skills": 9}, tmp_path / "odd.pt")
     with pytest.raises(CheckpointError, match="odd.pt.*even n_skills"):
         load_skills(tmp_path / "odd.pt")
+
+
+def test_the_mirror_matrix_plus_shift_is_the_mirror():
+    rng = np.random.default_rng(5)
+    states = np.column_stack([rng.uniform(0, 50, 20), rng.uniform(0.5, 18, 20), rng.uniform(-0.2, 0.2, 20),
+                              rng.uniform(15, 27, 20)])
+    obs = observe_ego(states)
+    m = EGO_MIRROR.matrix()
+    assert sorted(np.abs(m).sum(0)) == sorted(np.abs(m).sum(1)) == [1.0] * EGO_LAYOUT.dim  # a signed permutation
+    np.testing.assert_allclose(obs @ m + np.asarray(EGO_MIRROR.shift), EGO_MIRROR(obs), atol=1e-6)
