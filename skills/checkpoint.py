@@ -36,7 +36,6 @@ from planner.vehicle import ACTION_DIM
 from skills.envs import ENV_IDS, BatchVectorEnv, plain_env_kwargs
 from skills.features import FeatureLayout
 from skills.mirror import ObsMirror, split_skills
-from skills.priors import PRIORS
 
 if TYPE_CHECKING:
     from skills.diayn import DIAYN
@@ -87,10 +86,22 @@ def check_archive(path: Path) -> None:
         with zipfile.ZipFile(path) as archive:
             damaged = archive.testzip()
     except Exception as exc:  # zipfile raises several types for a broken archive
-        raise CheckpointError(f"{path}: not a readable torch file (a damaged zip archive) "
-                              f"[{type(exc).__name__}: {str(exc)[:200]}]") from None
+        raise CheckpointError(f"{path}: not a readable torch file (a damaged zip archive) [{_quote(exc)}]") from None
     if damaged is not None:
         raise CheckpointError(f"{path}: corrupted: member {damaged!r} fails its CRC check")
+
+
+def _quote(exc: Exception, limit: int = 300) -> str:
+    """``Type: message`` of a library's exception on one line, for a ``CheckpointError``.
+
+    Messages such as torch's run to paragraphs: past ``limit`` characters only the sentences
+    that fit whole are kept (the words that fit, if the first is longer), and `` ...`` marks the cut.
+    """
+    text = " ".join(str(exc).split())
+    if len(text) > limit:
+        end = text.rfind(". ", 0, limit) + 1 or text.rfind(" ", 0, limit)
+        text = text[:end if end > 0 else limit].rstrip(",;:") + " ..."
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
 def load_checked(path: str | os.PathLike, expected_format: str) -> dict:
@@ -106,12 +117,11 @@ def load_checked(path: str | os.PathLike, expected_format: str) -> dict:
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many types here; all mean "not a usable file"
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
         if "weights_only" in str(exc) or "Unsupported" in str(exc):
             problem = "refused: it holds objects other than tensors and plain values (possibly code)"
         else:
             problem = "not a readable torch file (truncated, corrupted or another format)"
-        raise CheckpointError(f"{path}: {problem} [{type(exc).__name__}: {first[:200]}]") from None
+        raise CheckpointError(f"{path}: {problem} [{_quote(exc)}]") from None
     if not isinstance(data, dict) or "format" not in data:
         raise CheckpointError(f"{path}: not a skillplan file (a torch file without a 'format' entry)")
     if data["format"] != expected_format:
@@ -196,8 +206,6 @@ class SkillSet:
             self.layout.select(self.features)
         except ValueError as exc:
             raise bad(f"features {self.features!r}: {exc}") from None
-        if self.prior is not None and self.prior not in PRIORS:
-            raise bad(f"unknown prior {self.prior!r}; known: {', '.join(PRIORS)}")
         if not (np.isfinite(self.beta) and self.beta >= 0 and self.steps >= 0 and self.seed >= 0):
             raise bad(f"beta, steps and seed must be finite and >= 0, got {self.beta}, {self.steps}, {self.seed}")
 
@@ -222,13 +230,17 @@ class SkillSet:
 
     def act(
         self, obs: np.ndarray, skill: int | np.ndarray, deterministic: bool = True,
-        rng: np.random.Generator | None = None,
+        rng: np.random.Generator | int | None = None,
     ) -> np.ndarray:
         """Normalised actions ``(B, 2)`` for observations ``(B, obs_dim)`` (or one ``(obs_dim,)``).
 
         ``skill`` is one integer for all rows or ``B`` integers. Bad inputs raise
         ``ValueError`` rather than giving NaN actions or running another skill.
+        ``rng`` draws the noise of ``deterministic=False``: a Generator, an integer seed
+        (a new generator for this call) or None (fresh entropy).
         """
+        if not (rng is None or is_int(rng) or isinstance(rng, np.random.Generator)):
+            raise TypeError(f"rng must be a numpy Generator, an integer seed or None, got {type(rng).__name__}")
         obs = np.asarray(obs, dtype=np.float32)
         if obs.ndim not in (1, 2) or obs.shape[-1] != self.layout.dim:
             raise ValueError(f"observations must have shape ({self.layout.dim},) or (B, {self.layout.dim}) "
@@ -254,7 +266,7 @@ class SkillSet:
         if flip is not None:
             mean = np.where(flip[:, None], self.mirror.actions(mean), mean)
         if not deterministic:
-            rng = rng if rng is not None else np.random.default_rng()
+            rng = np.random.default_rng(rng)  # passes a Generator through
             mean = mean + np.exp(log_std) * rng.standard_normal(mean.shape).astype(np.float32)
         actions = np.tanh(mean)
         return actions[0] if single else actions

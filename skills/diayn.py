@@ -31,7 +31,7 @@ from planner.fields import check_fields, check_widths, plain_dict
 from skills.envs import BatchVectorEnv
 from skills.features import parse_names
 from skills.mirror import MirroredActor
-from skills.priors import PRIORS, make_prior
+from skills.priors import make_prior, prior_class
 from skills.sac import SAC, ReplayBuffer, SACConfig, make_adam, mlp
 
 
@@ -45,7 +45,7 @@ class DIAYNConfig:
     #: episode's first observation (``"y"``: how far the car moved sideways, not where it
     #: is), so that skills started anywhere are told apart by what they do. "" for none.
     relative_features: str = ""
-    prior: str | None = None  #: None, "diagonal", "row" or "lane_keeping"
+    prior: str | None = None  #: None or a registered prior: "diagonal", "row", "lane_keeping" (skills.priors)
     beta: float = 0.05  #: weight of log pi_prior in the pseudo-reward
     #: Environment steps over which the prior's weight ramps linearly from 0 up to ``beta``
     #: (0: the full weight from the start, as in the paper), so that skills can first
@@ -68,17 +68,20 @@ class DIAYNConfig:
 
     def __post_init__(self) -> None:
         check_fields(self)
-        object.__setattr__(self, "features", ",".join(parse_names(self.features)))
+        object.__setattr__(self, "features", ",".join(_feature_names("features", self.features)))
         if self.relative_features:
-            relative = parse_names(self.relative_features)
+            relative = _feature_names("relative_features", self.relative_features)
             object.__setattr__(self, "relative_features", ",".join(relative))
             absent = [] if self.features == "all" else [n for n in relative if n not in self.features.split(",")]
             if absent:
                 raise ValueError(f"relative_features {absent} are not among the features {self.features!r}")
         if self.n_skills < 2:
             raise ValueError(f"n_skills must be >= 2, got {self.n_skills}")
-        if self.prior is not None and self.prior not in PRIORS:
-            raise ValueError(f"prior must be None or one of {', '.join(PRIORS)}, got {self.prior!r}")
+        if self.prior is not None:
+            try:
+                prior_class(self.prior)
+            except ValueError as error:
+                raise ValueError(f"DIAYNConfig.prior: {error}") from None
         if not self.beta >= 0:
             raise ValueError(f"beta must be >= 0, got {self.beta}")
         for name in ("reward_scale", "disc_lr", "num_envs", "steps_per_iteration"):
@@ -98,6 +101,16 @@ class DIAYNConfig:
         return plain_dict(self)
 
 
+def _feature_names(field: str, spec: str) -> list[str]:
+    """The names of comma-separated feature list ``spec``, refusing an empty one (``"speed,,lane"``,
+    ``"speed,"``: most likely a name left out, which would silently train on fewer features)."""
+    names = parse_names(spec)
+    if len(names) != spec.count(",") + 1:
+        raise ValueError(f"DIAYNConfig.{field} has an empty feature name in {spec!r}: give names separated by "
+                         f"single commas, e.g. 'speed,lane'")
+    return names
+
+
 def pseudo_reward(
     disc_log_probs: torch.Tensor, skills: torch.Tensor, prior_log_prob: torch.Tensor, n_skills: int, beta: float
 ) -> tuple[torch.Tensor, torch.Tensor]:
@@ -114,6 +127,12 @@ class DIAYN:
     """Skill discovery on ``env`` (a ``skills.envs.BatchVectorEnv``)."""
 
     def __init__(self, env: BatchVectorEnv, config: DIAYNConfig, sac_config: SACConfig, seed: int = 0) -> None:
+        if not isinstance(env, BatchVectorEnv):  # it reads what only these have: layout, mirror, saved state
+            raise TypeError(
+                f"DIAYN trains on this project's vector environments (skills.envs.BatchVectorEnv), got "
+                f"{type(env).__name__}: make one with gymnasium.make_vec('skillplan/Highway-v0', num_envs=N) "
+                f"(no vectorization_mode, or 'vector_entry_point'), skills.envs.make_highway_vec(N) or a "
+                f"preset's make_env()")
         if env.num_envs != config.num_envs:
             raise ValueError(f"env has {env.num_envs} environments but config.num_envs is {config.num_envs}")
         self.env, self.config, self.seed = env, config, seed

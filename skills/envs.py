@@ -23,6 +23,7 @@ from typing import Any, Callable
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -49,6 +50,16 @@ def _check_actions(actions: Any, num_envs: int | None) -> np.ndarray:
     return actions
 
 
+#: what to use instead of ``render()``
+_NO_RENDERING = "these environments do not render (draw rollouts with skill-plot or planner.plot instead)"
+
+
+def _render() -> None:
+    """Gymnasium's ``render()`` with ``render_mode=None``, the only mode here: a warning that says what
+    to use instead, and no frame."""
+    gym.logger.warn(f"render() returns None: {_NO_RENDERING}", stacklevel=3)  # at the caller of render()
+
+
 def _check_options(options: dict | None) -> None:
     """Refuse reset options: these environments define none (their settings are ``make`` arguments)."""
     if options:
@@ -66,10 +77,12 @@ class BatchVectorEnv(VectorEnv):
     ``_final_info`` marking the rows that ended.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}
+    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
+    render_mode = None
 
     def __init__(self, core: Core) -> None:
         self.core = core
+        self._needs_reset = True  # the core holds no episodes until reset (or set_state)
         self.num_envs = core.num_envs
         self.single_observation_space, self.single_action_space = _spaces(core)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -93,9 +106,12 @@ class BatchVectorEnv(VectorEnv):
                 raise ValueError(f"got {len(seeds)} seeds for {self.num_envs} environments")
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
         self.core.reset(np.ones(self.num_envs, dtype=bool), self._rngs)
+        self._needs_reset = False
         return self.core.observe(), self.core.info()
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        if self._needs_reset:
+            raise ResetNeeded("Cannot call step() before calling reset(): the environments hold no episodes yet")
         actions = _check_actions(actions, self.num_envs)
         terminated, truncated = self.core.step(actions)
         obs, infos = self.core.observe(), self.core.info()
@@ -126,6 +142,10 @@ class BatchVectorEnv(VectorEnv):
         self._rngs = [seeding.np_random()[0] for _ in range(self.num_envs)]
         for rng, rng_state in zip(self._rngs, state["rngs"]):
             rng.bit_generator.state = rng_state
+        self._needs_reset = False
+
+    def render(self) -> None:
+        _render()
 
 
 class SingleEnv(gym.Env):
@@ -153,6 +173,9 @@ class SingleEnv(gym.Env):
         action = _check_actions(action, None)
         terminated, truncated = self.core.step(action[None])
         return self.core.observe()[0], 0.0, bool(terminated[0]), bool(truncated[0]), _first(self.core.info())
+
+    def render(self) -> None:
+        _render()
 
 
 def _first(info: dict[str, np.ndarray]) -> dict[str, Any]:
@@ -186,8 +209,7 @@ ENV_CONFIGS = {
 def _check_render_mode(render_mode: str | None) -> None:
     """Accept Gymnasium's ``render_mode=None`` (what generic code passes); there is nothing to render."""
     if render_mode is not None:
-        raise ValueError(f"render_mode {render_mode!r} is not supported: these environments do not render "
-                         f"(draw rollouts with skill-plot or planner.plot instead)")
+        raise ValueError(f"render_mode {render_mode!r} is not supported: {_NO_RENDERING}")
 
 
 def _factories(env_id: str, core_cls: type) -> tuple[Callable, Callable]:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 
-from planner.fields import check_fields, coerce_text, field_type
+from planner.fields import check_fields, coerce_text, field_type, is_int
 from skills.diayn import DIAYNConfig
 from skills.envs import ENV_IDS, BatchVectorEnv, check_env_kwargs, env_config_type, plain_env_kwargs
 from skills.sac import SACConfig
@@ -58,8 +58,10 @@ class Preset:
         ``VALUE`` is read for the field's type (``planner.fields.coerce_text``): ``false`` is False
         for a bool, ``1e4`` is 10000 for an int, a Python literal where it is one (``0.02``,
         ``(256, 256)``) and a string otherwise (``env.start_lane=random``). The result is named
-        after its overrides, e.g. ``highway_prior+diayn.beta=0.02``; a resumed run must repeat them
-        (in any order: resuming compares ``settings()``, not names).
+        after its overrides, e.g. ``highway_prior+diayn.beta=0.02``, with the values as the config
+        holds them, so that equal settings written differently (``[256,256]``, ``(256, 256)``;
+        ``1`` and ``1.0`` for a float) give the same name; a resumed run must repeat them (in any
+        order: resuming compares ``settings()``, not names).
         """
         preset, name = self, self.name
         for item in overrides:
@@ -68,14 +70,15 @@ class Preset:
             if not sep or not attr or section not in ("diayn", "sac", "env"):
                 raise ValueError(f"override {item!r} must look like diayn.FIELD=VALUE, sac.FIELD=VALUE or env.FIELD=VALUE")
             try:
-                preset = preset._override(section, attr, text)
+                preset, value = preset._override(section, attr, text)
             except TypeError as error:  # a config's range check met a value of another type
                 raise ValueError(f"override {item!r}: {error}") from error
-            name += f"+{key}={text}"
+            name += f"+{key}={_name_text(value)}"
         return replace(preset, name=name)
 
-    def _override(self, section: str, attr: str, text: str) -> "Preset":
-        """This preset with field ``attr`` of ``section`` set from its command-line text."""
+    def _override(self, section: str, attr: str, text: str) -> tuple["Preset", object]:
+        """This preset with field ``attr`` of ``section`` set from its command-line text, and the
+        value as the config holds it (checked and made plain)."""
         config_type = env_config_type(self.env_id) if section == "env" else type(getattr(self, section))
         if attr not in {f.name for f in fields(config_type)}:
             raise ValueError(f"{self.env_id} has no setting {attr!r}" if section == "env"
@@ -84,15 +87,25 @@ class Preset:
         if is_dataclass(annotation):
             raise ValueError(f"{config_type.__name__}.{attr} is a nested config; it cannot be set from text")
         value = coerce_text(text, annotation)
+        if annotation is float and is_int(value):  # 1 and 1.0 are the same setting
+            value = float(value)
         if section == "env":
             env_kwargs = {**self.env_kwargs, attr: value}
             check_env_kwargs(self.env_id, env_kwargs)
-            return replace(self, env_kwargs=env_kwargs)
-        return replace(self, **{section: replace(getattr(self, section), **{attr: value})})
+            preset = replace(self, env_kwargs=env_kwargs)
+            return preset, preset.env_kwargs[attr]
+        config = replace(getattr(self, section), **{attr: value})
+        return replace(self, **{section: config}), getattr(config, attr)
 
     def make_env(self, num_envs: int | None = None) -> BatchVectorEnv:
         """The preset's vector environment (``num_envs`` defaults to the DIAYN config's)."""
         return ENV_IDS[self.env_id][1](self.diayn.num_envs if num_envs is None else num_envs, **self.env_kwargs)
+
+
+def _name_text(value: object) -> str:
+    """An override's value in a run's name: a string as it is, anything else as the Python literal
+    ``--set`` reads back, without spaces (``(256,256)``), as the name also names the run's folder."""
+    return value if isinstance(value, str) else repr(value).replace(" ", "")
 
 
 _GRID_SAC = SACConfig(gamma=0.95)

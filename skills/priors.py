@@ -6,6 +6,11 @@ actually executed, i.e. after the policy's tanh squashing; ``sample`` draws from
 the Gaussian and clips to ``[-1, 1]``, as the actuators would. Priors read the
 observation by feature name, so the lane-keeping prior works with and without
 traffic features.
+
+A prior of your own is a ``GaussianPrior`` subclass with a ``name``, the
+``features`` it reads and ``mean_std``; ``register_prior`` makes it known by name
+to ``DIAYNConfig(prior=...)``. Only training uses a prior: a skill file keeps its
+name as metadata, so it loads, plans and plots where the prior is not registered.
 """
 
 from __future__ import annotations
@@ -24,9 +29,13 @@ _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 
 
 class GaussianPrior:
-    """Base class: subclasses give ``mean_std(obs) -> (mean, std)``, both ``(B, 2)``."""
+    """Base class: subclasses give ``mean_std(obs) -> (mean, std)``, both ``(B, 2)``, finite, std > 0.
 
-    name = "gaussian"
+    ``log_prob`` and ``sample`` check what ``mean_std`` returns, so that a faulty prior
+    is refused by name instead of turning the pseudo-reward into NaN.
+    """
+
+    name = "gaussian"  #: how configs and skill files refer to the prior (set by every subclass)
     features: tuple[str, ...] = ()  #: observation features the prior reads
 
     def __init__(self, layout: FeatureLayout) -> None:
@@ -36,17 +45,37 @@ class GaussianPrior:
         self.layout = layout
 
     def mean_std(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The Gaussian's ``(mean, std)`` at checked observations ``(B, obs_dim)``: both ``(B, 2)``."""
         raise NotImplementedError
 
-    def _check(self, obs: np.ndarray) -> np.ndarray:
+    def _checked_mean_std(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``mean_std`` of checked observations, its output checked too.
+
+        One fast test per call (a few microseconds for a training batch); only when it
+        fails is it worked out which promise ``mean_std`` broke, for the message.
+        """
         obs = np.asarray(obs, dtype=float)
         check_shape(f"observation for prior {self.name!r}", obs, (None, self.layout.dim))
         check_finite(f"observation for prior {self.name!r}", obs)
-        return obs
+        mean, std = (np.asarray(v, dtype=float) for v in self.mean_std(obs))
+        shape = (len(obs), vehicle.ACTION_DIM)
+        if not (mean.shape == shape == std.shape and np.isfinite(mean).all() and np.isfinite(std).all()
+                and (std > 0).all()):
+            self._refuse(mean, std, shape)
+        return mean, std
+
+    def _refuse(self, mean: np.ndarray, std: np.ndarray, shape: tuple[int, int]) -> None:
+        """Raise the ``ValueError`` naming what is wrong with ``mean_std``'s output (the fast test failed)."""
+        for what, value in (("mean", mean), ("std", std)):
+            check_shape(f"prior {self.name!r}: mean_std's {what}", value, shape)
+            check_finite(f"prior {self.name!r}: mean_std's {what}", value)
+        first = np.argwhere(std <= 0)[0]
+        raise ValueError(f"prior {self.name!r}: mean_std returned std <= 0 (first {std[tuple(first)]} at "
+                         f"index {first.tolist()}); a Gaussian needs std > 0 in every row and column")
 
     def log_prob(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
         """``log pi_prior(action | obs)`` for ``(B, obs_dim)``, ``(B, 2)``: shape ``(B,)``."""
-        mean, std = self.mean_std(self._check(obs))
+        mean, std = self._checked_mean_std(obs)
         action = np.asarray(action, dtype=float)
         check_shape(f"action for prior {self.name!r}", action, (len(mean), vehicle.ACTION_DIM))
         check_finite(f"action for prior {self.name!r}", action)
@@ -55,13 +84,52 @@ class GaussianPrior:
 
     def sample(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Draw ``(B, 2)`` actions, clipped to ``[-1, 1]``."""
-        mean, std = self.mean_std(self._check(obs))
+        mean, std = self._checked_mean_std(obs)
         return np.clip(mean + std * rng.standard_normal(mean.shape), -1.0, 1.0)
 
     def _feature(self, obs: np.ndarray, name: str) -> np.ndarray:
         return obs[:, self.layout.columns(name)]
 
 
+#: the priors by name; ``register_prior`` adds one
+PRIORS: dict[str, type[GaussianPrior]] = {}
+
+
+def register_prior(cls: type[GaussianPrior]) -> type[GaussianPrior]:
+    """Make prior class ``cls`` known by its ``name`` to ``DIAYNConfig(prior=...)`` and ``make_prior``.
+
+    Returns ``cls``, so it also works as a class decorator. Registering the same class
+    again does nothing; another class of a registered name is refused, as are a class that
+    is not a ``GaussianPrior`` subclass, one without its own non-empty string ``name``,
+    ``features`` that are not a tuple of feature names and a missing ``mean_std``.
+    """
+    if not (isinstance(cls, type) and issubclass(cls, GaussianPrior)) or cls is GaussianPrior:
+        raise TypeError(f"register_prior takes a subclass of skills.priors.GaussianPrior, got {cls!r}")
+    name = vars(cls).get("name")
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"prior class {cls.__qualname__} must set its own class attribute name, a non-empty string "
+                         f"(how configs and skill files refer to it), got {name!r}")
+    if not (isinstance(cls.features, tuple) and all(isinstance(f, str) for f in cls.features)):
+        raise ValueError(f"prior {name!r}: features must be a tuple of observation feature names, got {cls.features!r}")
+    if cls.mean_std is GaussianPrior.mean_std:
+        raise ValueError(f"prior {name!r}: {cls.__qualname__} does not define mean_std(obs) -> (mean, std)")
+    registered = PRIORS.setdefault(name, cls)
+    if registered is not cls:
+        raise ValueError(f"a prior named {name!r} is already registered ({registered.__module__}."
+                         f"{registered.__qualname__}): give {cls.__qualname__} another name")
+    return cls
+
+
+def prior_class(name: str) -> type[GaussianPrior]:
+    """The registered prior class called ``name``; a ``ValueError`` lists the known names and says how to add one."""
+    if name not in PRIORS:
+        raise ValueError(f"unknown prior {name!r}; known: {', '.join(PRIORS)} (a prior of your own must be "
+                         f"registered in this process first: skills.priors.register_prior(YourPrior), a "
+                         f"GaussianPrior subclass with name = {name!r})")
+    return PRIORS[name]
+
+
+@register_prior
 class DiagonalPrior(GaussianPrior):
     """Algorithm 2: push toward the corner of the current quadrant (mean ``0.5 sign``, std 0.2)."""
 
@@ -79,6 +147,7 @@ class DiagonalPrior(GaussianPrior):
         return self.speed * np.sign(pos), np.full_like(pos, self.std)
 
 
+@register_prior
 class RowPrior(GaussianPrior):
     """Algorithm 3: stay within the band ``y in [low, high]``.
 
@@ -150,6 +219,7 @@ def _pure_pursuit_steer(
     return np.clip(delta / vehicle.MAX_STEER, -1.0, 1.0)
 
 
+@register_prior
 class LaneKeepingPrior(GaussianPrior):
     """Appendix B.2: steering ``N(pure pursuit, 0.1)``, acceleration ``N(0, 1)``."""
 
@@ -169,13 +239,6 @@ class LaneKeepingPrior(GaussianPrior):
         return mean, std
 
 
-PRIORS: dict[str, type[GaussianPrior]] = {
-    cls.name: cls for cls in (DiagonalPrior, RowPrior, LaneKeepingPrior)
-}
-
-
 def make_prior(name: str, layout: FeatureLayout) -> GaussianPrior:
-    """Build a prior by name (``diagonal``, ``row``, ``lane_keeping``) for an observation layout."""
-    if name not in PRIORS:
-        raise ValueError(f"unknown prior {name!r}; known: {', '.join(PRIORS)}")
-    return PRIORS[name](layout)
+    """Build a registered prior by name (``diagonal``, ``row``, ``lane_keeping``, ...) for an observation layout."""
+    return prior_class(name)(layout)

@@ -246,15 +246,21 @@ def run(
 
 
 def train(
-    preset: Preset, out: str | os.PathLike, steps: int | None = None, seed: int = 0, resume: bool = False,
+    preset: Preset | str, out: str | os.PathLike, steps: int | None = None, seed: int = 0, resume: bool = False,
     checkpoint_every: int = 10, progress: bool = True, callback: Callable[[dict], None] | None = None,
     export_every: int | None = None,
 ) -> SkillSet:
-    """Train ``preset`` for ``steps`` environment steps (default: the preset's) into ``out``.
+    """Train ``preset`` (a ``Preset``, or a preset's name as ``skill-train`` takes it) for ``steps``
+    environment steps (default: the preset's) into ``out``.
 
     ``callback(metrics)`` runs after each iteration's CSV row and checkpoint (tests use it
     to interrupt a run). Returns the exported ``SkillSet``.
     """
+    if isinstance(preset, str):
+        preset = get_preset(preset)
+    elif not isinstance(preset, Preset):
+        raise TypeError(f"preset must be a skills.presets.Preset or a preset name ({', '.join(PRESETS)}), "
+                        f"got {type(preset).__name__}")
     steps = preset.steps if steps is None else steps
     diayn, export_every = set_up(preset, out, steps, seed, resume, checkpoint_every, export_every)
     return run(diayn, preset, out, steps, seed, checkpoint_every, progress, callback, export_every)

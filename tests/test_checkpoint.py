@@ -128,6 +128,29 @@ def test_missing_truncated_corrupted(trained, tmp_path):
     _expect_error(tmp_path / "text.pt", "not a readable torch file")
 
 
+def test_a_long_library_message_is_cut_between_sentences(trained, tmp_path):
+    """torch's message for a truncated file runs to four sentences: whole ones are quoted, and the cut is marked."""
+    _, path = trained
+    (tmp_path / "truncated.pt").write_bytes(path.read_bytes()[:1000])
+    message = _expect_error(tmp_path / "truncated.pt", "not a readable torch file", "[RuntimeError: ")
+    quoted = message.split("[RuntimeError: ", 1)[1]
+    assert quoted.endswith(". ...]") or (quoted.endswith(".]") and len(quoted) <= 302), message
+    assert "central directory" in quoted and len(message) < 450
+
+
+@pytest.mark.parametrize("text, quoted", [
+    ("", "OSError"),
+    ("short.", "OSError: short."),
+    ("One sentence. " * 30, "OSError: " + "One sentence. " * 21 + "..."),
+    ("word " * 100, "OSError: " + "word " * 60 + "..."),
+    ("one\n  two", "OSError: one two"),
+], ids=["empty", "short", "sentences", "no-sentence-end", "lines"])
+def test_quoted_errors_keep_whole_sentences_or_words(text, quoted):
+    from skills.checkpoint import _quote
+
+    assert _quote(OSError(text)) == quoted
+
+
 def test_wrong_version_and_foreign_files(trained, tmp_path):
     _, path = trained
     data = torch.load(path, weights_only=True)
@@ -209,17 +232,26 @@ def test_flipped_tensor_bytes_fail_the_crc_check(tmp_path):
     (lambda d: {"env_id": "skillplan/HighwayTraffic-v0"}, ("observation layout", "is not that of", "HighwayTraffic")),
     (lambda d: {"env_id": "skillplan/Gridworld-v0", "env_kwargs": {}}, ("observation layout", "Gridworld")),
     (lambda d: {"features": "speed,wings"}, ("features 'speed,wings'", "unknown observation feature 'wings'")),
-    (lambda d: {"prior": "wiggle"}, ("unknown prior 'wiggle'", "lane_keeping")),
+    (lambda d: {"prior": 3}, ("field 'prior' has type int",)),
     (lambda d: {"beta": float("nan")}, ("beta, steps and seed must be finite and >= 0",)),
     (lambda d: {"steps": -5}, ("beta, steps and seed must be finite and >= 0",)),
 ], ids=["scale-0", "scale-negative", "scale-inf", "offset-nan", "log-std-nan", "log-std-inverted", "weights-nan",
         "unknown-setting", "bad-setting-value", "fixed-setting", "other-env", "gridworld-env", "unknown-feature",
-        "unknown-prior", "beta-nan", "steps-negative"])
+        "prior-not-a-name", "beta-nan", "steps-negative"])
 def test_metadata_values_are_checked(trained, tmp_path, change, words):
     _, path = trained
     data = torch.load(path, weights_only=True)
     save_atomic({**data, **change(data)}, tmp_path / "bad.pt")
     _expect_error(tmp_path / "bad.pt", *words)
+
+
+def test_a_prior_not_registered_here_is_kept_as_its_name(trained, tmp_path):
+    """Acting never uses the prior: a file trained with one of the user's own loads anywhere."""
+    _, path = trained
+    save_atomic({**torch.load(path, weights_only=True), "prior": "wiggle"}, tmp_path / "custom.pt")
+    skills = load_skills(tmp_path / "custom.pt")
+    assert skills.prior == "wiggle" and "prior='wiggle'" in repr(skills)
+    assert skills.rollout(1)[0].shape == (10, 1, 51, 4)
 
 
 def test_env_kwargs_the_environment_has_still_load(trained, tmp_path):
@@ -306,6 +338,19 @@ def test_stochastic_actions_are_tanh_of_a_gaussian_with_the_clamped_std(trained,
     z = (np.arctanh(actions.astype(np.float64)) - mean) / np.exp(-3.0)
     np.testing.assert_allclose(z.mean(0), 0.0, atol=0.1)
     np.testing.assert_allclose(z.std(0), 1.0, rtol=0.05)
+
+
+def test_stochastic_actions_take_a_generator_or_a_seed(trained):
+    diayn, path = trained
+    skills = load_skills(path)
+    obs = diayn.env.reset(seed=0)[0]
+    seeded = skills.act(obs, 2, deterministic=False, rng=7)
+    np.testing.assert_array_equal(seeded, skills.act(obs, 2, deterministic=False, rng=np.random.default_rng(7)))
+    np.testing.assert_array_equal(seeded, skills.act(obs, 2, deterministic=False, rng=np.int64(7)))
+    assert not np.allclose(seeded, skills.act(obs, 2))
+    for bad in (0.5, "7", True, np.random.RandomState(7)):
+        with pytest.raises(TypeError, match="rng must be a numpy Generator, an integer seed or None, got"):
+            skills.act(obs, 2, deterministic=False, rng=bad)
 
 
 def test_rollout_row_k_runs_skill_k(trained):

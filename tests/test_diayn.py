@@ -3,6 +3,7 @@
 import copy
 import math
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch
@@ -26,6 +27,29 @@ def test_config_names_the_bad_field():
         with pytest.raises(ValueError, match=r"disc_hidden must be a non-empty tuple of positive widths"):
             DIAYNConfig(disc_hidden=widths)
     assert DIAYNConfig(features=" speed , lane").features == "speed,lane"
+
+
+@pytest.mark.parametrize("field, spec", [
+    ("features", "speed,,lane"), ("features", "speed,"), ("features", ",speed"), ("features", "speed, ,lane"),
+    ("relative_features", "y,,speed"),
+])
+def test_config_refuses_an_empty_feature_name(field, spec):
+    """``"speed,,lane"`` is most likely a name left out: refused rather than trained as ``"speed,lane"``."""
+    with pytest.raises(ValueError, match=f"DIAYNConfig.{field} has an empty feature name in {spec!r}"):
+        DIAYNConfig(**{"features": "speed,y", field: spec})
+
+
+@pytest.mark.parametrize("make", [
+    lambda: gym.make_vec("skillplan/Highway-v0", num_envs=10, vectorization_mode="sync"),
+    lambda: gym.make("skillplan/Highway-v0"),
+    lambda: "skillplan/Highway-v0",
+], ids=["sync-vector-env", "single-env", "env-id"])
+def test_diayn_refuses_an_environment_it_cannot_train_on(make):
+    with pytest.raises(TypeError, match=r"DIAYN trains on this project's vector environments .*"
+                                        r"gymnasium.make_vec\('skillplan/Highway-v0', num_envs=N\)"):
+        DIAYN(make(), DIAYNConfig(), SACConfig(hidden=(32, 32), buffer_size=1000))
+    sac = SACConfig(hidden=(32, 32), buffer_size=1000)
+    assert DIAYN(gym.make_vec("skillplan/Highway-v0", num_envs=10), DIAYNConfig(), sac).env.num_envs == 10  # as advised
 
 
 def test_pseudo_reward_on_hand_made_inputs():

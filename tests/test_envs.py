@@ -325,6 +325,29 @@ def test_render_mode_none_is_accepted_and_others_refused(env_id):
         gym.make(env_id, render_mode="rgb_array")
 
 
+@pytest.mark.parametrize("env_id", IDS)
+def test_render_says_what_to_use_instead(env_id):
+    """As Gymnasium environments made with render_mode=None do: a warning, and no frame."""
+    env, envs = gym.make(env_id), gym.make_vec(env_id, num_envs=2)
+    env.reset(seed=0)
+    for target in (env, envs):
+        assert target.render_mode is None
+        with pytest.warns(UserWarning, match="do not render.*skill-plot or planner.plot"):
+            assert target.render() is None
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_vector_env_refuses_a_step_before_reset(env_id):
+    envs = gym.make_vec(env_id, num_envs=2)
+    with pytest.raises(gym.error.ResetNeeded, match=r"Cannot call step\(\) before calling reset\(\)"):
+        envs.step(np.zeros((2, 2)))
+    envs.reset(seed=0)
+    assert envs.step(np.zeros((2, 2)))[0].shape == (2, OBS_DIM[env_id])
+    restored = gym.make_vec(env_id, num_envs=2)
+    restored.set_state(envs.get_state())  # where a resumed training run's episodes were: no reset needed
+    np.testing.assert_array_equal(restored.step(np.zeros((2, 2)))[0], envs.step(np.zeros((2, 2)))[0])
+
+
 def test_gridworld_clips_actions_to_the_unit_box():
     """An action outside [-1, 1]^2 moves the point by at most 1 per axis."""
     env = gym.make("skillplan/Gridworld-v0")

@@ -9,13 +9,17 @@ from planner.road import ROAD
 from skills.envs import make_gridworld_vec
 from skills.gridworld import GridworldCore
 from skills.highway import EGO_LAYOUT, TRAFFIC_LAYOUT, observe_ego
+from skills import priors
+from skills.diayn import DIAYNConfig
 from skills.priors import (
     DiagonalPrior,
+    GaussianPrior,
     LaneKeepingPrior,
     PurePursuitConfig,
     RowPrior,
     make_prior,
     pure_pursuit_steer,
+    register_prior,
 )
 
 GRID_LAYOUT = GridworldCore(1).layout
@@ -217,3 +221,96 @@ def test_pure_pursuit_lookahead_has_a_floor_at_low_speed():
     alpha = np.arctan2(-1.0, 5.0)
     assert steer[0] == np.clip(np.arctan(8.0 * np.sin(alpha) / np.hypot(5.0, 1.0)) / 0.0524, -1, 1)
     assert steer[2] == 0.0
+
+
+class StraightPrior(GaussianPrior):
+    """A user's prior: keep the heading at zero."""
+
+    name = "straight"
+    features = ("heading",)
+
+    def mean_std(self, obs):
+        mean = np.zeros((len(obs), 2))
+        mean[:, 1] = np.clip(-self._feature(obs, "heading")[:, 0] / 0.5, -1, 1)
+        return mean, np.full((len(obs), 2), 0.3)
+
+
+@pytest.fixture
+def registry(monkeypatch):
+    """A copy of the prior registry for one test, so that what it registers is gone after it."""
+    monkeypatch.setattr(priors, "PRIORS", dict(priors.PRIORS))
+
+
+def test_a_registered_prior_is_known_by_name(registry):
+    with pytest.raises(ValueError, match=r"unknown prior 'straight'.*register_prior\(YourPrior\)"):
+        DIAYNConfig(prior="straight")
+    with pytest.raises(ValueError, match=r"unknown prior 'straight'.*register_prior"):
+        make_prior("straight", EGO_LAYOUT)
+    assert register_prior(StraightPrior) is StraightPrior
+    assert register_prior(StraightPrior) is StraightPrior  # again: nothing changes
+    assert isinstance(make_prior("straight", EGO_LAYOUT), StraightPrior)
+    assert DIAYNConfig(prior="straight").prior == "straight"
+
+
+def test_register_prior_refuses_what_would_fail_later(registry):
+    class Clash(StraightPrior):
+        name = "lane_keeping"
+
+    class Unnamed(StraightPrior):
+        pass
+
+    class NoMeanStd(GaussianPrior):
+        name = "no_mean_std"
+
+    class OneFeature(StraightPrior):
+        name = "one_feature"
+        features = "heading"
+
+    with pytest.raises(ValueError, match=r"'lane_keeping' is already registered \(skills\.priors\.LaneKeepingPrior\)"):
+        register_prior(Clash)
+    with pytest.raises(ValueError, match="Unnamed must set its own class attribute name"):
+        register_prior(Unnamed)
+    with pytest.raises(ValueError, match="NoMeanStd does not define mean_std"):
+        register_prior(NoMeanStd)
+    with pytest.raises(ValueError, match="features must be a tuple of observation feature names, got 'heading'"):
+        register_prior(OneFeature)
+    for not_a_prior in (GaussianPrior, int, "straight", StraightPrior(EGO_LAYOUT)):
+        with pytest.raises(TypeError, match="register_prior takes a subclass of skills.priors.GaussianPrior"):
+            register_prior(not_a_prior)
+    assert priors.PRIORS["lane_keeping"] is LaneKeepingPrior and "no_mean_std" not in priors.PRIORS
+
+
+class BadPrior(GaussianPrior):
+    """``mean_std`` returns what it is given, to break each of its promises in turn."""
+
+    name = "bad"
+
+    def __init__(self, layout, mean, std):
+        super().__init__(layout)
+        self.mean, self.std = mean, std
+
+    def mean_std(self, obs):
+        return self.mean, self.std
+
+
+@pytest.mark.parametrize("mean, std, message", [
+    (np.zeros((3, 2)), np.array([[0.3, 0.3], [0.3, 0.0], [0.3, 0.3]]),
+     r"prior 'bad': mean_std returned std <= 0 \(first 0.0 at index \[1, 1\]\)"),
+    (np.zeros((3, 2)), np.full((3, 2), -0.1), r"prior 'bad': mean_std returned std <= 0"),
+    (np.zeros((3, 2)), np.full((3, 2), np.nan), r"prior 'bad': mean_std's std contains NaN or infinite"),
+    (np.full((3, 2), np.inf), np.ones((3, 2)), r"prior 'bad': mean_std's mean contains NaN or infinite"),
+    (np.zeros((3, 2)), np.ones((3, 2)) * np.inf, r"prior 'bad': mean_std's std contains NaN or infinite"),
+    (np.zeros(3), np.ones((3, 2)), r"prior 'bad': mean_std's mean must have shape \(3, 2\), got \(3,\)"),
+    (np.zeros((3, 2)), np.ones((1, 2)), r"prior 'bad': mean_std's std must have shape \(3, 2\), got \(1, 2\)"),
+], ids=["std-zero", "std-negative", "std-nan", "mean-inf", "std-inf", "mean-1d", "std-one-row"])
+def test_a_prior_whose_mean_std_breaks_its_promise_is_refused_by_name(mean, std, message):
+    prior, obs = BadPrior(GRID_LAYOUT, mean, std), np.zeros((3, 2))
+    with pytest.raises(ValueError, match=message):
+        prior.log_prob(obs, np.zeros((3, 2)))
+    with pytest.raises(ValueError, match=message):
+        prior.sample(obs, RNG)
+
+
+def test_mean_std_may_return_lists():
+    prior = BadPrior(GRID_LAYOUT, [[0.0, 0.0]], [[1.0, 1.0]])
+    assert prior.log_prob(np.zeros((1, 2)), np.zeros((1, 2)))[0] == pytest.approx(2 * stats.norm.logpdf(0.0))

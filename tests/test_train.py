@@ -4,13 +4,20 @@ import csv
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
+from planner.scenario import Scenario
+from planner.search import PlanConfig, plan
+from skills import priors
+from skills.adapter import SkillPrimitives
 from skills.diayn import DIAYN
 from skills.checkpoint import TRAIN_FORMAT, CheckpointError, load_checked, load_skills, save_atomic
 from skills.presets import PRESETS, get_preset
 import skills.train
+from skills.plot import main as plot_main
+from skills.priors import GaussianPrior, register_prior
 from skills.train import main, train
 
 
@@ -187,6 +194,17 @@ def test_cli(tmp_path, capsys):
     assert load_skills(tmp_path / "skills.pt").preset == "gridworld"
 
 
+def test_train_takes_a_preset_or_its_name(tmp_path):
+    skills = train("gridworld", tmp_path / "by_name", steps=400, progress=False)
+    assert skills.preset == "gridworld" and load_skills(tmp_path / "by_name" / "skills.pt").steps == 400
+    with pytest.raises(ValueError, match="unknown preset 'nope'; known: gridworld, "):
+        train("nope", tmp_path / "nope", progress=False)
+    for not_a_preset in (3, get_preset("gridworld").diayn, None):
+        with pytest.raises(TypeError, match="preset must be a skills.presets.Preset or a preset name"):
+            train(not_a_preset, tmp_path / "bad", progress=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["by_name"]
+
+
 def test_overrides_replace_fields_and_name_the_variant():
     base = get_preset("highway_prior")
     variant = base.with_overrides(["diayn.beta=0.02", "sac.batch_size=128", "env.start_lane=random"])
@@ -194,6 +212,71 @@ def test_overrides_replace_fields_and_name_the_variant():
     assert variant.name == "highway_prior+diayn.beta=0.02+sac.batch_size=128+env.start_lane=random"
     assert (base.diayn.beta, base.env_kwargs) == (0.05, {})  # the preset itself is untouched
     assert variant.make_env(2).num_envs == 2
+
+
+@pytest.mark.parametrize("spellings, name", [
+    (["(256,256)", "[256,256]", "(256, 256)"], "gridworld+sac.hidden=(256,256)"),
+    (["(64,)", "[64]"], "gridworld+sac.hidden=(64,)"),
+    (["1", "1.0", "1e0"], "gridworld+diayn.beta=1.0"),
+    (["100", "1e2", "100.0"], "gridworld+sac.batch_size=100"),
+    (["false", "False", "no", "0"], "gridworld+diayn.mirror_skills=False"),
+    (["speed,lane", "speed, lane", " speed,lane"], "highway_speed_lane+diayn.features=speed,lane"),
+    (["8", "8.0"], "gridworld+env.half_size=8.0"),
+    (["2", "2.0"], "highway_speed_lane+env.start_lane=2"),
+], ids=["tuple", "one-item-tuple", "float", "int", "bool", "features", "env-float", "env-lane"])
+def test_an_override_is_named_by_its_value_not_its_spelling(spellings, name):
+    """Equal settings written differently name the same run (and so the same default --out folder)."""
+    base = get_preset(name.split("+")[0])
+    key = name.split("+")[1].split("=")[0]
+    variants = [base.with_overrides([f"{key}={text}"]) for text in spellings]
+    assert {v.name for v in variants} == {name}
+    assert all(v.settings() == variants[0].settings() for v in variants)
+    assert get_preset(base.name).with_overrides([name.split("+", 1)[1]]).name == name  # the name reads back
+
+
+def test_resuming_with_the_overrides_written_differently_keeps_the_runs_name(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the default --out, runs/NAME, is the same folder too
+    main(["gridworld", "--steps", "400", "--set", "sac.hidden=(32,32)"])
+    main(["gridworld", "--steps", "800", "--set", "sac.hidden=[32, 32]", "--resume"])
+    skills = load_skills(tmp_path / "runs" / "gridworld+sac.hidden=(32,32)" / "skills.pt")
+    assert (skills.steps, skills.preset) == (800, "gridworld+sac.hidden=(32,32)")
+    assert [p.name for p in (tmp_path / "runs").iterdir()] == ["gridworld+sac.hidden=(32,32)"]
+
+
+class StraightPrior(GaussianPrior):
+    """A user's own prior: keep the heading at zero."""
+
+    name = "straight"
+    features = ("heading",)
+
+    def mean_std(self, obs):
+        mean = np.zeros((len(obs), 2))
+        mean[:, 1] = np.clip(-self._feature(obs, "heading")[:, 0] / 0.5, -1, 1)
+        return mean, np.full((len(obs), 2), 0.3)
+
+
+def test_skills_of_a_prior_not_registered_here_load_plan_and_plot(tmp_path, monkeypatch):
+    """Acting never uses the prior, so its name is only metadata; resuming the run needs it registered."""
+    monkeypatch.setattr(priors, "PRIORS", dict(priors.PRIORS))  # registrations last for this test only
+    register_prior(StraightPrior)
+    preset = _tiny("highway_speed_lane")
+    preset = replace(preset, name="mine", diayn=replace(preset.diayn, prior="straight", learning_starts=1000))
+    run = tmp_path / "run"
+    train(preset, run, steps=200, progress=False)
+    del priors.PRIORS["straight"]  # as in another process, which did not register it
+
+    skills = load_skills(run / "skills.pt")
+    assert (skills.prior, skills.preset) == ("straight", "mine")
+    assert plan(Scenario.from_seed(0), SkillPrimitives(skills), PlanConfig(budget=20)).n_samples > 0
+    plot_main([str(run / "skills.pt"), "--out", str(tmp_path / "rep.png"), "--rollouts", "1"])
+    plot_main(["--curves", str(run), "--out", str(tmp_path / "curves.png")])
+    assert all((tmp_path / f).read_bytes()[:4] == b"\x89PNG" for f in ("rep.png", "curves.png"))
+    with pytest.raises(ValueError, match=r"unknown prior 'straight'.*register_prior\(YourPrior\)"):
+        train(preset, run, steps=400, resume=True, progress=False)
+    with pytest.raises(ValueError, match=r"DIAYNConfig.prior: unknown prior 'straight'.*register_prior"):
+        replace(preset.diayn, beta=0.1)
+    register_prior(StraightPrior)
+    assert train(preset, run, steps=400, resume=True, progress=False).steps == 400
 
 
 @pytest.mark.parametrize("override, message", [
