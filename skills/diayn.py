@@ -102,13 +102,11 @@ class DIAYNConfig:
 
 
 def _feature_names(field: str, spec: str) -> list[str]:
-    """The names of comma-separated feature list ``spec``, refusing an empty one (``"speed,,lane"``,
-    ``"speed,"``: most likely a name left out, which would silently train on fewer features)."""
-    names = parse_names(spec)
-    if len(names) != spec.count(",") + 1:
-        raise ValueError(f"DIAYNConfig.{field} has an empty feature name in {spec!r}: give names separated by "
-                         f"single commas, e.g. 'speed,lane'")
-    return names
+    """The names of comma-separated feature list ``spec`` (``skills.features.parse_names``), an error naming the field."""
+    try:
+        return parse_names(spec)
+    except ValueError as error:
+        raise ValueError(f"DIAYNConfig.{field}: {error}") from None
 
 
 def pseudo_reward(

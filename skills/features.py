@@ -97,9 +97,14 @@ class FeatureLayout:
 
 
 def parse_names(spec: str | list[str] | tuple[str, ...]) -> list[str]:
-    """``"speed, lane"`` -> ``["speed", "lane"]``; lists pass through."""
-    names = [n.strip() for n in spec.split(",")] if isinstance(spec, str) else [str(n) for n in spec]
-    names = [n for n in names if n]
-    if not names:
+    """``"speed, lane"`` -> ``["speed", "lane"]``; lists pass through.
+
+    An empty name (``"speed,,lane"``, ``"speed,"``) is refused: most likely a name left
+    out, which would otherwise select fewer features without a word.
+    """
+    names = [n.strip() for n in spec.split(",")] if isinstance(spec, str) else [str(n).strip() for n in spec]
+    if not any(names):
         raise ValueError("empty observation feature selection")
+    if not all(names):
+        raise ValueError(f"an empty feature name in {spec!r}: give names separated by single commas, e.g. 'speed,lane'")
     return names

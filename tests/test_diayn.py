@@ -35,7 +35,7 @@ def test_config_names_the_bad_field():
 ])
 def test_config_refuses_an_empty_feature_name(field, spec):
     """``"speed,,lane"`` is most likely a name left out: refused rather than trained as ``"speed,lane"``."""
-    with pytest.raises(ValueError, match=f"DIAYNConfig.{field} has an empty feature name in {spec!r}"):
+    with pytest.raises(ValueError, match=f"DIAYNConfig.{field}: an empty feature name in {spec!r}"):
         DIAYNConfig(**{"features": "speed,y", field: spec})
 
 

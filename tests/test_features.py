@@ -43,7 +43,10 @@ def test_unknown_or_empty_selection_raises_naming_it():
         EGO_LAYOUT.select("front")
     with pytest.raises(ValueError, match="empty observation feature selection"):
         EGO_LAYOUT.select(" , ")
-    assert parse_names(" speed , lane ,") == ["speed", "lane"]
+    assert parse_names(" speed , lane") == ["speed", "lane"]
+    for spec in ["speed,,lane", "speed, lane,", ["speed", " "]]:  # a name left out is not dropped silently
+        with pytest.raises(ValueError, match="an empty feature name in"):
+            EGO_LAYOUT.select(spec)
 
 
 def test_normaliser_brings_the_start_state_to_about_zero():
