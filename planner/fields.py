@@ -117,8 +117,9 @@ def coerce_text(text: str, annotation: object) -> object:
 
     Python literals are read as such (``0.02``, ``(256, 256)``, ``None``); anything
     else stays a string (``random``). Booleans also take true/false/yes/no/1/0 in any
-    case, and an ``int`` field takes an integral float such as ``1e4``. The result
-    is not checked here: the config's ``check_fields`` does that, with its message.
+    case, an ``int`` field takes an integral float such as ``1e4``, and a ``float``
+    field reads ``1`` as ``1.0`` (so equal settings look equal in a run's name). The
+    result is not checked here: the config's ``check_fields`` does that, with its message.
     """
     options = _union_args(annotation)
     if bool in options and text.strip().lower() in _BOOL_WORDS:
@@ -129,6 +130,8 @@ def coerce_text(text: str, annotation: object) -> object:
         return text
     if int in options and float not in options and isinstance(value, float) and value.is_integer():
         return int(value)
+    if float in options and int not in options and is_int(value):
+        return float(value)
     return value
 
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 
-from planner.fields import check_fields, coerce_text, field_type, is_int
+from planner.fields import check_fields, coerce_text, field_type
 from skills.diayn import DIAYNConfig
 from skills.envs import ENV_IDS, BatchVectorEnv, check_env_kwargs, env_config_type, plain_env_kwargs
 from skills.sac import SACConfig
@@ -87,8 +87,6 @@ class Preset:
         if is_dataclass(annotation):
             raise ValueError(f"{config_type.__name__}.{attr} is a nested config; it cannot be set from text")
         value = coerce_text(text, annotation)
-        if annotation is float and is_int(value):  # 1 and 1.0 are the same setting
-            value = float(value)
         if section == "env":
             env_kwargs = {**self.env_kwargs, attr: value}
             check_env_kwargs(self.env_id, env_kwargs)

@@ -67,6 +67,8 @@ def test_coerce_text_reads_command_line_values_by_field_type():
     assert coerce_text("false", bool) is False and coerce_text("TRUE", bool) is True
     assert coerce_text("1e4", int) == 10000 and isinstance(coerce_text("1e4", int), int)
     assert coerce_text("1e4", float) == 1e4 and coerce_text("2.5", int) == 2.5  # left for check_fields to refuse
+    assert isinstance(coerce_text("1", float), float) and isinstance(coerce_text("1", float | None), float)
+    assert isinstance(coerce_text("1", int | float), int)  # a field that takes both keeps what was written
     assert coerce_text("(256, 256)", tuple[int, ...]) == (256, 256)
     assert coerce_text("random", str | int) == "random" and coerce_text("2", str | int) == 2
     assert coerce_text("None", str | None) is None
