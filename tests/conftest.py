@@ -10,6 +10,9 @@ from dataclasses import replace  # noqa: E402
 import pytest  # noqa: E402
 import torch  # noqa: E402
 
+import numpy as np  # noqa: E402
+
+from skills import priors  # noqa: E402
 from skills.checkpoint import save_skills, skills_from_training  # noqa: E402
 from skills.diayn import DIAYN  # noqa: E402
 from skills.presets import get_preset  # noqa: E402
@@ -43,3 +46,23 @@ def small_skill_file(tmp_path):
         return diayn, path
 
     return make
+
+
+class StraightPrior(priors.GaussianPrior):
+    """A user's own prior: keep the heading at zero."""
+
+    name = "straight"
+    features = ("heading",)
+
+    def mean_std(self, obs):
+        mean = np.zeros((len(obs), 2))
+        mean[:, 1] = np.clip(-self._feature(obs, "heading")[:, 0] / 0.5, -1, 1)
+        return mean, np.full((len(obs), 2), 0.3)
+
+
+@pytest.fixture
+def straight_prior(monkeypatch):
+    """A user's prior class, not yet registered, and a copy of the prior registry for one test,
+    so that what the test registers is gone after it."""
+    monkeypatch.setattr(priors, "PRIORS", dict(priors.PRIORS))
+    return StraightPrior

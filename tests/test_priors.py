@@ -223,25 +223,8 @@ def test_pure_pursuit_lookahead_has_a_floor_at_low_speed():
     assert steer[2] == 0.0
 
 
-class StraightPrior(GaussianPrior):
-    """A user's prior: keep the heading at zero."""
-
-    name = "straight"
-    features = ("heading",)
-
-    def mean_std(self, obs):
-        mean = np.zeros((len(obs), 2))
-        mean[:, 1] = np.clip(-self._feature(obs, "heading")[:, 0] / 0.5, -1, 1)
-        return mean, np.full((len(obs), 2), 0.3)
-
-
-@pytest.fixture
-def registry(monkeypatch):
-    """A copy of the prior registry for one test, so that what it registers is gone after it."""
-    monkeypatch.setattr(priors, "PRIORS", dict(priors.PRIORS))
-
-
-def test_a_registered_prior_is_known_by_name(registry):
+def test_a_registered_prior_is_known_by_name(straight_prior):
+    StraightPrior = straight_prior
     with pytest.raises(ValueError, match=r"unknown prior 'straight'.*register_prior\(YourPrior\)"):
         DIAYNConfig(prior="straight")
     with pytest.raises(ValueError, match=r"unknown prior 'straight'.*register_prior"):
@@ -252,7 +235,9 @@ def test_a_registered_prior_is_known_by_name(registry):
     assert DIAYNConfig(prior="straight").prior == "straight"
 
 
-def test_register_prior_refuses_what_would_fail_later(registry):
+def test_register_prior_refuses_what_would_fail_later(straight_prior):
+    StraightPrior = straight_prior
+
     class Clash(StraightPrior):
         name = "lane_keeping"
 

@@ -4,7 +4,6 @@ import csv
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
 import pytest
 import torch
 
@@ -17,7 +16,7 @@ from skills.checkpoint import TRAIN_FORMAT, CheckpointError, load_checked, load_
 from skills.presets import PRESETS, get_preset
 import skills.train
 from skills.plot import main as plot_main
-from skills.priors import GaussianPrior, register_prior
+from skills.priors import register_prior
 from skills.train import main, train
 
 
@@ -243,22 +242,9 @@ def test_resuming_with_the_overrides_written_differently_keeps_the_runs_name(tmp
     assert [p.name for p in (tmp_path / "runs").iterdir()] == ["gridworld+sac.hidden=(32,32)"]
 
 
-class StraightPrior(GaussianPrior):
-    """A user's own prior: keep the heading at zero."""
-
-    name = "straight"
-    features = ("heading",)
-
-    def mean_std(self, obs):
-        mean = np.zeros((len(obs), 2))
-        mean[:, 1] = np.clip(-self._feature(obs, "heading")[:, 0] / 0.5, -1, 1)
-        return mean, np.full((len(obs), 2), 0.3)
-
-
-def test_skills_of_a_prior_not_registered_here_load_plan_and_plot(tmp_path, monkeypatch):
+def test_skills_of_a_prior_not_registered_here_load_plan_and_plot(tmp_path, straight_prior):
     """Acting never uses the prior, so its name is only metadata; resuming the run needs it registered."""
-    monkeypatch.setattr(priors, "PRIORS", dict(priors.PRIORS))  # registrations last for this test only
-    register_prior(StraightPrior)
+    StraightPrior = register_prior(straight_prior)
     preset = _tiny("highway_speed_lane")
     preset = replace(preset, name="mine", diayn=replace(preset.diayn, prior="straight", learning_starts=1000))
     run = tmp_path / "run"
