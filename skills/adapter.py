@@ -7,8 +7,8 @@ states and ``planner.vehicle.step`` moves them. All ``B`` rows share one forward
 pass per period. This is the planner's hot path (about ten rows per call), so
 inference is plain numpy with the observation normaliser and the one-hot skill
 folded into the first layer: ``x @ W1`` becomes ``obs @ W1' + bias[skill]``. A
-mirror image's observation map is affine, so it folds in as well (its own first
-layer and biases; ``ObsMirror.matrix``).
+mirror image's observation map is one small matrix product for all rows
+(``ObsMirror.matrix``), so mirrored and plain primitives share every operation.
 
 ``mirrored=True`` adds each skill's mirror image across the road's centre line
 (primitive ``n_skills + k`` runs skill ``k`` on the mirrored observation and
@@ -78,13 +78,14 @@ class SkillPrimitives:
         self._w1 = np.ascontiguousarray(w_obs, dtype=np.float32)
         self._bias = (b1 + w1[dim:] - (skills.obs_offset @ w_obs)).astype(np.float32)  # (n_policy_skills, h)
         mirror = skills.mirror or (EGO_MIRROR if mirrored else None)
-        self._w1_mirror = None
+        self._mirror_matrix = None
         if mirror is not None:
-            # Primitive n_policy_skills + k runs skill k on mirror(obs) = obs @ M + shift and flips its action,
-            # so the mirror folds into the first layer too: obs @ (M W1') + (bias[k] + shift W1').
-            self._w1_mirror = np.ascontiguousarray(mirror.matrix() @ w_obs, dtype=np.float32)
-            shifted = (self._bias + np.asarray(mirror.shift) @ w_obs).astype(np.float32)
-            self._bias = np.concatenate([self._bias, shifted])  # (n_primitives, h)
+            # Primitive n_policy_skills + k runs skill k on mirror(obs) = obs @ M + shift (M a signed
+            # permutation, so the product is exact) and flips its action: one bias row and one action
+            # sign per primitive, and no per-row indexing of the observation.
+            self._mirror_matrix = mirror.matrix().astype(np.float32)
+            self._mirror_shift = np.asarray(mirror.shift, dtype=np.float32)
+            self._bias = np.concatenate([self._bias, self._bias])  # (n_primitives, h)
             self._flipped = np.arange(self.n_primitives) >= skills.n_policy_skills
             self._action_sign = np.where(self._flipped[:, None], np.asarray(mirror.action_sign, np.float32),
                                          np.float32(1.0))
@@ -101,10 +102,10 @@ class SkillPrimitives:
     def _actions(self, states: np.ndarray, indices: np.ndarray) -> np.ndarray:
         """``actions`` of checked inputs: ``rollout`` checks them once, then calls this every period."""
         obs = observe_ego(states)
+        if self._mirror_matrix is not None:
+            flipped = self._flipped[indices][:, None]
+            obs = np.where(flipped, obs @ self._mirror_matrix + self._mirror_shift, obs)
         h = obs @ self._w1
-        if self._w1_mirror is not None:
-            flipped = self._flipped[indices]
-            h[flipped] = obs[flipped] @ self._w1_mirror
         h += self._bias[indices]
         np.tanh(h, out=h)
         for w, b in self._middle:
@@ -112,7 +113,7 @@ class SkillPrimitives:
             h += b
             np.tanh(h, out=h)
         actions = np.tanh(h @ self._w_out + self._b_out)
-        if self._w1_mirror is not None:
+        if self._mirror_matrix is not None:
             actions *= self._action_sign[indices]
         return actions
 

@@ -51,8 +51,8 @@ class ObsMirror:
         return obs[..., list(self.perm)] * np.asarray(self.sign, np.float32) + np.asarray(self.shift, np.float32)
 
     def matrix(self) -> np.ndarray:
-        """The signed permutation ``M`` ``(dim, dim)`` with ``mirror(obs) == obs @ M + shift``: a linear
-        layer after the mirror folds it into its weights (``skills.adapter``)."""
+        """The signed permutation ``M`` ``(dim, dim)`` with ``mirror(obs) == obs @ M + shift``, exactly (each
+        output is one input times +-1): a batch is mirrored row by row in one product (``skills.adapter``)."""
         m = np.zeros((len(self.perm), len(self.perm)))
         m[list(self.perm), np.arange(len(self.perm))] = self.sign
         return m

@@ -115,4 +115,5 @@ def test_the_mirror_matrix_plus_shift_is_the_mirror():
     obs = observe_ego(states)
     m = EGO_MIRROR.matrix()
     assert sorted(np.abs(m).sum(0)) == sorted(np.abs(m).sum(1)) == [1.0] * EGO_LAYOUT.dim  # a signed permutation
-    np.testing.assert_allclose(obs @ m + np.asarray(EGO_MIRROR.shift), EGO_MIRROR(obs), atol=1e-6)
+    mirrored = obs @ m.astype(np.float32) + np.asarray(EGO_MIRROR.shift, np.float32)
+    assert mirrored.dtype == np.float32 and np.array_equal(mirrored, EGO_MIRROR(obs))  # bit for bit
