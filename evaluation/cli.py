@@ -43,8 +43,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="skill checkpoint file or shipped name (repeatable)")
     parser.add_argument("--mirrored-skills", action="append", default=[], metavar="PATH_OR_NAME",
                         help="a skill set plus the mirror image of each skill, 2 x n primitives (repeatable)")
-    parser.add_argument("--min-dispersion", metavar="N[,N...]",
-                        help="min-dispersion set sizes, e.g. 10,50,100, or .npz files (python -m baselines.mindisp build --out DIR)")
+    parser.add_argument("--min-dispersion", action="append", metavar="N[,N...]",
+                        help="min-dispersion set sizes, e.g. 10,50,100, or .npz files (python -m baselines.mindisp "
+                             "build --out DIR); repeatable")
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=0, help="run seed; episode i uses a seed derived from (seed, i)")
     parser.add_argument("--workers", type=int, default=1, help="processes (results do not depend on it)")
@@ -69,8 +70,8 @@ def primitive_specs(args: argparse.Namespace) -> list[PrimitiveSpec]:
     """The primitive sets named on the command line, or the default comparison."""
     specs = [PrimitiveSpec("skills", s) for s in args.skills]
     specs += [PrimitiveSpec("skills", s, mirrored=True) for s in args.mirrored_skills]
-    if args.min_dispersion is not None:  # given empty, it is refused rather than running the default comparison
-        specs += parse_min_dispersion(args.min_dispersion)
+    for text in args.min_dispersion or ():  # given empty, it is refused rather than running the default comparison
+        specs += parse_min_dispersion(text)
     if not specs:  # the shipped files by path, so that a local file or folder named diayn cannot stand in
         from skills.shipped import SHIPPED_DIR
 

@@ -311,6 +311,11 @@ def test_a_min_dispersion_set_built_elsewhere_is_given_by_its_file(tmp_path):
     for bad in ["ten", "-5"]:
         with pytest.raises(ValueError, match="a min-dispersion set is a size .10, 50, 100. or a .npz file, got"):
             PrimitiveSpec("min-dispersion", bad).load()
+    # --min-dispersion is repeatable, so a file and sizes can be given apart.
+    from evaluation.cli import build_parser, primitive_specs
+
+    specs = primitive_specs(build_parser().parse_args(["--min-dispersion", str(own), "--min-dispersion", "10,50"]))
+    assert [s.value for s in specs] == [str(own), "10", "50"]
 
 
 def test_sets_with_the_same_name_are_kept_apart():
