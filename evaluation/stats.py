@@ -69,7 +69,7 @@ def paired_comparison(a: list[dict], b: list[dict]) -> dict:
         "episodes": len(a),
         "only_a_solved": only_a,
         "only_b_solved": only_b,
-        "success_p": stats.binomtest(only_a, only_a + only_b).pvalue if only_a + only_b else 1.0,
+        "success_p": float(stats.binomtest(only_a, only_a + only_b).pvalue) if only_a + only_b else 1.0,
         "both_solved": len(both),
         "mean_samples_a": float(sa.mean()) if len(both) else None,
         "mean_samples_b": float(sb.mean()) if len(both) else None,

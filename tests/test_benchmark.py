@@ -197,7 +197,7 @@ def test_paired_comparison_counts_discordant_episodes_and_paired_samples():
     assert row == f"| A | B | 1 / 1 (1) | 4 | 25.0 / 15.0 | -10.0 [{low:+.1f}, {high:+.1f}] | 1 / 2 |"
     # twelve episodes only b solved: exact McNemar p = 2 * 0.5 ** 12
     lopsided = paired_comparison(_records([(False, 2000)] * 12), _records([(True, 5)] * 12))
-    assert lopsided["success_p"] == pytest.approx(2 * 0.5**12)
+    assert lopsided["success_p"] == pytest.approx(2 * 0.5**12) and type(lopsided["success_p"]) is float  # plain, as JSON and repr show it
     assert lopsided["both_solved"] == 0 and lopsided["mean_difference"] is None
     with pytest.raises(ValueError, match="not the same episodes"):
         paired_comparison(a, b[1:])
