@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -290,9 +291,15 @@ def read_path_set(path: str | Path) -> PathSet:
 def load_min_dispersion(n_or_path: int | str | Path) -> OpenLoopPrimitives:
     """The shipped set of ``n`` primitives (10, 50 or 100), or the set stored at a path.
 
-    Returns ``OpenLoopPrimitives`` named ``"min-dispersion-<n>"`` that replays the
-    stored controls from any start state.
+    A string of digits (``"10"``, as command lines give it) is a size; another string
+    is a path, and must name a ``.npz`` file or hold a folder (so that ``"ten"`` is
+    refused as what it is, not as a missing file). Returns ``OpenLoopPrimitives`` named
+    ``"min-dispersion-<n>"`` that replays the stored controls from any start state.
     """
+    if isinstance(n_or_path, str) and n_or_path.strip().isdigit():
+        n_or_path = int(n_or_path)
+    elif isinstance(n_or_path, str) and not (n_or_path.endswith(".npz") or os.sep in n_or_path):
+        raise ValueError(f"a min-dispersion set is a size (10, 50, 100) or a .npz file, got {n_or_path!r}")
     if isinstance(n_or_path, (str, Path)):
         path = Path(n_or_path)
     elif not is_int(n_or_path):
@@ -381,7 +388,7 @@ def main(argv: list[str] | None = None) -> None:
     plot.add_argument("--n", type=_parse_ns, default=list(SHIPPED_N))
     plot.add_argument("--out", type=Path, default=Path("docs/mindisp.png"))
     show = commands.add_parser("show", help="print each path's end pose relative to the start lane")
-    show.add_argument("n", type=int)
+    show.add_argument("set", metavar="N_OR_PATH", help="a shipped size or a .npz file written by build --out")
     args = parser.parse_args(argv)
     command = commands.choices[args.command]
 
@@ -389,8 +396,7 @@ def main(argv: list[str] | None = None) -> None:
         _build(args, command)
     else:
         try:  # a missing or corrupt set is refused before any plotting
-            for n in args.n if args.command == "plot" else [args.n]:
-                load_min_dispersion(n)
+            sets = [load_min_dispersion(n) for n in (args.n if args.command == "plot" else [args.set])]
         except ValueError as error:
             command.error(str(error))
         if args.command == "plot":
@@ -399,7 +405,7 @@ def main(argv: list[str] | None = None) -> None:
             except (ValueError, OSError) as error:  # an unknown image format, a folder that cannot be made
                 command.error(str(error))
         else:
-            paths = reference_paths(read_path_set(shipped_path(args.n)).controls)
+            paths = reference_paths(sets[0].controls)
             print(f"{'path':>4}  {'dy (m)':>7}  {'dy / lane':>9}  {'heading (rad)':>13}  {'v (m/s)':>7}")
             for i, end in enumerate(paths[:, -1]):
                 dy = end[1] - REFERENCE_STATE[1]

@@ -62,12 +62,7 @@ class PrimitiveSpec:
         if self.kind == "min-dispersion":
             from baselines.mindisp import load_min_dispersion
 
-            value = self.value.strip()
-            if value.isdigit():
-                return load_min_dispersion(int(value))
-            if value.endswith(".npz") or os.sep in value:  # a set built with `mindisp build --out DIR`
-                return load_min_dispersion(value)
-            raise ValueError(f"a min-dispersion set is a size (10, 50, 100) or a .npz file, got {self.value!r}")
+            return load_min_dispersion(self.value)  # a size, or a file built with `mindisp build --out DIR`
         from skills.adapter import SkillPrimitives
         from skills.checkpoint import load_skills
         from skills.shipped import resolve_skill_file, shipped_skill_names

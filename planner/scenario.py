@@ -87,7 +87,17 @@ class Scenario:
         if self.road.off_road(start[1]):
             raise ValueError(f"scenario start y={start[1]} is off the road [0, {self.road.width}]")
         if collision.path_collides(start[None, None], 0, self.traffic)[0]:
-            raise ValueError("scenario start collides with traffic at time step 0")
+            others = self.traffic.states_at(0)
+            hit = others[collision.overlaps(np.broadcast_to(start, others.shape), others)][0]
+            length, width = 2 * collision.HALF_LENGTH, 2 * collision.HALF_WIDTH  # inflated footprint
+            if self.road.lane_width <= width:
+                why = (f"this road's {self.road.lane_width:g} m lanes are no wider than a footprint ({width:g} m "
+                       f"inflated), so vehicles in neighbouring lanes overlap")
+            else:
+                why = (f"generated traffic clears the start lane for dx in (-clear_behind, clear_ahead) "
+                       f"(TrafficConfig): both must exceed a footprint's inflated length, {length:g} m")
+            raise ValueError(f"scenario start (x={start[0]:g}, y={start[1]:g}) collides at time step 0 with the "
+                             f"vehicle at (x={hit[0]:g}, y={hit[1]:g}); {why}")
         start.setflags(write=False)
         object.__setattr__(self, "start", start)
         object.__setattr__(self, "goal_lane", int(self.goal_lane))

@@ -15,7 +15,7 @@ A sample is one forward simulation of one primitive, so an all-at-once
 expansion of ``k`` primitives counts ``k`` samples. A node is expandable while
 it has untried primitives and one more primitive still ends within the horizon.
 
-The tree lives in preallocated numpy arrays (at most ``budget + 1`` nodes), with
+The tree lives in numpy arrays that double when full (at most ``budget + 1`` nodes), with
 a heap for the best node and a swap-remove list for the random pick. The
 planner's own cost is then mostly the fixed price of a few dozen small numpy
 calls per expansion, shared by a node's primitives (``python -m planner.bench``
@@ -39,6 +39,9 @@ EXPANSIONS = ("all", "one")
 MIN_CELL = 1e-6  #: smallest lattice cell size: smaller cells would overflow the integer cell keys
 #: Why a search failed: samples spent; every node fully tried and none was cut by
 #: the horizon (traffic walls the way); every node fully tried or at the horizon.
+#: Why a search failed: ``budget``, the samples are spent (checked first, so also when the last expansion
+#: the budget allowed left nothing to expand); ``tree_exhausted``, no node is left to expand; ``horizon``,
+#: none is left and some were closed only because one more primitive would end past the horizon.
 FAILURE_REASONS = ("budget", "tree_exhausted", "horizon")
 INITIAL_NODES = 4096  #: the tree's first allocation; it doubles when full (the default budget fits)
 

@@ -42,6 +42,10 @@ class SkillPrimitives:
     The skills observe states on the road they were trained on, the paper's
     5-lane ``planner.road.ROAD`` (so do their mirror images), whatever road a
     scenario has: plan with them on that road only.
+
+    A row's path can differ in its last float32 bits (about 1e-7 m) with the batch
+    it runs in, since the BLAS blocks its products by batch size; a given batch
+    always gives the same bits.
     """
 
     adaptive = True

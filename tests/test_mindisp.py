@@ -127,6 +127,23 @@ def test_non_integer_size_is_refused(n):
         mindisp.load_min_dispersion(n)
 
 
+def test_a_size_given_as_text_is_the_shipped_set_and_other_words_are_refused():
+    assert mindisp.load_min_dispersion(" 10").name == "min-dispersion-10"
+    np.testing.assert_array_equal(mindisp.load_min_dispersion("10").controls, mindisp.load_min_dispersion(10).controls)
+    for word in ["ten", "-5", "10,50"]:
+        with pytest.raises(ValueError, match=r"a min-dispersion set is a size \(10, 50, 100\) or a .npz file, got"):
+            mindisp.load_min_dispersion(word)
+
+
+def test_show_reads_a_set_built_elsewhere(tmp_path, capsys):
+    mindisp.main(["build", "--n", "7", "--out", str(tmp_path)])
+    capsys.readouterr()
+    mindisp.main(["show", str(tmp_path / "min_dispersion_7.npz")])
+    rows = capsys.readouterr().out.splitlines()
+    assert rows[0].split() == ["path", "dy", "(m)", "dy", "/", "lane", "heading", "(rad)", "v", "(m/s)"]
+    assert [int(r.split()[0]) for r in rows[1:]] == list(range(7))
+
+
 @pytest.mark.parametrize("main, prog, bad_argv, error", [
     (mindisp.main, "mindisp", ["show", "7"], "mindisp show: error: no shipped min-dispersion set with n=7"),
     (mindisp.build_main, "mindisp-build", ["--n", "0"], "mindisp-build: error: argument --n: must be an integer >= 1"),

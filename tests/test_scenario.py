@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from planner.road import ROAD
+from planner.road import ROAD, Road
 from planner.scenario import GOAL_HEADING_TOL, GOAL_LATERAL_TOL, Scenario
-from planner.traffic import TrafficScene
+from planner.traffic import TrafficConfig, TrafficScene
 
 GOAL_Y = ROAD.lane_center(3)  # 12.95 m
 
@@ -52,9 +52,15 @@ def test_validated_arrays_are_not_shared_with_the_caller():
         scenario.traffic.initial[0, 1] = np.nan
 
 
-def test_start_in_collision_is_refused():
-    with pytest.raises(ValueError, match="collides"):
+def test_start_in_collision_is_refused_naming_the_vehicle_and_the_likely_cause():
+    with pytest.raises(ValueError, match=r"start \(x=0, y=1.85\) collides at time step 0 with the vehicle at "
+                                         r"\(x=3, y=1.85\); .*clear_behind, clear_ahead.*must exceed .* 4.4 m"):
         Scenario.from_vehicles([[3.0, 1.85, 0.0, 21.0]], [0.0, 1.85, 0.0, 21.0], goal_lane=2)
+    with pytest.raises(ValueError, match=r"this road's 2 m lanes are no wider than a footprint \(2.2 m inflated\)"):
+        Scenario.from_vehicles([[0.0, 3.0, 0.0, 21.0]], [0.0, 1.0, 0.0, 21.0], goal_lane=2, road=Road(5, 2.0))
+    dense = TrafficConfig(clear_behind=0.0, clear_ahead=0.0, p_occupied=1.0)  # a vehicle on top of the start
+    with pytest.raises(ValueError, match="TrafficConfig"):
+        Scenario.from_seed(0, traffic_config=dense)
 
 
 def test_from_seed_is_deterministic_and_follows_the_task():
