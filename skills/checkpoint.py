@@ -24,6 +24,7 @@ otherwise load as different weights.
 from __future__ import annotations
 
 import os
+import re
 import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -113,15 +114,22 @@ def load_checked(path: str | os.PathLike, expected_format: str) -> dict:
         raise CheckpointError(f"{path}: a directory, not a file{hint}")
     if not path.is_file():
         raise CheckpointError(f"{path}: no such file")
+    with open(path, "rb") as f:
+        head = f.read(2)
+    if not (head == b"PK" or head[:1] == b"\x80"):  # a zip archive (torch.save's), or a legacy torch pickle
+        raise CheckpointError(f"{path}: not a readable torch file (another format: it starts with neither a zip "
+                              f"nor a pickle header)")
     check_archive(path)
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many types here; all mean "not a usable file"
-        if "weights_only" in str(exc) or "Unsupported" in str(exc):
-            problem = "refused: it holds objects other than tensors and plain values (possibly code)"
-        else:
-            problem = "not a readable torch file (truncated, corrupted or another format)"
-        raise CheckpointError(f"{path}: {problem} [{_quote(exc)}]") from None
+        # The safe unpickler names what it refused; torch's advice around it (load unsafely) is left out.
+        refused = re.search(r"WeightsUnpickler error:\s*(Unsupported global: \S+ \S+)", str(exc))
+        if refused:
+            raise CheckpointError(f"{path}: refused: it holds objects other than tensors and plain values "
+                                  f"(possibly code), and none of them was loaded [{refused.group(1)}]") from None
+        raise CheckpointError(f"{path}: not a readable torch file (truncated, corrupted or another format) "
+                              f"[{_quote(exc)}]") from None
     if not isinstance(data, dict) or "format" not in data:
         raise CheckpointError(f"{path}: not a skillplan file (a torch file without a 'format' entry)")
     if data["format"] != expected_format:

@@ -126,6 +126,11 @@ def test_missing_truncated_corrupted(trained, tmp_path):
     _expect_error(tmp_path / "corrupted.pt")
     (tmp_path / "text.pt").write_text("hello")
     _expect_error(tmp_path / "text.pt", "not a readable torch file")
+    # A text file of any kind (a README, JSON, a metrics CSV) is another format, not "possibly code".
+    for name, text in [("notes.md", "# Title\n\nSome text."), ("run.json", '{"a": 1}'), ("metrics.csv", "iteration,steps\n1,400\n")]:
+        (tmp_path / name).write_text(text)
+        message = _expect_error(tmp_path / name, "not a readable torch file (another format")
+        assert "code" not in message and "weights_only" not in message
 
 
 def test_a_long_library_message_is_cut_between_sentences(trained, tmp_path):
@@ -194,8 +199,9 @@ def test_crafted_pickle_does_not_run(tmp_path):
     with open(tmp_path / "evil_legacy.pt", "wb") as f:
         pickle.dump({"format": SKILLS_FORMAT, "x": _Payload(marker)}, f, protocol=2)
     for name in ("evil.pt", "evil_legacy.pt"):
-        _expect_error(tmp_path / name, "refused")
+        message = _expect_error(tmp_path / name, "refused", "possibly code", "Unsupported global: GLOBAL")
         assert not marker.exists()
+        assert "weights_only" not in message  # torch's advice to load the file unsafely is not passed on
     pickle.loads(pickle.dumps(_Payload(marker)))  # the payload does work when unpickled unsafely
     assert marker.exists()
 
