@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
 import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -67,12 +68,22 @@ class CheckpointError(ValueError):
 
 
 def save_atomic(obj: dict, path: str | os.PathLike) -> None:
-    """``torch.save`` to a temporary file beside ``path``, then move it into place."""
+    """``torch.save`` to a temporary file beside ``path``, then move it into place.
+
+    A failed write (a full disk, a folder made read-only) removes the temporary file and
+    raises ``OSError`` naming ``path``; a file already at ``path`` is left as it was.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
+    try:
+        torch.save(obj, tmp)
+        os.replace(tmp, path)
+    except (OSError, RuntimeError) as exc:  # torch reports a short write as a RuntimeError
+        tmp.unlink(missing_ok=True)
+        free = shutil.disk_usage(path.parent).free / 2**20
+        raise OSError(f"cannot write {path} ({free:.0f} MiB left on its disk) [{_quote(exc)}]; "
+                      f"{'the file there is unchanged' if path.exists() else 'nothing was written'}") from None
 
 
 def check_archive(path: Path) -> None:

@@ -223,22 +223,31 @@ def run(
 
     bar = tqdm(total=steps, initial=min(diayn.total_steps, steps), unit="step", disable=not progress,
                desc=preset.name, dynamic_ncols=True)
-    while diayn.total_steps < steps:
-        before = diayn.total_steps
-        metrics = diayn.iterate()
-        _write_rows(csv_path, [metrics], "a")
-        # Export before checkpointing: a run killed between the two resumes before this step and exports it again.
-        if export_every and diayn.total_steps % export_every == 0:
-            save_skills(skills_from_training(diayn, preset, seed), out / f"skills_{diayn.total_steps}.pt")
-        if diayn.iteration % checkpoint_every == 0:
-            save_checkpoint()
-        bar.update(min(diayn.total_steps, steps) - min(before, steps))
-        bar.set_postfix(acc=f"{metrics.get('disc_accuracy', float('nan')):.2f}",
-                        ret=f"{metrics.get('episode_return', float('nan')):.1f}",
-                        upd_s=f"{metrics['updates_per_s']:.0f}", refresh=False)
-        if callback is not None:
-            callback(metrics)
-    bar.close()
+    saved_steps = diayn.total_steps if ckpt_path.is_file() else None  # where a --resume would continue from
+    try:
+        while diayn.total_steps < steps:
+            before = diayn.total_steps
+            metrics = diayn.iterate()
+            _write_rows(csv_path, [metrics], "a")
+            # Export before checkpointing: a run killed between the two resumes before this step and exports it again.
+            if export_every and diayn.total_steps % export_every == 0:
+                save_skills(skills_from_training(diayn, preset, seed), out / f"skills_{diayn.total_steps}.pt")
+            if diayn.iteration % checkpoint_every == 0:
+                save_checkpoint()
+                saved_steps = diayn.total_steps
+            bar.set_postfix(acc=f"{metrics.get('disc_accuracy', float('nan')):.2f}",
+                            ret=f"{metrics.get('episode_return', float('nan')):.1f}",
+                            upd_s=f"{metrics['updates_per_s']:.0f}", refresh=False)  # drawn by the update below
+            bar.update(min(diayn.total_steps, steps) - min(before, steps))
+            if callback is not None:
+                callback(metrics)
+    except KeyboardInterrupt:  # Ctrl-C: say what is kept and how to go on
+        where = (f"continue from its checkpoint at step {saved_steps} with --resume" if saved_steps is not None
+                 else "no checkpoint was written yet: run it again without --resume")
+        raise KeyboardInterrupt(f"training interrupted after step {diayn.total_steps} of {steps}; {where} "
+                                f"(checkpoints every {checkpoint_every} iterations, {ckpt_path})") from None
+    finally:
+        bar.close()  # before any message, which then gets a line of its own
     save_checkpoint()
     skills = skills_from_training(diayn, preset, seed)
     save_skills(skills, out / "skills.pt")
@@ -295,7 +304,14 @@ def main(argv: list[str] | None = None) -> None:
                                      args.export_every)
     except (ValueError, TypeError, OSError) as err:  # CheckpointError is a ValueError
         parser.error(str(err))
-    skills = run(diayn, preset, out, steps, args.seed, args.checkpoint_every, export_every=export_every)
+    try:
+        skills = run(diayn, preset, out, steps, args.seed, args.checkpoint_every, export_every=export_every)
+    except KeyboardInterrupt as interrupt:
+        print(f"skill-train: {interrupt}", file=sys.stderr)
+        sys.exit(130)  # the shell's status for a run ended by Ctrl-C
+    except OSError as err:  # a full disk or a folder made read-only during the run
+        print(f"skill-train: {err}", file=sys.stderr)
+        sys.exit(1)
     print(f"wrote {os.path.join(out, 'skills.pt')}: {skills}")
 
 

@@ -505,3 +505,62 @@ def test_resume_refuses_fewer_steps_than_the_checkpoint(tmp_path):
 def test_resume_into_a_new_directory_starts_fresh_and_says_so(tmp_path, capsys):
     skills = train(_tiny(), tmp_path / "new", steps=100, seed=0, resume=True, progress=False)
     assert skills.steps == 100 and "starting a fresh run" in capsys.readouterr().err
+
+
+def test_ctrl_c_says_where_the_run_stands_and_resume_continues_it(tmp_path, monkeypatch, capsys):
+    def ctrl_c_at(iteration):
+        def callback(metrics):
+            if metrics["iteration"] == iteration:
+                raise KeyboardInterrupt
+        return callback
+
+    preset = _tiny()
+    with pytest.raises(KeyboardInterrupt, match=r"after step 300 of 1000; no checkpoint was written yet: run it "
+                                                r"again without --resume"):
+        train(preset, tmp_path / "early", steps=1000, progress=False, callback=ctrl_c_at(3))
+    with pytest.raises(KeyboardInterrupt, match=r"after step 500 of 1000; continue from its checkpoint at step 400 "
+                                                r"with --resume \(checkpoints every 2 iterations"):
+        train(preset, tmp_path / "run", steps=1000, checkpoint_every=2, progress=False, callback=ctrl_c_at(5))
+    assert train(preset, tmp_path / "run", steps=1000, resume=True, checkpoint_every=2, progress=False).steps == 1000
+    # The command line prints that message, without a traceback, and exits as a shell does on Ctrl-C.
+    monkeypatch.setattr(DIAYN, "iterate", lambda self: (_ for _ in ()).throw(KeyboardInterrupt))
+    with pytest.raises(SystemExit) as stop:
+        main(["gridworld", "--steps", "400", "--out", str(tmp_path / "cli")])
+    assert stop.value.code == 130
+    assert capsys.readouterr().err.splitlines()[-1].endswith("no checkpoint was written yet: run it again without --resume "
+                                                    f"(checkpoints every 10 iterations, {tmp_path / 'cli' / 'checkpoint.pt'})")
+
+
+def test_a_failed_checkpoint_write_keeps_the_last_one_and_says_so(tmp_path, monkeypatch, capsys):
+    preset = _tiny()
+    train(preset, tmp_path, steps=200, checkpoint_every=1, progress=False)
+    before = (tmp_path / "checkpoint.pt").read_bytes()
+
+    def disk_full(obj, f):  # torch's failure on a full disk: part of the file written, then a RuntimeError
+        Path(f).write_bytes(b"PK" + bytes(1000))
+        raise RuntimeError("[enforce fail at inline_container.cc:672] . unexpected pos 3469824 vs 3469712")
+
+    monkeypatch.setattr(torch, "save", disk_full)
+    with pytest.raises(OSError, match=r"cannot write .*checkpoint.pt \(\d+ MiB left on its disk\) \[RuntimeError: "
+                                      r".*unexpected pos.*\]; the file there is unchanged"):
+        train(preset, tmp_path, steps=400, resume=True, checkpoint_every=1, progress=False)
+    assert (tmp_path / "checkpoint.pt").read_bytes() == before and not (tmp_path / "checkpoint.pt.tmp").exists()
+    with pytest.raises(SystemExit) as stop:  # the command line: one line, no traceback
+        main(["gridworld", "--steps", "800", "--out", str(tmp_path / "cli"), "--checkpoint-every", "1"])
+    assert stop.value.code == 1 and capsys.readouterr().err.splitlines()[-1].startswith("skill-train: cannot write ")
+
+
+def test_the_progress_bar_shows_the_iteration_it_counts(tmp_path, monkeypatch):
+    shown = []
+    real_update = skills.train.tqdm.update
+
+    def update(bar, n=1):
+        shown.append((bar.n + n, bar.postfix))
+        return real_update(bar, n)
+
+    monkeypatch.setattr(skills.train.tqdm, "update", update)
+    train(_tiny(), tmp_path, steps=600, progress=True)
+    rows = _rows(tmp_path / "metrics.csv")
+    assert [steps for steps, _ in shown] == [int(r["steps"]) for r in rows]
+    for (_, postfix), row in zip(shown, rows):  # episodes end from iteration 4 (40 steps, 10 per iteration each)
+        assert f"ret={float(row['episode_return'] or 'nan'):.1f}" in postfix and f"acc={float(row['disc_accuracy']):.2f}" in postfix
