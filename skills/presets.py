@@ -59,11 +59,12 @@ class Preset:
         for a bool, ``1e4`` is 10000 for an int, a Python literal where it is one (``0.02``,
         ``(256, 256)``) and a string otherwise (``env.start_lane=random``). The result is named
         after its overrides, e.g. ``highway_prior+diayn.beta=0.02``, with the values as the config
-        holds them, so that equal settings written differently (``[256,256]``, ``(256, 256)``;
-        ``1`` and ``1.0`` for a float) give the same name; a resumed run must repeat them (in any
-        order: resuming compares ``settings()``, not names).
+        holds them and the fields in sorted order, so that equal settings written differently
+        (``[256,256]``, ``(256, 256)``; ``1`` and ``1.0`` for a float; in another order; a field
+        given twice, where the last value counts) give the same name, and so the same default run
+        folder; a resumed run must repeat them (resuming compares ``settings()``, not names).
         """
-        preset, name = self, self.name
+        preset, named = self, {}
         for item in overrides:
             key, sep, text = item.partition("=")
             section, _, attr = key.partition(".")
@@ -73,8 +74,8 @@ class Preset:
                 preset, value = preset._override(section, attr, text)
             except TypeError as error:  # a config's range check met a value of another type
                 raise ValueError(f"override {item!r}: {error}") from error
-            name += f"+{key}={_name_text(value)}"
-        return replace(preset, name=name)
+            named[key] = _name_text(value)
+        return replace(preset, name=self.name + "".join(f"+{key}={text}" for key, text in sorted(named.items())))
 
     def _override(self, section: str, attr: str, text: str) -> tuple["Preset", object]:
         """This preset with field ``attr`` of ``section`` set from its command-line text, and the

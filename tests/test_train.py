@@ -208,7 +208,9 @@ def test_overrides_replace_fields_and_name_the_variant():
     base = get_preset("highway_prior")
     variant = base.with_overrides(["diayn.beta=0.02", "sac.batch_size=128", "env.start_lane=random"])
     assert (variant.diayn.beta, variant.sac.batch_size, variant.env_kwargs) == (0.02, 128, {"start_lane": "random"})
-    assert variant.name == "highway_prior+diayn.beta=0.02+sac.batch_size=128+env.start_lane=random"
+    assert variant.name == "highway_prior+diayn.beta=0.02+env.start_lane=random+sac.batch_size=128"  # fields sorted
+    shuffled = base.with_overrides(["sac.batch_size=64", "env.start_lane=random", "sac.batch_size=128", "diayn.beta=0.02"])
+    assert shuffled == variant  # another order, and a field given twice (the last value counts): the same run
     assert (base.diayn.beta, base.env_kwargs) == (0.05, {})  # the preset itself is untouched
     assert variant.make_env(2).num_envs == 2
 
@@ -235,11 +237,12 @@ def test_an_override_is_named_by_its_value_not_its_spelling(spellings, name):
 
 def test_resuming_with_the_overrides_written_differently_keeps_the_runs_name(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # the default --out, runs/NAME, is the same folder too
-    main(["gridworld", "--steps", "400", "--set", "sac.hidden=(32,32)"])
-    main(["gridworld", "--steps", "800", "--set", "sac.hidden=[32, 32]", "--resume"])
-    skills = load_skills(tmp_path / "runs" / "gridworld+sac.hidden=(32,32)" / "skills.pt")
-    assert (skills.steps, skills.preset) == (800, "gridworld+sac.hidden=(32,32)")
-    assert [p.name for p in (tmp_path / "runs").iterdir()] == ["gridworld+sac.hidden=(32,32)"]
+    main(["gridworld", "--steps", "400", "--set", "sac.hidden=(32,32)", "--set", "diayn.beta=0.1"])
+    main(["gridworld", "--steps", "800", "--set", "diayn.beta=0.1", "--set", "sac.hidden=[32, 32]", "--resume"])
+    name = "gridworld+diayn.beta=0.1+sac.hidden=(32,32)"
+    skills = load_skills(tmp_path / "runs" / name / "skills.pt")
+    assert (skills.steps, skills.preset) == (800, name)
+    assert [p.name for p in (tmp_path / "runs").iterdir()] == [name]
 
 
 def test_skills_of_a_prior_not_registered_here_load_plan_and_plot(tmp_path, straight_prior):
