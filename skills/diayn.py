@@ -19,8 +19,10 @@ named subspace ``features`` of the next observation, those named in
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,9 +70,11 @@ class DIAYNConfig:
 
     def __post_init__(self) -> None:
         check_fields(self)
-        object.__setattr__(self, "features", ",".join(_feature_names("features", self.features)))
+        with _naming("features"):
+            object.__setattr__(self, "features", ",".join(parse_names(self.features)))
         if self.relative_features:
-            relative = _feature_names("relative_features", self.relative_features)
+            with _naming("relative_features"):
+                relative = parse_names(self.relative_features)
             object.__setattr__(self, "relative_features", ",".join(relative))
             absent = [] if self.features == "all" else [n for n in relative if n not in self.features.split(",")]
             if absent:
@@ -101,10 +105,12 @@ class DIAYNConfig:
         return plain_dict(self)
 
 
-def _feature_names(field: str, spec: str) -> list[str]:
-    """The names of comma-separated feature list ``spec`` (``skills.features.parse_names``), an error naming the field."""
+@contextlib.contextmanager
+def _naming(field: str) -> Iterator[None]:
+    """Re-raise a ``ValueError`` about feature names as one that names ``DIAYNConfig`` field ``field``
+    (what ``--set diayn.features=...`` wrote)."""
     try:
-        return parse_names(spec)
+        yield
     except ValueError as error:
         raise ValueError(f"DIAYNConfig.{field}: {error}") from None
 
@@ -139,11 +145,13 @@ class DIAYN:
         layout = env.layout
         offset, scale = layout.normaliser()
         self.obs_offset, self.obs_scale = torch.from_numpy(offset), torch.from_numpy(scale)
-        self.disc_columns = torch.from_numpy(layout.select(config.features))
+        with _naming("features"):
+            self.disc_columns = torch.from_numpy(layout.select(config.features))
         #: 1.0 on the discriminator columns seen relative to the episode's start, or None
         self.disc_relative = None
         if config.relative_features:
-            relative = torch.from_numpy(layout.select(config.relative_features))
+            with _naming("relative_features"):
+                relative = torch.from_numpy(layout.select(config.relative_features))
             self.disc_relative = torch.isin(self.disc_columns, relative).float()
         self.prior = make_prior(config.prior, layout) if config.prior else None
         self.obs_dim, self.act_dim = layout.dim, env.single_action_space.shape[0]

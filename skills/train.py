@@ -171,6 +171,9 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
         raise ValueError(f"steps must be a positive multiple of {per_iteration} (the steps per iteration of "
                          f"{preset.name}), got {steps}")
     out = Path(out)
+    blocking = next((p for p in (out, *out.parents) if p.exists() and not p.is_dir()), None)
+    if blocking is not None:
+        raise FileExistsError(f"run folder {out}: {blocking} is a file, not a folder; choose another --out")
     ckpt_path, csv_path = out / "checkpoint.pt", out / "metrics.csv"
     if ckpt_path.exists() and not resume:
         raise FileExistsError(f"{ckpt_path} exists: pass --resume to continue that run, or choose another --out")
@@ -190,6 +193,9 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
             raise ValueError(f"{ckpt_path} is already at {diayn.total_steps} steps, more than --steps {steps}: "
                              f"pass --steps {diayn.total_steps} or more to continue it")
         rows = _read_rows(csv_path, diayn.iteration)
+        if len(rows) < diayn.iteration:  # the log was deleted or cut: say so, as the rewrite below keeps only these
+            print(f"skill-train: {csv_path} holds {len(rows)} of the checkpoint's {diayn.iteration} iterations; "
+                  f"the run goes on, and its log lacks the rest", file=sys.stderr)
     else:
         if resume:
             print(f"skill-train: no checkpoint in {out}, starting a fresh run", file=sys.stderr)

@@ -39,6 +39,15 @@ def test_config_refuses_an_empty_feature_name(field, spec):
         DIAYNConfig(**{"features": "speed,y", field: spec})
 
 
+@pytest.mark.parametrize("field, settings", [("features", {"features": "speed,foo"}),
+                                             ("relative_features", {"features": "all", "relative_features": "foo"})])
+def test_an_unknown_feature_is_refused_naming_the_config_field(field, settings):
+    """The environment's layout knows the names, so the check runs when DIAYN meets it."""
+    config = DIAYNConfig(**settings)
+    with pytest.raises(ValueError, match=f"DIAYNConfig.{field}: unknown observation feature 'foo'; known: y, heading"):
+        DIAYN(make_highway_vec(10), config, SACConfig(hidden=(32, 32), buffer_size=1000))
+
+
 @pytest.mark.parametrize("make", [
     lambda: gym.make_vec("skillplan/Highway-v0", num_envs=10, vectorization_mode="sync"),
     lambda: gym.make("skillplan/Highway-v0"),

@@ -567,3 +567,21 @@ def test_the_progress_bar_shows_the_iteration_it_counts(tmp_path, monkeypatch):
     assert [steps for steps, _ in shown] == [int(r["steps"]) for r in rows]
     for (_, postfix), row in zip(shown, rows):  # episodes end from iteration 4 (40 steps, 10 per iteration each)
         assert f"ret={float(row['episode_return'] or 'nan'):.1f}" in postfix and f"acc={float(row['disc_accuracy']):.2f}" in postfix
+
+
+def test_an_out_folder_that_is_a_file_is_named(tmp_path):
+    afile = tmp_path / "afile"
+    afile.write_text("not a folder")
+    for out in (afile, afile / "sub"):
+        with pytest.raises(FileExistsError, match=f"run folder {out}: {afile} is a file, not a folder; choose another --out"):
+            train(_tiny(), out, steps=100, progress=False)
+
+
+def test_resuming_without_the_log_says_what_it_lacks(tmp_path, capsys):
+    preset = _tiny()
+    with pytest.raises(Interrupted):
+        train(preset, tmp_path, steps=600, checkpoint_every=2, progress=False, callback=kill_at(4))
+    (tmp_path / "metrics.csv").unlink()
+    train(preset, tmp_path, steps=600, resume=True, checkpoint_every=2, progress=False)
+    assert "metrics.csv holds 0 of the checkpoint's 4 iterations" in capsys.readouterr().err
+    assert [int(r["iteration"]) for r in _rows(tmp_path / "metrics.csv")] == [5, 6]
