@@ -8,7 +8,9 @@ A repertoire shows every skill in its own colour: several stochastic rollouts
 in the gridworld box. Curves show the episode return of the pseudo-reward and
 the discriminator accuracy against environment steps, from ``metrics.csv``, with
 the chance level ``1 / n_skills`` of the run (from its ``skills.pt`` or
-``checkpoint.pt``; left out when the run directory holds neither).
+``checkpoint.pt``; left out when the run directory holds neither, and with a
+warning when that file is unreadable). A short run's points are marked, and a
+panel with nothing logged yet says so.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+from matplotlib.colors import hsv_to_rgb
 import numpy as np
 
 from planner.fields import non_negative_int
@@ -30,15 +33,25 @@ from planner.road import ROAD
 from skills.checkpoint import TRAIN_FORMAT, CheckpointError, SkillSet, load_checked, load_skills
 from skills.gridworld import GridworldConfig
 from skills.shipped import resolve_skill_file
+from skills.train import COLUMNS as METRICS_COLUMNS
+
+
+def skill_colours(n_skills: int) -> list[tuple[float, ...]]:
+    """One distinct colour per skill: tab10 up to 10 skills, tab20 up to 20, else evenly spaced hues
+    (every other one darker, so that neighbours stand apart)."""
+    if n_skills <= 20:
+        palette = plt.get_cmap("tab10" if n_skills <= 10 else "tab20")
+        return [palette(k) for k in range(n_skills)]
+    k = np.arange(n_skills)
+    hsv = np.column_stack([k / n_skills, np.full(n_skills, 0.8), np.where(k % 2, 0.6, 0.9)])
+    return [tuple(rgb) for rgb in hsv_to_rgb(hsv)]
 
 
 def draw_repertoire(skills: SkillSet, ax: plt.Axes, n_rollouts: int = 5, seed: int = 0) -> None:
     """Draw ``n_rollouts`` stochastic rollouts and the deterministic rollout of every skill."""
     noisy, noisy_len = skills.rollout(n_rollouts, deterministic=False, seed=seed)
     mean, mean_len = skills.rollout(1, deterministic=True, seed=seed)
-    colours = plt.get_cmap("tab10" if skills.n_skills <= 10 else "tab20")
-    for k in range(skills.n_skills):
-        colour = colours(k % colours.N)
+    for k, colour in enumerate(skill_colours(skills.n_skills)):
         for r in range(n_rollouts):
             path = noisy[k, r, : noisy_len[k, r] + 1]
             ax.plot(path[:, 0], path[:, 1], color=colour, lw=0.7, alpha=0.5)
@@ -60,6 +73,8 @@ def draw_repertoire(skills: SkillSet, ax: plt.Axes, n_rollouts: int = 5, seed: i
 
 #: metrics.csv columns the curves need
 CURVE_COLUMNS = ("steps", "episode_return", "disc_accuracy")
+#: series with at most this many points are drawn with markers (a lone point on a line is invisible)
+MARKERS_UP_TO = 20
 
 
 def metrics_path(run: str | Path) -> Path:
@@ -70,7 +85,8 @@ def metrics_path(run: str | Path) -> Path:
 def read_metrics(run: str | Path, required: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
     """A run's metrics CSV (``RUN_DIR/metrics.csv``, or the CSV file itself) as float columns (empty cells NaN).
 
-    ``ValueError`` names the file and the ``required`` column it lacks, or the cell that is not a number.
+    ``ValueError`` names the file and its problem: not a metrics CSV (no skill-train column in its
+    first line), no rows, a ``required`` column it lacks, or the cell that is not a number.
     """
     path = metrics_path(run)
     if path != Path(run) and Path(run).is_file():
@@ -81,6 +97,9 @@ def read_metrics(run: str | Path, required: tuple[str, ...] = ()) -> dict[str, n
         with path.open(newline="") as f:
             reader = csv.DictReader(f)
             names = list(reader.fieldnames or [])
+            if not set(names) & set(METRICS_COLUMNS):
+                problem = "no skill-train column in its first line" if names else "an empty file"
+                raise ValueError(f"{path}: not a metrics CSV file ({problem})")
             columns: dict[str, list[float]] = {name: [] for name in names}
             for row in reader:
                 for name in names:
@@ -91,7 +110,7 @@ def read_metrics(run: str | Path, required: tuple[str, ...] = ()) -> dict[str, n
                         raise ValueError(f"{path}, line {reader.line_num}: column {name!r} holds {cell!r}, "
                                          f"not a number") from None
     except (csv.Error, UnicodeDecodeError) as err:
-        raise ValueError(f"{path}: not a CSV file ({err})") from None
+        raise ValueError(f"{path}: not a metrics CSV file ({err})") from None
     if not any(columns.values()):
         raise ValueError(f"{path}: no iterations logged yet")
     missing = [name for name in required if name not in columns]
@@ -119,16 +138,39 @@ def run_n_skills(run_dir: str | Path) -> int | None:
         raise CheckpointError(f"{checkpoint}: no discriminator to count the skills from") from None
 
 
+def draw_series(ax: plt.Axes, steps: np.ndarray, values: np.ndarray, empty_note: str) -> None:
+    """``values`` against ``steps``, marked when short; ``empty_note`` instead when none is a number.
+
+    A panel with fewer than two logged points (where autoscaling would zoom on one step)
+    spans 0 to just past the last step.
+    """
+    drawn = np.isfinite(steps) & np.isfinite(values)
+    if drawn.any():
+        ax.plot(steps, values, marker="o" if drawn.sum() <= MARKERS_UP_TO else None, ms=4)
+    else:
+        ax.text(0.5, 0.5, empty_note, transform=ax.transAxes, ha="center", va="center", color="grey")
+    last = np.nanmax(steps, initial=0)
+    if drawn.sum() < 2 and last > 0:
+        ax.set_xlim(0, 1.1 * last)
+
+
 def draw_curves(run: str | Path, axes: tuple[plt.Axes, plt.Axes]) -> None:
-    """Episode return and discriminator accuracy against steps, with the run's chance accuracy if it is known."""
+    """Episode return and discriminator accuracy against steps, with the run's chance accuracy if it is known.
+
+    An unreadable ``skills.pt`` or ``checkpoint.pt`` only loses the chance line, with a warning on stderr.
+    """
     m = read_metrics(run, CURVE_COLUMNS)
-    path = metrics_path(run)
+    run_dir = metrics_path(run).resolve().parent
     steps = m["steps"]
-    axes[0].plot(steps, m["episode_return"])
-    axes[0].set(xlabel="environment steps", ylabel="episode return (pseudo-reward)", title=f"{path.parent.name}: return")
-    axes[1].plot(steps, m["disc_accuracy"])
+    draw_series(axes[0], steps, m["episode_return"], "no episode finished yet")
+    axes[0].set(xlabel="environment steps", ylabel="episode return (pseudo-reward)", title=f"{run_dir.name}: return")
+    draw_series(axes[1], steps, m["disc_accuracy"], "no discriminator accuracy yet (before learning_starts)")
     axes[1].set(xlabel="environment steps", ylabel="discriminator accuracy", ylim=(0, 1), title="discriminator accuracy")
-    n_skills = run_n_skills(path.parent)
+    try:
+        n_skills = run_n_skills(run_dir)
+    except CheckpointError as err:
+        print(f"skill-plot: warning: curves drawn without the chance line: {err}", file=sys.stderr)
+        n_skills = None
     if n_skills is not None:
         axes[1].axhline(1.0 / n_skills, color="grey", ls=":", label=f"chance ({n_skills} skills)")
         axes[1].legend(fontsize=8)

@@ -10,6 +10,14 @@ from skills.checkpoint import TRAIN_FORMAT, VERSION, load_skills, save_atomic
 from skills.plot import draw_curves, draw_repertoire, main
 
 
+def curves(run):
+    """``draw_curves(run)`` on a fresh figure: its (return, accuracy) axes."""
+    fig, axes = plt.subplots(1, 2)
+    draw_curves(run, axes)
+    plt.close(fig)
+    return axes
+
+
 def test_repertoire_draws_every_skill_with_its_rollouts(small_skill_file):
     _, path = small_skill_file("highway_prior")
     skills = load_skills(path)
@@ -116,10 +124,8 @@ def test_chance_line_is_one_over_the_runs_skills(small_skill_file, tmp_path):
     (run / "metrics.csv").write_text("steps,episode_return,disc_accuracy\n1000,-3.0,0.12\n2000,,0.4\n")
 
     def chance_lines():
-        fig, axes = plt.subplots(1, 2)
-        draw_curves(run, axes)
-        plt.close(fig)
-        return [(line.get_ydata()[0], line.get_label()) for line in axes[1].lines if line.get_label().startswith("chance")]
+        return [(line.get_ydata()[0], line.get_label()) for line in curves(run)[1].lines
+                if line.get_label().startswith("chance")]
 
     assert chance_lines() == []  # not known: no line rather than a wrong one
     save_atomic({"format": TRAIN_FORMAT, "version": VERSION, "preset": "gridworld", "seed": 0,
@@ -128,3 +134,64 @@ def test_chance_line_is_one_over_the_runs_skills(small_skill_file, tmp_path):
     (run / "checkpoint.pt").unlink()
     (run / "skills.pt").write_bytes(path.read_bytes())  # what skill-train exports at the end
     assert chance_lines() == [(pytest.approx(1 / 6), "chance (6 skills)")]
+
+
+def test_a_one_row_run_shows_its_point_and_says_why_accuracy_is_empty(tmp_path):
+    """What ``skill-train gridworld --steps 400`` logs: one row, no accuracy before learning_starts."""
+    (tmp_path / "metrics.csv").write_text("iteration,steps,episode_return,disc_accuracy\n1,400,1.4,\n")
+    returns, accuracy = curves(tmp_path)
+    assert returns.lines[0].get_marker() not in ("None", "", None)  # a lone point drawn as a line is invisible
+    notes = [text.get_text() for text in accuracy.texts]
+    assert notes == ["no discriminator accuracy yet (before learning_starts)"]
+    for ax in (returns, accuracy):
+        low, high = ax.get_xlim()
+        assert low <= 0 and 400 < high < 1000, (ax.get_title(), low, high)
+
+
+def test_a_long_run_draws_plain_lines(tmp_path):
+    rows = "".join(f"{400 * i},{i},{i / 100}\n" for i in range(1, 101))
+    (tmp_path / "metrics.csv").write_text("steps,episode_return,disc_accuracy\n" + rows)
+    for ax in curves(tmp_path):
+        assert ax.lines[0].get_marker() == "None" and not ax.texts  # as the committed figures
+
+
+def test_curve_title_names_the_run_folder_when_given_as_dot_or_a_bare_csv(tmp_path, monkeypatch):
+    run = tmp_path / "my_run"
+    run.mkdir()
+    (run / "metrics.csv").write_text("steps,episode_return,disc_accuracy\n1000,-3.0,0.12\n")
+    monkeypatch.chdir(run)
+    for given in (".", "metrics.csv"):
+        assert curves(given)[0].get_title() == "my_run: return"
+
+
+@pytest.mark.parametrize("data", [b"\x00\x01\x02garbage\x00", b"hello world\n", b"", b"\x89PNG\r\n\x1a\n\x00"],
+                         ids=["binary", "text", "empty", "png"])
+def test_cli_says_a_file_that_is_no_metrics_csv_is_not_one(tmp_path, data):
+    path = tmp_path / "metrics.csv"
+    path.write_bytes(data)
+    with pytest.raises(SystemExit) as info:
+        main(["--curves", str(path), "--out", str(tmp_path / "x.png")])
+    assert str(info.value).startswith(f"skill-plot: error: {path}: not a metrics CSV file"), info.value
+
+
+def test_a_broken_skill_file_only_loses_the_chance_line(tmp_path, capsys):
+    (tmp_path / "metrics.csv").write_text("steps,episode_return,disc_accuracy\n1000,-3.0,0.12\n2000,,0.4\n")
+    (tmp_path / "skills.pt").write_bytes(b"not a torch file")
+    main(["--curves", str(tmp_path), "--out", str(tmp_path / "curves.png")])
+    assert (tmp_path / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(tmp_path / "skills.pt") in err and "without the chance line" in err, err
+
+
+def test_more_than_20_skills_get_distinct_colours(small_skill_file):
+    """tab10 up to 10 skills and tab20 up to 20 (the committed figures' colours), distinct beyond."""
+    def colours(n_skills):
+        _, path = small_skill_file("gridworld", (f"diayn.n_skills={n_skills}",))
+        fig, ax = plt.subplots()
+        draw_repertoire(load_skills(path), ax, n_rollouts=0)
+        plt.close(fig)
+        return [matplotlib.colors.to_rgba(line.get_color()) for line in ax.lines if line.get_label().startswith("skill")]
+
+    assert colours(10) == [plt.get_cmap("tab10")(k) for k in range(10)]
+    assert colours(20) == [plt.get_cmap("tab20")(k) for k in range(20)]
+    assert len(set(colours(25))) == 25
