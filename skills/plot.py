@@ -188,6 +188,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     if (args.checkpoint is None) == (args.curves is None):
         parser.error("give either a CHECKPOINT or --curves RUN_DIR")
+    fig = None
     try:
         if args.curves:
             fig, axes = plt.subplots(1, 2, figsize=(11, 4))
@@ -201,6 +202,9 @@ def main(argv: list[str] | None = None) -> None:
         out = save_figure(fig, args.out)
     except (ValueError, OSError) as err:
         sys.exit(f"skill-plot: error: {err}")
+    finally:
+        if fig is not None:
+            plt.close(fig)  # called as a function (tests, notebooks), figures would pile up otherwise
     print(f"wrote {out}")
 
 

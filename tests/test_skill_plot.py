@@ -52,12 +52,14 @@ def test_files_without_training_settings_still_draw():
 
 def test_cli_writes_both_figures(small_skill_file, tmp_path):
     _, path = small_skill_file("gridworld")
+    open_before = plt.get_fignums()
     main([str(path), "--out", str(tmp_path / "rep.png"), "--rollouts", "1"])
     (tmp_path / "run").mkdir()
     (tmp_path / "run" / "metrics.csv").write_text("steps,episode_return,disc_accuracy\n1000,-3.0,0.12\n2000,,0.4\n")
     main(["--curves", str(tmp_path / "run"), "--out", str(tmp_path / "curves.png")])
     for name in ("rep.png", "curves.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert plt.get_fignums() == open_before  # each call closes its figure
 
 
 @pytest.mark.parametrize("args, message", [
