@@ -79,10 +79,15 @@ def save_atomic(obj: dict, path: str | os.PathLike) -> None:
     try:
         torch.save(obj, tmp)
         os.replace(tmp, path)
-    except (OSError, RuntimeError) as exc:  # torch reports a short write as a RuntimeError
+    except BaseException as exc:  # Ctrl-C included: no partial file is left behind
         tmp.unlink(missing_ok=True)
-        free = shutil.disk_usage(path.parent).free / 2**20
-        raise OSError(f"cannot write {path} ({free:.0f} MiB left on its disk) [{_quote(exc)}]; "
+        if not isinstance(exc, (OSError, RuntimeError)):  # torch reports a short write as a RuntimeError
+            raise
+        try:
+            space = f" ({shutil.disk_usage(path.parent).free / 2**20:.0f} MiB left on its disk)"
+        except OSError:
+            space = ""
+        raise OSError(f"cannot write {path}{space} [{_quote(exc)}]; "
                       f"{'the file there is unchanged' if path.exists() else 'nothing was written'}") from None
 
 
@@ -116,6 +121,25 @@ def _quote(exc: Exception, limit: int = 300) -> str:
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
+def _load_problem(exc: Exception) -> str:
+    """What ``torch.load(weights_only=True)``'s failure means for the user.
+
+    When torch's safe unpickler refuses the contents, its message wraps the reason in advice
+    to load the file unsafely; only the reason is kept: a global it refused (a function or
+    class, so possibly code), or what else it could not read.
+    """
+    text = str(exc)
+    if not text.startswith("Weights only load failed"):
+        return f"not a readable torch file (truncated, corrupted or another format) [{_quote(exc)}]"
+    refused = re.search(r"GLOBAL ([\w.]+)", text)
+    if refused:
+        return (f"refused: it holds objects other than tensors and plain values (possibly code), and none of "
+                f"them was loaded [it asks for {refused.group(1)}]")
+    reason = re.search(r"WeightsUnpickler error:\s*(.+?)(?:\n\n|$)", text, re.S)
+    detail = " ".join(reason.group(1).split()) if reason else "refused by the safe unpickler"
+    return f"not a readable torch file (truncated, corrupted or another format) [{type(exc).__name__}: {detail}]"
+
+
 def load_checked(path: str | os.PathLike, expected_format: str) -> dict:
     """Open ``path`` safely and check its integrity, format name and version; return the dict."""
     path = Path(path)
@@ -125,8 +149,13 @@ def load_checked(path: str | os.PathLike, expected_format: str) -> dict:
         raise CheckpointError(f"{path}: a directory, not a file{hint}")
     if not path.is_file():
         raise CheckpointError(f"{path}: no such file")
-    with open(path, "rb") as f:
-        head = f.read(2)
+    try:
+        with open(path, "rb") as f:
+            head = f.read(2)
+    except OSError as exc:
+        raise CheckpointError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    if len(head) < 2:
+        raise CheckpointError(f"{path}: not a readable torch file (empty or cut off: {len(head)} bytes)")
     if not (head == b"PK" or head[:1] == b"\x80"):  # a zip archive (torch.save's), or a legacy torch pickle
         raise CheckpointError(f"{path}: not a readable torch file (another format: it starts with neither a zip "
                               f"nor a pickle header)")
@@ -134,13 +163,7 @@ def load_checked(path: str | os.PathLike, expected_format: str) -> dict:
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many types here; all mean "not a usable file"
-        # The safe unpickler names what it refused; torch's advice around it (load unsafely) is left out.
-        refused = re.search(r"WeightsUnpickler error:\s*(Unsupported global: \S+ \S+)", str(exc))
-        if refused:
-            raise CheckpointError(f"{path}: refused: it holds objects other than tensors and plain values "
-                                  f"(possibly code), and none of them was loaded [{refused.group(1)}]") from None
-        raise CheckpointError(f"{path}: not a readable torch file (truncated, corrupted or another format) "
-                              f"[{_quote(exc)}]") from None
+        raise CheckpointError(f"{path}: {_load_problem(exc)}") from None
     if not isinstance(data, dict) or "format" not in data:
         raise CheckpointError(f"{path}: not a skillplan file (a torch file without a 'format' entry)")
     if data["format"] != expected_format:

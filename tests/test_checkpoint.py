@@ -1,5 +1,6 @@
 """Skill files: round trip, safe loading, and one clear error for every bad file."""
 
+import os
 import pickle
 import struct
 import zipfile
@@ -126,11 +127,24 @@ def test_missing_truncated_corrupted(trained, tmp_path):
     _expect_error(tmp_path / "corrupted.pt")
     (tmp_path / "text.pt").write_text("hello")
     _expect_error(tmp_path / "text.pt", "not a readable torch file")
+    (tmp_path / "empty.pt").write_bytes(b"")
+    _expect_error(tmp_path / "empty.pt", "empty or cut off: 0 bytes")
     # A text file of any kind (a README, JSON, a metrics CSV) is another format, not "possibly code".
     for name, text in [("notes.md", "# Title\n\nSome text."), ("run.json", '{"a": 1}'), ("metrics.csv", "iteration,steps\n1,400\n")]:
         (tmp_path / name).write_text(text)
         message = _expect_error(tmp_path / name, "not a readable torch file (another format")
         assert "code" not in message and "weights_only" not in message
+
+
+def test_an_unreadable_file_is_a_checkpoint_error(trained, tmp_path, monkeypatch):
+    """A file the user may not read (chmod 0; simulated, as root reads anything) is named, not a raw OSError."""
+    import skills.checkpoint as checkpoint
+
+    def refused(path, mode="r", *args, **kwargs):
+        raise PermissionError(13, "Permission denied", str(path))
+
+    monkeypatch.setattr(checkpoint, "open", refused, raising=False)
+    _expect_error(trained[1], "cannot be read (Permission denied)")
 
 
 def test_a_long_library_message_is_cut_between_sentences(trained, tmp_path):
@@ -193,13 +207,22 @@ class _Payload:
         return (open, (str(self.marker), "w"))  # creates the marker file when unpickled
 
 
+class _ShellPayload:
+    def __init__(self, marker):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (os.system, (f"touch {self.marker}",))  # torch words its refusal of os.system differently
+
+
 def test_crafted_pickle_does_not_run(tmp_path):
     marker = tmp_path / "pwned"
     torch.save({"format": SKILLS_FORMAT, "version": 1, "x": _Payload(marker)}, tmp_path / "evil.pt")
+    torch.save({"format": SKILLS_FORMAT, "version": 1, "x": _ShellPayload(marker)}, tmp_path / "evil_shell.pt")
     with open(tmp_path / "evil_legacy.pt", "wb") as f:
         pickle.dump({"format": SKILLS_FORMAT, "x": _Payload(marker)}, f, protocol=2)
-    for name in ("evil.pt", "evil_legacy.pt"):
-        message = _expect_error(tmp_path / name, "refused", "possibly code", "Unsupported global: GLOBAL")
+    for name, wanted in [("evil.pt", "io.open"), ("evil_shell.pt", "system"), ("evil_legacy.pt", "open")]:
+        message = _expect_error(tmp_path / name, "refused", "possibly code", "[it asks for ", wanted)
         assert not marker.exists()
         assert "weights_only" not in message  # torch's advice to load the file unsafely is not passed on
     pickle.loads(pickle.dumps(_Payload(marker)))  # the payload does work when unpickled unsafely
