@@ -247,17 +247,27 @@ def run(
             bar.update(min(diayn.total_steps, steps) - min(before, steps))
             if callback is not None:
                 callback(metrics)
+        save_checkpoint()
+        skills = skills_from_training(diayn, preset, seed)
+        save_skills(skills, out / "skills.pt")
     except KeyboardInterrupt:  # Ctrl-C: say what is kept and how to go on
-        where = (f"continue from its checkpoint at step {saved_steps} with --resume" if saved_steps is not None
-                 else "no checkpoint was written yet: run it again without --resume")
-        raise KeyboardInterrupt(f"training interrupted after step {diayn.total_steps} of {steps}; {where} "
-                                f"(checkpoints every {checkpoint_every} iterations, {ckpt_path})") from None
+        raise KeyboardInterrupt(f"training interrupted after step {diayn.total_steps} of {steps}; "
+                                f"{_how_to_go_on(out, saved_steps)} (checkpoints every {checkpoint_every} "
+                                f"iterations, {ckpt_path})") from None
     finally:
         bar.close()  # before any message, which then gets a line of its own
-    save_checkpoint()
-    skills = skills_from_training(diayn, preset, seed)
-    save_skills(skills, out / "skills.pt")
     return skills
+
+
+def _how_to_go_on(out: Path, saved_steps: int | None) -> str:
+    """What an interrupted run into ``out`` can do next, given the step of its last checkpoint (None: none)."""
+    if saved_steps is not None:
+        return f"continue from its checkpoint at step {saved_steps} with --resume"
+    exported = sorted(p.name for p in out.glob("skills*.pt"))
+    if exported:  # a fresh start refuses a folder holding exports and no checkpoint
+        return (f"no checkpoint was written yet: delete this run's {', '.join(exported)} from {out} (or choose "
+                f"another --out) and run it again without --resume")
+    return "no checkpoint was written yet: run it again without --resume"
 
 
 def train(

@@ -525,6 +525,14 @@ def test_ctrl_c_says_where_the_run_stands_and_resume_continues_it(tmp_path, monk
                                                 r"with --resume \(checkpoints every 2 iterations"):
         train(preset, tmp_path / "run", steps=1000, checkpoint_every=2, progress=False, callback=ctrl_c_at(5))
     assert train(preset, tmp_path / "run", steps=1000, resume=True, checkpoint_every=2, progress=False).steps == 1000
+    # Exports before the first checkpoint block a fresh start there: the advice says to remove them, and that works.
+    exporting = tmp_path / "exporting"
+    with pytest.raises(KeyboardInterrupt, match=r"no checkpoint was written yet: delete this run's skills_100.pt, "
+                                                r"skills_200.pt from .*exporting \(or choose another --out\)"):
+        train(preset, exporting, steps=1000, export_every=100, progress=False, callback=ctrl_c_at(2))
+    for export in exporting.glob("skills*.pt"):
+        export.unlink()
+    assert train(preset, exporting, steps=300, export_every=100, progress=False).steps == 300
     # The command line prints that message, without a traceback, and exits as a shell does on Ctrl-C.
     monkeypatch.setattr(DIAYN, "iterate", lambda self: (_ for _ in ()).throw(KeyboardInterrupt))
     with pytest.raises(SystemExit) as stop:
