@@ -166,3 +166,14 @@ def get_preset(name: str) -> Preset:
     if name not in PRESETS:
         raise ValueError(f"unknown preset {name!r}; known: {', '.join(PRESETS)}")
     return PRESETS[name]
+
+
+def canonical_name(name: str) -> str | None:
+    """A run's name as ``with_overrides`` spells it now (fields sorted, values as the config holds them),
+    from a name spelt as written on the command line (how runs were named before); None if it does not
+    parse. Resuming uses it for runs named the old way."""
+    base, *overrides = name.split("+")
+    try:
+        return get_preset(base).with_overrides(overrides).name
+    except (ValueError, TypeError):
+        return None

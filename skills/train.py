@@ -43,7 +43,7 @@ from skills.checkpoint import (
     TRAIN_FORMAT, VERSION, CheckpointError, SkillSet, load_checked, save_atomic, save_skills, skills_from_training,
 )
 from skills.diayn import DIAYN
-from skills.presets import PRESETS, Preset, get_preset
+from skills.presets import PRESETS, Preset, canonical_name, get_preset
 
 #: metrics.csv columns, in order (a metric missing from an iteration is left empty)
 COLUMNS = (
@@ -136,7 +136,7 @@ def _resume(diayn: DIAYN, ckpt_path: Path, preset: Preset, seed: int) -> int:
     if missing:
         raise CheckpointError(f"{ckpt_path}: not a complete training checkpoint, missing {', '.join(missing)}")
     saved = state.get("settings")  # absent from checkpoints written before settings were saved: names decide
-    if state["seed"] != seed or (saved is None and state["preset"] != preset.name):
+    if state["seed"] != seed or (saved is None and canonical_name(state["preset"]) != preset.name):
         raise CheckpointError(
             f"{ckpt_path}: belongs to preset {state['preset']!r} seed {state['seed']}, "
             f"not {preset.name!r} seed {seed}"
@@ -314,7 +314,15 @@ def main(argv: list[str] | None = None) -> None:
         torch.set_num_threads(args.threads)
     try:
         preset = get_preset(args.preset).with_overrides(args.overrides)
-        out = args.out or os.path.join("runs", preset.name)
+        out = args.out
+        if out is None:
+            out = os.path.join("runs", preset.name)
+            # Runs were named with their overrides as written, in order; a resume finds such a folder too.
+            as_written = os.path.join("runs", "+".join([args.preset, *args.overrides]))
+            if args.resume and not Path(out, "checkpoint.pt").exists() and Path(as_written, "checkpoint.pt").exists():
+                print(f"skill-train: resuming {as_written} (the folder's name spells the overrides as written)",
+                      file=sys.stderr)
+                out = as_written
         steps = preset.steps if args.steps is None else args.steps
         diayn, export_every = set_up(preset, out, steps, args.seed, args.resume, args.checkpoint_every,
                                      args.export_every)

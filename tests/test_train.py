@@ -13,7 +13,7 @@ from skills import priors
 from skills.adapter import SkillPrimitives
 from skills.diayn import DIAYN
 from skills.checkpoint import TRAIN_FORMAT, CheckpointError, load_checked, load_skills, save_atomic
-from skills.presets import PRESETS, get_preset
+from skills.presets import PRESETS, canonical_name, get_preset
 import skills.train
 from skills.plot import main as plot_main
 from skills.priors import register_prior
@@ -316,6 +316,27 @@ def test_a_checkpoint_without_settings_is_matched_by_preset_name(short_run):
     _break_checkpoint(out / "checkpoint.pt", lambda state: state.pop("settings"))
     _assert_refused_untouched(replace(preset, name="other"), out, "belongs to preset 'gridworld'")
     assert train(preset, out, steps=200, seed=0, resume=True, progress=False).steps == 200
+
+
+def test_a_run_named_the_old_way_resumes(tmp_path, monkeypatch, capsys):
+    """Runs were once named with their overrides as written, in order: --resume finds such a folder, and a
+    checkpoint from before settings were saved matches by its name read the new way."""
+    monkeypatch.chdir(tmp_path)
+    written = ["--set", "sac.hidden=(32, 32)", "--set", "diayn.beta=2e-1"]
+    main(["gridworld", "--steps", "400", *written])
+    old_folder = tmp_path / "runs" / "gridworld+sac.hidden=(32, 32)+diayn.beta=2e-1"
+    (tmp_path / "runs" / "gridworld+diayn.beta=0.2+sac.hidden=(32,32)").rename(old_folder)  # as named before
+    def as_before(state):  # no settings, and the preset's name spelt the old way
+        state.pop("settings")
+        state["preset"] = old_folder.name
+
+    _break_checkpoint(old_folder / "checkpoint.pt", as_before)
+    main(["gridworld", "--steps", "800", "--resume", *written])
+    assert "resuming runs/gridworld+sac.hidden=(32, 32)+diayn.beta=2e-1" in capsys.readouterr().err
+    assert load_skills(old_folder / "skills.pt").steps == 800
+    assert [p.name for p in (tmp_path / "runs").iterdir()] == [old_folder.name]
+    assert canonical_name(old_folder.name) == "gridworld+diayn.beta=0.2+sac.hidden=(32,32)"
+    assert canonical_name("gridworld+no.such=1") is None and canonical_name("nope") is None
 
 
 def test_override_values_take_the_field_type():
