@@ -59,6 +59,10 @@ def _states(states: np.ndarray) -> np.ndarray:
     return states
 
 
+class StartCollisionError(ValueError):
+    """A scenario whose ego starts overlapping a vehicle."""
+
+
 @dataclass(frozen=True, eq=False)
 class Scenario:
     """Reach ``goal_lane`` from ``start`` (``(x, y, theta, v)`` at time step 0) through ``traffic``."""
@@ -88,16 +92,14 @@ class Scenario:
             raise ValueError(f"scenario start y={start[1]} is off the road [0, {self.road.width}]")
         if collision.path_collides(start[None, None], 0, self.traffic)[0]:
             others = self.traffic.states_at(0)
-            hit = others[collision.overlaps(np.broadcast_to(start, others.shape), others)][0]
-            length, width = 2 * collision.HALF_LENGTH, 2 * collision.HALF_WIDTH  # inflated footprint
+            nearest = others[np.argmin(np.hypot(*(others[:, :2] - start[:2]).T))]  # the one hit, but for rounding
+            message = (f"scenario start (x={start[0]:g}, y={start[1]:g}) collides at time step 0 with the vehicle "
+                       f"at (x={nearest[0]:g}, y={nearest[1]:g})")
+            width = 2 * collision.HALF_WIDTH  # of the inflated footprint
             if self.road.lane_width <= width:
-                why = (f"this road's {self.road.lane_width:g} m lanes are no wider than a footprint ({width:g} m "
-                       f"inflated), so vehicles in neighbouring lanes overlap")
-            else:
-                why = (f"generated traffic clears the start lane for dx in (-clear_behind, clear_ahead) "
-                       f"(TrafficConfig): both must exceed a footprint's inflated length, {length:g} m")
-            raise ValueError(f"scenario start (x={start[0]:g}, y={start[1]:g}) collides at time step 0 with the "
-                             f"vehicle at (x={hit[0]:g}, y={hit[1]:g}); {why}")
+                message += (f"; this road's {self.road.lane_width:g} m lanes are no wider than a footprint "
+                            f"({width:g} m inflated), so vehicles in neighbouring lanes overlap")
+            raise StartCollisionError(message)
         start.setflags(write=False)
         object.__setattr__(self, "start", start)
         object.__setattr__(self, "goal_lane", int(self.goal_lane))
@@ -127,7 +129,14 @@ class Scenario:
         goal_lane = int(rng.choice([lane for lane in range(road.n_lanes) if lane != start_lane]))
         traffic = generate_traffic(rng, start_lane, ego_x=0.0, config=traffic_config, road=road)
         start = np.array([0.0, road.lane_center(start_lane), 0.0, speed])
-        return cls(traffic, start, goal_lane, road)
+        try:
+            return cls(traffic, start, goal_lane, road)
+        except StartCollisionError as error:  # generated traffic: the start lane was cleared too little
+            length = 2 * collision.HALF_LENGTH
+            raise StartCollisionError(
+                f"{error}; the traffic config clears the start lane only for dx in (-{traffic_config.clear_behind:g}, "
+                f"{traffic_config.clear_ahead:g}) m, and both bounds must exceed a footprint's inflated length, "
+                f"{length:g} m") from None
 
     @classmethod
     def from_vehicles(
