@@ -36,6 +36,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -291,14 +292,15 @@ def read_path_set(path: str | Path) -> PathSet:
 def load_min_dispersion(n_or_path: int | str | Path) -> OpenLoopPrimitives:
     """The shipped set of ``n`` primitives (10, 50 or 100), or the set stored at a path.
 
-    A string of digits (``"10"``, as command lines give it) is a size; another string
-    is a path, and must name a ``.npz`` file or hold a folder (so that ``"ten"`` is
-    refused as what it is, not as a missing file). Returns ``OpenLoopPrimitives`` named
+    A string of digits (``"10"``, as command lines give it) is a size, any other string a
+    path; a missing file that does not look like one either (no ``.npz`` ending, no folder
+    in it: ``"ten"``) is refused as neither. Returns ``OpenLoopPrimitives`` named
     ``"min-dispersion-<n>"`` that replays the stored controls from any start state.
     """
-    if isinstance(n_or_path, str) and n_or_path.strip().isdigit():
+    if isinstance(n_or_path, str) and re.fullmatch(r"\s*[0-9]+\s*", n_or_path):
         n_or_path = int(n_or_path)
-    elif isinstance(n_or_path, str) and not (n_or_path.endswith(".npz") or os.sep in n_or_path):
+    elif isinstance(n_or_path, str) and not Path(n_or_path).exists() and not (
+            n_or_path.lower().endswith(".npz") or "/" in n_or_path or os.sep in n_or_path):
         raise ValueError(f"a min-dispersion set is a size (10, 50, 100) or a .npz file, got {n_or_path!r}")
     if isinstance(n_or_path, (str, Path)):
         path = Path(n_or_path)

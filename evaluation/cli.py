@@ -43,7 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="skill checkpoint file or shipped name (repeatable)")
     parser.add_argument("--mirrored-skills", action="append", default=[], metavar="PATH_OR_NAME",
                         help="a skill set plus the mirror image of each skill, 2 x n primitives (repeatable)")
-    parser.add_argument("--min-dispersion", action="append", metavar="N[,N...]",
+    parser.add_argument("--min-dispersion", action="append", metavar="N_OR_FILE[,...]",
                         help="min-dispersion set sizes, e.g. 10,50,100, or .npz files (python -m baselines.mindisp "
                              "build --out DIR); repeatable")
     parser.add_argument("--episodes", type=int, default=1000)

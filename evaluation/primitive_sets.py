@@ -1,7 +1,7 @@
 """Naming and loading the primitive sets a benchmark compares.
 
 A ``PrimitiveSpec`` is a small picklable description (a skill file or a shipped
-skill name, or a min-dispersion size) that each worker process turns into a
+skill name, or a min-dispersion size or file) that each worker process turns into a
 primitive set once, so no network weights travel between processes. A benchmark
 also takes any object with the planner's primitive interface (``planner.primitives.
 PrimitiveSet``) as it is: a user's own set, reported with kind ``"custom"``.
@@ -23,7 +23,8 @@ KINDS = ("skills", "min-dispersion")
 
 @dataclass(frozen=True)
 class PrimitiveSpec:
-    """``kind="skills"`` with a path or shipped name, or ``kind="min-dispersion"`` with a size.
+    """``kind="skills"`` with a path or shipped name, or ``kind="min-dispersion"`` with a size or a
+    ``.npz`` file (``baselines.mindisp.load_min_dispersion`` reads either).
 
     ``mirrored`` (skills only) adds each skill's mirror image (``SkillPrimitives(mirrored=True)``).
     """
@@ -101,8 +102,8 @@ def provenance(entry: Entry) -> dict:
 
 
 def parse_min_dispersion(text: str) -> list[PrimitiveSpec]:
-    """``"10,50,100"`` -> three min-dispersion specs."""
+    """``"10,50,100"`` -> three min-dispersion specs (an item may also be a ``.npz`` file)."""
     sizes = [s.strip() for s in text.split(",") if s.strip()]
     if not sizes:
-        raise ValueError("--min-dispersion needs at least one size, e.g. 10,50,100")
+        raise ValueError("--min-dispersion needs at least one size or .npz file, e.g. 10,50,100")
     return [PrimitiveSpec("min-dispersion", s) for s in sizes]

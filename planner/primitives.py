@@ -53,12 +53,15 @@ def checked_rollout(primitives: PrimitiveSet, states: np.ndarray, indices: np.nd
 
 def check_paths(primitives: PrimitiveSet, states: np.ndarray, paths: np.ndarray) -> np.ndarray:
     """``paths`` returned by ``primitives`` from ``states`` as float64, refused unless real numbers of shape
-    ``(B, n_steps + 1, 4)``, finite and starting at ``states`` (to the precision of the paths' type: float32
-    paths, as a torch model returns them, start within float32 rounding of the float64 start)."""
+    ``(B, n_steps + 1, 4)``, finite and starting at ``states``: within 1e-9, or within the rounding of a
+    narrower float type (float32 paths, as a torch model returns them, round the float64 start)."""
     try:
         paths = np.asarray(paths)
-    except ValueError as exc:  # ragged nested lists
-        raise ValueError(f"primitive set {primitives.name!r} returned paths that are not an array ({exc})") from None
+        if paths.dtype.kind == "O":  # numbers of mixed Python / numpy types
+            paths = paths.astype(float)
+    except (TypeError, ValueError) as exc:  # ragged nested lists, objects that are not numbers
+        raise ValueError(f"primitive set {primitives.name!r} returned paths that are not an array of numbers "
+                         f"({exc})") from None
     if paths.dtype.kind not in "fiu":
         raise ValueError(f"primitive set {primitives.name!r} returned paths of dtype {paths.dtype}, expected real numbers")
     expected = (len(states), primitives.n_steps + 1, vehicle.STATE_DIM)
@@ -67,15 +70,18 @@ def check_paths(primitives: PrimitiveSet, states: np.ndarray, paths: np.ndarray)
             f"primitive set {primitives.name!r} returned paths of shape {paths.shape}, "
             f"expected {expected} (B, n_steps + 1, 4) for its declared n_steps={primitives.n_steps}"
         )
-    tolerance = 1e-9 if paths.dtype.itemsize >= 8 else 4.0 * float(np.finfo(np.float32).eps)
+    dtype = paths.dtype
+    narrow = dtype.kind == "f" and dtype.itemsize < 8
+    relative = 4.0 * float(np.finfo(dtype).eps) if narrow else 0.0  # a few units of the type's rounding
     paths, states = np.ascontiguousarray(paths, dtype=float), np.ascontiguousarray(states, dtype=float)
-    problem = _path_problem(paths, states, tolerance)
+    problem = _path_problem(paths, states, 1e-9 + relative, relative)
     if problem == _NOT_FINITE:
         raise ValueError(f"primitive set {primitives.name!r} returned NaN or infinite states")
     if problem == _OTHER_START:
         worst = float(np.abs(paths[:, 0] - states).max())
+        allowed = "1e-09" + (f" + {relative:.3g} x |state|, for {dtype.name} rounding" if narrow else "")
         raise ValueError(f"primitive set {primitives.name!r} returned paths that do not start at the given states "
-                         f"(row 0 is up to {worst:.3g} off; allowed: {tolerance:.3g} x max(1, |state|))")
+                         f"(row 0 is up to {worst:.3g} off; allowed: {allowed})")
     return paths
 
 
@@ -92,15 +98,15 @@ def _all_finite(values: np.ndarray) -> bool:
 
 
 @numba.njit(cache=True)
-def _path_problem(paths: np.ndarray, states: np.ndarray, tolerance: float) -> int:
-    """0 for finite paths that start at ``states`` (within ``tolerance x max(1, |state|)``), else
+def _path_problem(paths: np.ndarray, states: np.ndarray, absolute: float, relative: float) -> int:
+    """0 for finite paths that start at ``states`` (within ``absolute + relative x |state|``), else
     ``_NOT_FINITE`` or ``_OTHER_START``: one compiled pass, as this runs on every expansion (numpy's
     version cost 8 us per call of ten paths)."""
     if not _all_finite(paths):
         return _NOT_FINITE
     for b in range(paths.shape[0]):
         for d in range(paths.shape[2]):
-            if not abs(paths[b, 0, d] - states[b, d]) <= tolerance * max(1.0, abs(states[b, d])):
+            if not abs(paths[b, 0, d] - states[b, d]) <= absolute + relative * abs(states[b, d]):
                 return _OTHER_START
     return 0
 

@@ -37,8 +37,6 @@ from planner.scenario import Scenario
 
 EXPANSIONS = ("all", "one")
 MIN_CELL = 1e-6  #: smallest lattice cell size: smaller cells would overflow the integer cell keys
-#: Why a search failed: samples spent; every node fully tried and none was cut by
-#: the horizon (traffic walls the way); every node fully tried or at the horizon.
 #: Why a search failed: ``budget``, the samples are spent (checked first, so also when the last expansion
 #: the budget allowed left nothing to expand); ``tree_exhausted``, no node is left to expand; ``horizon``,
 #: none is left and some were closed only because one more primitive would end past the horizon.

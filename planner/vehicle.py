@@ -81,7 +81,8 @@ def _check_dt(dt: float) -> None:
     reverse the car)."""
     if type(dt) is float and 0.0 < dt < math.inf:  # every caller's case, tested first: this is the hot path
         return
-    if isinstance(dt, bool) or not (isinstance(dt, numbers.Real) and 0.0 < dt < math.inf):
+    real = isinstance(dt, numbers.Real) or (isinstance(dt, np.ndarray) and dt.ndim == 0 and dt.dtype.kind in "fiu")
+    if isinstance(dt, (bool, np.bool_)) or not (real and 0.0 < dt < math.inf):
         raise ValueError(f"dt must be a finite number of seconds > 0, got {dt!r}")
 
 

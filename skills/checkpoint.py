@@ -278,11 +278,12 @@ class SkillSet:
 
         ``skill`` is one integer for all rows or ``B`` integers. Bad inputs raise
         ``ValueError`` rather than giving NaN actions or running another skill.
-        ``rng`` draws the noise of ``deterministic=False``: a Generator, an integer seed
-        (a new generator for this call) or None (fresh entropy).
+        ``rng`` draws the noise of ``deterministic=False``: a Generator (or a legacy
+        ``RandomState``), an integer seed (a new generator for this call) or None (fresh entropy).
         """
-        if not (rng is None or is_int(rng) or isinstance(rng, np.random.Generator)):
-            raise TypeError(f"rng must be a numpy Generator, an integer seed or None, got {type(rng).__name__}")
+        if not (rng is None or is_int(rng) or isinstance(rng, (np.random.Generator, np.random.RandomState))):
+            raise TypeError(f"rng must be a numpy Generator or RandomState, an integer seed or None, "
+                            f"got {type(rng).__name__}")
         obs = np.asarray(obs, dtype=np.float32)
         if obs.ndim not in (1, 2) or obs.shape[-1] != self.layout.dim:
             raise ValueError(f"observations must have shape ({self.layout.dim},) or (B, {self.layout.dim}) "
@@ -308,7 +309,8 @@ class SkillSet:
         if flip is not None:
             mean = np.where(flip[:, None], self.mirror.actions(mean), mean)
         if not deterministic:
-            rng = np.random.default_rng(rng)  # passes a Generator through
+            if not isinstance(rng, np.random.RandomState):
+                rng = np.random.default_rng(rng)  # passes a Generator through
             mean = mean + np.exp(log_std) * rng.standard_normal(mean.shape).astype(np.float32)
         actions = np.tanh(mean)
         return actions[0] if single else actions

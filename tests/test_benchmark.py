@@ -281,7 +281,7 @@ def test_run_benchmark_refuses_bad_arguments_by_name(sets, kwargs, message):
 def test_empty_min_dispersion_list_is_refused_not_taken_for_the_default(capsys):
     assert main(["--min-dispersion", "", "--episodes", "1", "--quiet"]) == 2
     err = capsys.readouterr().err
-    assert err == "plan-bench: error: --min-dispersion needs at least one size, e.g. 10,50,100\n"
+    assert err == "plan-bench: error: --min-dispersion needs at least one size or .npz file, e.g. 10,50,100\n"
 
 
 def test_corrupt_skill_file_is_refused_in_one_line(tmp_path):

@@ -377,8 +377,10 @@ def test_stochastic_actions_take_a_generator_or_a_seed(trained):
     np.testing.assert_array_equal(seeded, skills.act(obs, 2, deterministic=False, rng=np.random.default_rng(7)))
     np.testing.assert_array_equal(seeded, skills.act(obs, 2, deterministic=False, rng=np.int64(7)))
     assert not np.allclose(seeded, skills.act(obs, 2))
-    for bad in (0.5, "7", True, np.random.RandomState(7)):
-        with pytest.raises(TypeError, match="rng must be a numpy Generator, an integer seed or None, got"):
+    legacy = skills.act(obs, 2, deterministic=False, rng=np.random.RandomState(7))
+    np.testing.assert_array_equal(legacy, skills.act(obs, 2, deterministic=False, rng=np.random.RandomState(7)))
+    for bad in (0.5, "7", True):
+        with pytest.raises(TypeError, match="rng must be a numpy Generator or RandomState, an integer seed or None"):
             skills.act(obs, 2, deterministic=False, rng=bad)
 
 

@@ -130,9 +130,18 @@ def test_non_integer_size_is_refused(n):
 def test_a_size_given_as_text_is_the_shipped_set_and_other_words_are_refused():
     assert mindisp.load_min_dispersion(" 10").name == "min-dispersion-10"
     np.testing.assert_array_equal(mindisp.load_min_dispersion("10").controls, mindisp.load_min_dispersion(10).controls)
-    for word in ["ten", "-5", "10,50"]:
+    for word in ["ten", "-5", "10,50", "²"]:
         with pytest.raises(ValueError, match=r"a min-dispersion set is a size \(10, 50, 100\) or a .npz file, got"):
             mindisp.load_min_dispersion(word)
+
+
+def test_a_set_file_is_found_by_any_name(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    for name in ["myset", "MySet.NPZ"]:  # no suffix, or an upper-case one: still the file
+        (tmp_path / name).write_bytes(mindisp.shipped_path(10).read_bytes())
+        assert mindisp.load_min_dispersion(name).n_primitives == 10
+    with pytest.raises(ValueError, match="min-dispersion file 'other.NPZ' does not exist"):
+        mindisp.load_min_dispersion("other.NPZ")
 
 
 def test_show_reads_a_set_built_elsewhere(tmp_path, capsys):

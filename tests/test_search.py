@@ -320,8 +320,19 @@ def test_float32_paths_are_accepted_within_their_rounding_and_planned_in_float64
     np.testing.assert_allclose(result.path, reference.path, atol=1e-4)
     # float32 rounding is allowed, a real offset still is not, and the message says by how much.
     shifted = WrongStart("wrong-start", keep_left_right().controls)
-    with pytest.raises(ValueError, match=r"row 0 is up to 1 off; allowed: 1e-09"):
+    with pytest.raises(ValueError, match=r"row 0 is up to 1 off; allowed: 1e-09\)"):
         plan(scenario, shifted)
+
+    class Float32Shifted(WrongStart):
+        def rollout(self, states, indices):
+            return super().rollout(states, indices).astype(np.float32)
+
+    with pytest.raises(ValueError, match=r"row 0 is up to 1 off; allowed: 1e-09 \+ 4.77e-07 x \|state\|, for float32"):
+        plan(scenario, Float32Shifted("f32-shifted", keep_left_right().controls))
+    # Numbers held as objects (mixed Python and numpy scalars) are numbers too.
+    objects = OpenLoopPrimitives("objects", keep_left_right().controls)
+    objects.rollout = lambda states, indices: np.array(OpenLoopPrimitives.rollout(objects, states, indices).tolist(), dtype=object)
+    assert plan(scenario, objects).success
 
 
 @pytest.mark.parametrize("attr, value", [("n_primitives", True), ("adaptive", "no")])

@@ -163,6 +163,12 @@ def test_step_and_rollout_refuse_a_period_that_is_not_positive(dt):
         vehicle.rollout(np.zeros((1, 4)), np.zeros((1, 3, 2)), dt=dt)
 
 
+@pytest.mark.parametrize("dt", [0.1, 1, np.float32(0.1), np.array(0.1)])
+def test_a_period_may_be_any_real_number(dt):
+    state = np.array([[0.0, 5.0, 0.0, 10.0]])
+    np.testing.assert_allclose(vehicle.step(state, np.zeros((1, 2)), dt=dt)[0, 0], 10.0 * float(dt), rtol=1e-6)
+
+
 @pytest.mark.parametrize("states, controls", [((2, 3), (2, 5, 2)), ((2, 4), (3, 5, 2)), ((2, 4), (2, 5, 1))])
 def test_rollout_refuses_mismatched_shapes(states, controls):
     with pytest.raises(ValueError, match=r"rollout needs states \(B, 4\) and controls \(B, T, 2\)"):
