@@ -99,7 +99,8 @@ def register_prior(cls: type[GaussianPrior]) -> type[GaussianPrior]:
     """Make prior class ``cls`` known by its ``name`` to ``DIAYNConfig(prior=...)`` and ``make_prior``.
 
     Returns ``cls``, so it also works as a class decorator. Registering the same class
-    again does nothing; another class of a registered name is refused, as are a class that
+    again does nothing, and a class defined again under the same module and name (a
+    notebook cell run twice) replaces it; another class of a registered name is refused, as are a class that
     is not a ``GaussianPrior`` subclass, one without its own non-empty string ``name``,
     ``features`` that are not a tuple of feature names and a missing ``mean_std``.
     """
@@ -114,7 +115,9 @@ def register_prior(cls: type[GaussianPrior]) -> type[GaussianPrior]:
     if cls.mean_std is GaussianPrior.mean_std:
         raise ValueError(f"prior {name!r}: {cls.__qualname__} does not define mean_std(obs) -> (mean, std)")
     registered = PRIORS.setdefault(name, cls)
-    if registered is not cls:
+    if (registered.__module__, registered.__qualname__) == (cls.__module__, cls.__qualname__):
+        PRIORS[name] = cls  # the same class defined again (a notebook cell run twice): the newer one counts
+    elif registered is not cls:
         raise ValueError(f"a prior named {name!r} is already registered ({registered.__module__}."
                          f"{registered.__qualname__}): give {cls.__qualname__} another name")
     return cls

@@ -234,6 +234,17 @@ def test_a_registered_prior_is_known_by_name(straight_prior):
     assert isinstance(make_prior("straight", EGO_LAYOUT), StraightPrior)
     assert DIAYNConfig(prior="straight").prior == "straight"
 
+    def define():  # a notebook cell that defines the prior, run twice
+        class Again(GaussianPrior):
+            name = "again"
+            features = ("heading",)
+            mean_std = StraightPrior.mean_std
+        return Again
+
+    first, second = define(), define()
+    register_prior(first)
+    assert register_prior(second) is second and priors.PRIORS["again"] is second
+
 
 def test_register_prior_refuses_what_would_fail_later(straight_prior):
     StraightPrior = straight_prior
