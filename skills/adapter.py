@@ -8,7 +8,7 @@ pass per period. This is the planner's hot path (about ten rows per call), so
 inference is plain numpy with the observation normaliser and the one-hot skill
 folded into the first layer: ``x @ W1`` becomes ``obs @ W1' + bias[skill]``. A
 mirror image's observation map is one small matrix product for all rows
-(``ObsMirror.matrix``), so mirrored and plain primitives share every operation.
+(``ObsMirror``), so mirrored and plain primitives share every other operation.
 
 ``mirrored=True`` adds each skill's mirror image across the road's centre line
 (primitive ``n_skills + k`` runs skill ``k`` on the mirrored observation and
@@ -81,17 +81,13 @@ class SkillPrimitives:
         w_obs = w1[:dim] / skills.obs_scale[:, None]
         self._w1 = np.ascontiguousarray(w_obs, dtype=np.float32)
         self._bias = (b1 + w1[dim:] - (skills.obs_offset @ w_obs)).astype(np.float32)  # (n_policy_skills, h)
-        mirror = skills.mirror or (EGO_MIRROR if mirrored else None)
-        self._mirror_matrix = None
-        if mirror is not None:
-            # Primitive n_policy_skills + k runs skill k on mirror(obs) = obs @ M + shift (M a signed
-            # permutation, so the product is exact) and flips its action: one bias row and one action
-            # sign per primitive, and no per-row indexing of the observation.
-            self._mirror_matrix = mirror.matrix().astype(np.float32)
-            self._mirror_shift = np.asarray(mirror.shift, dtype=np.float32)
+        self._mirror = skills.mirror or (EGO_MIRROR if mirrored else None)
+        if self._mirror is not None:
+            # Primitive n_policy_skills + k runs skill k on the mirrored observation and flips its action:
+            # one bias row and one action sign per primitive, and no per-row indexing.
             self._bias = np.concatenate([self._bias, self._bias])  # (n_primitives, h)
             self._flipped = np.arange(self.n_primitives) >= skills.n_policy_skills
-            self._action_sign = np.where(self._flipped[:, None], np.asarray(mirror.action_sign, np.float32),
+            self._action_sign = np.where(self._flipped[:, None], np.asarray(self._mirror.action_sign, np.float32),
                                          np.float32(1.0))
         self._middle = middle
         act = skills.act_dim
@@ -106,9 +102,8 @@ class SkillPrimitives:
     def _actions(self, states: np.ndarray, indices: np.ndarray) -> np.ndarray:
         """``actions`` of checked inputs: ``rollout`` checks them once, then calls this every period."""
         obs = observe_ego(states)
-        if self._mirror_matrix is not None:
-            flipped = self._flipped[indices][:, None]
-            obs = np.where(flipped, obs @ self._mirror_matrix + self._mirror_shift, obs)
+        if self._mirror is not None:
+            obs = np.where(self._flipped[indices][:, None], self._mirror(obs), obs)
         h = obs @ self._w1
         h += self._bias[indices]
         np.tanh(h, out=h)
@@ -117,7 +112,7 @@ class SkillPrimitives:
             h += b
             np.tanh(h, out=h)
         actions = np.tanh(h @ self._w_out + self._b_out)
-        if self._mirror_matrix is not None:
+        if self._mirror is not None:
             actions *= self._action_sign[indices]
         return actions
 

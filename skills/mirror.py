@@ -20,6 +20,7 @@ for normalised observations, as torch buffers.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import torch
@@ -46,13 +47,18 @@ class ObsMirror:
             raise ValueError("mirror signs must be +1 or -1")
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """The mirrored observations (numpy, float32), ``(..., dim)``."""
-        obs = np.asarray(obs, dtype=np.float32)
-        return obs[..., list(self.perm)] * np.asarray(self.sign, np.float32) + np.asarray(self.shift, np.float32)
+        """The mirrored observations (numpy, float32), ``(..., dim)``: ``obs[..., perm] * sign + shift``,
+        computed as one product with the signed permutation ``matrix()`` (exact: each output is one input
+        times +-1), which costs a batch of rows no indexing (the planner mirrors skills every period)."""
+        matrix, shift = self._float32_affine
+        return np.asarray(obs, dtype=np.float32) @ matrix + shift
+
+    @cached_property
+    def _float32_affine(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.matrix().astype(np.float32), np.asarray(self.shift, dtype=np.float32)
 
     def matrix(self) -> np.ndarray:
-        """The signed permutation ``M`` ``(dim, dim)`` with ``mirror(obs) == obs @ M + shift``, exactly (each
-        output is one input times +-1): a batch is mirrored row by row in one product (``skills.adapter``)."""
+        """The signed permutation ``M`` ``(dim, dim)`` with ``mirror(obs) == obs @ M + shift``."""
         m = np.zeros((len(self.perm), len(self.perm)))
         m[list(self.perm), np.arange(len(self.perm))] = self.sign
         return m

@@ -115,5 +115,7 @@ def test_the_mirror_matrix_plus_shift_is_the_mirror():
     obs = observe_ego(states)
     m = EGO_MIRROR.matrix()
     assert sorted(np.abs(m).sum(0)) == sorted(np.abs(m).sum(1)) == [1.0] * EGO_LAYOUT.dim  # a signed permutation
-    mirrored = obs @ m.astype(np.float32) + np.asarray(EGO_MIRROR.shift, np.float32)
-    assert mirrored.dtype == np.float32 and np.array_equal(mirrored, EGO_MIRROR(obs))  # bit for bit
+    by_index = obs[:, list(EGO_MIRROR.perm)] * np.float32(EGO_MIRROR.sign) + np.float32(EGO_MIRROR.shift)
+    mirrored = EGO_MIRROR(obs)  # computed with the matrix
+    assert mirrored.dtype == np.float32 and np.array_equal(mirrored, by_index)  # bit for bit
+    np.testing.assert_array_equal(EGO_MIRROR(obs[3]), mirrored[3])  # one observation too
