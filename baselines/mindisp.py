@@ -266,8 +266,12 @@ def save_path_set(path_set: PathSet, path: Path) -> None:
 def read_path_set(path: str | Path) -> PathSet:
     """Read and validate a file written by ``save_path_set``; ``ValueError`` if missing or corrupt."""
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"min-dispersion file {str(path)!r} is a folder; give a .npz file in it")
     if not path.is_file():
         raise ValueError(f"min-dispersion file {str(path)!r} does not exist")
+    if not zipfile.is_zipfile(path):  # what save_path_set writes; np.load would read other files as pickles
+        raise ValueError(f"min-dispersion file {str(path)!r} is not a path set (not an .npz archive)")
     try:
         with np.load(path, allow_pickle=False) as data:
             version = int(data["format_version"])

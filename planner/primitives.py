@@ -13,6 +13,7 @@ set refuses the same bad calls with the same message.
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Protocol, runtime_checkable
 
 import numba
@@ -57,7 +58,9 @@ def check_paths(primitives: PrimitiveSet, states: np.ndarray, paths: np.ndarray)
     narrower float type (float32 paths, as a torch model returns them, round the float64 start)."""
     try:
         paths = np.asarray(paths)
-        if paths.dtype.kind == "O":  # numbers of mixed Python / numpy types
+        if paths.dtype.kind == "O":  # numbers of mixed Python / numpy types (not None, strings or bools)
+            if not all(isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_)) for v in paths.flat):
+                raise TypeError("it holds objects that are not real numbers")
             paths = paths.astype(float)
     except (TypeError, ValueError) as exc:  # ragged nested lists, objects that are not numbers
         raise ValueError(f"primitive set {primitives.name!r} returned paths that are not an array of numbers "
@@ -74,7 +77,7 @@ def check_paths(primitives: PrimitiveSet, states: np.ndarray, paths: np.ndarray)
     narrow = dtype.kind == "f" and dtype.itemsize < 8
     relative = 4.0 * float(np.finfo(dtype).eps) if narrow else 0.0  # a few units of the type's rounding
     paths, states = np.ascontiguousarray(paths, dtype=float), np.ascontiguousarray(states, dtype=float)
-    problem = _path_problem(paths, states, 1e-9 + relative, relative)
+    problem = _path_problem(paths, states, 1e-9, relative)
     if problem == _NOT_FINITE:
         raise ValueError(f"primitive set {primitives.name!r} returned NaN or infinite states")
     if problem == _OTHER_START:

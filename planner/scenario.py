@@ -92,9 +92,11 @@ class Scenario:
             raise ValueError(f"scenario start y={start[1]} is off the road [0, {self.road.width}]")
         if collision.path_collides(start[None, None], 0, self.traffic)[0]:
             others = self.traffic.states_at(0)
-            nearest = others[np.argmin(np.hypot(*(others[:, :2] - start[:2]).T))]  # the one hit, but for rounding
+            hits = collision.overlaps(np.broadcast_to(start, others.shape), others)
+            # At a footprint's edge the compiled test and this one may round apart: then the nearest vehicle.
+            hit = others[hits][0] if hits.any() else others[np.argmin(np.hypot(*(others[:, :2] - start[:2]).T))]
             message = (f"scenario start (x={start[0]:g}, y={start[1]:g}) collides at time step 0 with the vehicle "
-                       f"at (x={nearest[0]:g}, y={nearest[1]:g})")
+                       f"at (x={hit[0]:g}, y={hit[1]:g})")
             width = 2 * collision.HALF_WIDTH  # of the inflated footprint
             if self.road.lane_width <= width:
                 message += (f"; this road's {self.road.lane_width:g} m lanes are no wider than a footprint "
@@ -131,8 +133,10 @@ class Scenario:
         start = np.array([0.0, road.lane_center(start_lane), 0.0, speed])
         try:
             return cls(traffic, start, goal_lane, road)
-        except StartCollisionError as error:  # generated traffic: the start lane was cleared too little
+        except StartCollisionError as error:
             length = 2 * collision.HALF_LENGTH
+            if min(traffic_config.clear_behind, traffic_config.clear_ahead) > length:
+                raise  # the start lane was cleared enough: the message says what else it is
             raise StartCollisionError(
                 f"{error}; the traffic config clears the start lane only for dx in (-{traffic_config.clear_behind:g}, "
                 f"{traffic_config.clear_ahead:g}) m, and both bounds must exceed a footprint's inflated length, "

@@ -48,14 +48,18 @@ class ObsMirror:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """The mirrored observations (numpy, float32), ``(..., dim)``: ``obs[..., perm] * sign + shift``,
-        computed as one product with the signed permutation ``matrix()`` (exact: each output is one input
-        times +-1), which costs a batch of rows no indexing (the planner mirrors skills every period)."""
+        computed as one product with the signed permutation ``matrix()``, which costs a batch of rows no
+        indexing (the planner mirrors skills every period). For finite observations (what every caller
+        passes) it is exact, each output one input times +-1; a NaN or inf spreads over its row."""
         matrix, shift = self._float32_affine
         return np.asarray(obs, dtype=np.float32) @ matrix + shift
 
     @cached_property
     def _float32_affine(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.matrix().astype(np.float32), np.asarray(self.shift, dtype=np.float32)
+        matrix, shift = self.matrix().astype(np.float32), np.array(self.shift, dtype=np.float32)
+        matrix.setflags(write=False)
+        shift.setflags(write=False)
+        return matrix, shift
 
     def matrix(self) -> np.ndarray:
         """The signed permutation ``M`` ``(dim, dim)`` with ``mirror(obs) == obs @ M + shift``."""

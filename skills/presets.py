@@ -64,7 +64,20 @@ class Preset:
         given twice, where the last value counts) give the same name, and so the same default run
         folder; a resumed run must repeat them (resuming compares ``settings()``, not names).
         """
-        preset, named = self, {}
+        preset, named = self._applied(overrides)
+        return replace(preset, name=self.name + "".join(f"+{key}={text}" for key, text in sorted(dict(named).items())))
+
+    def former_names(self, overrides: list[str]) -> list[str]:
+        """What earlier versions named this preset with ``overrides``, so that ``--resume`` still finds
+        such a run's folder: the overrides as written, then their values as the config holds them, both
+        in the order given (names are sorted now)."""
+        as_written = self.name + "".join(f"+{item}" for item in overrides)
+        as_held = self.name + "".join(f"+{key}={text}" for key, text in self._applied(overrides)[1])
+        return list(dict.fromkeys([as_written, as_held]))
+
+    def _applied(self, overrides: list[str]) -> tuple["Preset", list[tuple[str, str]]]:
+        """This preset with ``overrides`` applied in order, and each override's field and value as named."""
+        preset, named = self, []
         for item in overrides:
             key, sep, text = item.partition("=")
             section, _, attr = key.partition(".")
@@ -74,8 +87,8 @@ class Preset:
                 preset, value = preset._override(section, attr, text)
             except TypeError as error:  # a config's range check met a value of another type
                 raise ValueError(f"override {item!r}: {error}") from error
-            named[key] = _name_text(value)
-        return replace(preset, name=self.name + "".join(f"+{key}={text}" for key, text in sorted(named.items())))
+            named.append((key, _name_text(value)))
+        return preset, named
 
     def _override(self, section: str, attr: str, text: str) -> tuple["Preset", object]:
         """This preset with field ``attr`` of ``section`` set from its command-line text, and the
@@ -172,6 +185,8 @@ def canonical_name(name: str) -> str | None:
     """A run's name as ``with_overrides`` spells it now (fields sorted, values as the config holds them),
     from a name spelt as written on the command line (how runs were named before); None if it does not
     parse. Resuming uses it for runs named the old way."""
+    if not isinstance(name, str):
+        return None
     base, *overrides = name.split("+")
     try:
         return get_preset(base).with_overrides(overrides).name

@@ -248,6 +248,7 @@ def run(
             if callback is not None:
                 callback(metrics)
         save_checkpoint()
+        saved_steps = diayn.total_steps
         skills = skills_from_training(diayn, preset, seed)
         save_skills(skills, out / "skills.pt")
     except KeyboardInterrupt:  # Ctrl-C: say what is kept and how to go on
@@ -313,16 +314,16 @@ def main(argv: list[str] | None = None) -> None:
     if args.threads is not None:  # the run's other settings are checked by set_up, below
         torch.set_num_threads(args.threads)
     try:
-        preset = get_preset(args.preset).with_overrides(args.overrides)
+        base = get_preset(args.preset)
+        preset = base.with_overrides(args.overrides)
         out = args.out
         if out is None:
             out = os.path.join("runs", preset.name)
-            # Runs were named with their overrides as written, in order; a resume finds such a folder too.
-            as_written = os.path.join("runs", "+".join([args.preset, *args.overrides]))
-            if args.resume and not Path(out, "checkpoint.pt").exists() and Path(as_written, "checkpoint.pt").exists():
-                print(f"skill-train: resuming {as_written} (the folder's name spells the overrides as written)",
-                      file=sys.stderr)
-                out = as_written
+            former = [os.path.join("runs", name) for name in base.former_names(args.overrides)]
+            found = [folder for folder in former if Path(folder, "checkpoint.pt").exists()]
+            if args.resume and not Path(out, "checkpoint.pt").exists() and found:
+                print(f"skill-train: resuming {found[0]} (a run named as earlier versions named it)", file=sys.stderr)
+                out = found[0]
         steps = preset.steps if args.steps is None else args.steps
         diayn, export_every = set_up(preset, out, steps, args.seed, args.resume, args.checkpoint_every,
                                      args.export_every)

@@ -142,6 +142,12 @@ def test_a_set_file_is_found_by_any_name(tmp_path, monkeypatch):
         assert mindisp.load_min_dispersion(name).n_primitives == 10
     with pytest.raises(ValueError, match="min-dispersion file 'other.NPZ' does not exist"):
         mindisp.load_min_dispersion("other.NPZ")
+    (tmp_path / "notes.txt").write_text("not a path set")
+    with pytest.raises(ValueError, match=r"'notes.txt' is not a path set \(not an .npz archive\)$"):
+        mindisp.load_min_dispersion("notes.txt")
+    (tmp_path / "built").mkdir()
+    with pytest.raises(ValueError, match="'built' is a folder; give a .npz file in it"):
+        mindisp.load_min_dispersion("built")
 
 
 def test_show_reads_a_set_built_elsewhere(tmp_path, capsys):

@@ -52,15 +52,29 @@ def test_validated_arrays_are_not_shared_with_the_caller():
         scenario.traffic.initial[0, 1] = np.nan
 
 
+def _start_error(seed: int, **kwargs) -> str | None:
+    """The message ``Scenario.from_seed`` refuses a start in collision with, or None."""
+    try:
+        Scenario.from_seed(seed, **kwargs)
+    except ValueError as error:
+        return str(error)
+    return None
+
+
 def test_start_in_collision_is_refused_naming_the_vehicle_and_the_likely_cause():
     with pytest.raises(ValueError, match=r"start \(x=0, y=1.85\) collides at time step 0 with the vehicle at "
                                          r"\(x=3, y=1.85\)$"):  # hand-placed traffic: no hint about generation
         Scenario.from_vehicles([[3.0, 1.85, 0.0, 21.0], [40.0, 1.85, 0.0, 21.0]], [0.0, 1.85, 0.0, 21.0], goal_lane=2)
+    # The vehicle named is the one hit, not merely the nearest centre (2.35 m to the side, clear of it).
+    with pytest.raises(ValueError, match=r"with the vehicle at \(x=4, y=5.55\)"):
+        Scenario.from_vehicles([[4.0, 5.55, 0.0, 20.0], [0.0, 7.9, 0.0, 20.0]], [0.0, 5.55, 0.0, 20.0], 2)
     # At the edge of a footprint the compiled test and the plain one may round apart: still this message.
     with pytest.raises(ValueError, match=r"collides at time step 0 with the vehicle at \(x=-4.65967, y=5\)"):
         Scenario.from_vehicles([[-4.65966760570222, 5.0, 0.0, 20.0]], [0.0, 5.0, 0.4660620807840702, 20.0], 2)
     with pytest.raises(ValueError, match=r"this road's 2 m lanes are no wider than a footprint \(2.2 m inflated\)"):
         Scenario.from_vehicles([[0.0, 3.0, 0.0, 21.0]], [0.0, 1.0, 0.0, 21.0], goal_lane=2, road=Road(5, 2.0))
+    narrow = next(error for seed in range(50) if (error := _start_error(seed, road=Road(5, 2.0))))
+    assert "lanes are no wider than a footprint" in narrow and "clears the start lane" not in narrow  # default clearing
     dense = TrafficConfig(clear_behind=0.0, clear_ahead=0.0, p_occupied=1.0)  # a vehicle on top of the start
     with pytest.raises(ValueError, match=r"clears the start lane only for dx in \(-0, 0\) m, and both bounds must "
                                          r"exceed a footprint's inflated length, 4.4 m"):

@@ -333,6 +333,17 @@ def test_float32_paths_are_accepted_within_their_rounding_and_planned_in_float64
     objects = OpenLoopPrimitives("objects", keep_left_right().controls)
     objects.rollout = lambda states, indices: np.array(OpenLoopPrimitives.rollout(objects, states, indices).tolist(), dtype=object)
     assert plan(scenario, objects).success
+    for junk in [None, "1.5", True]:  # objects that are not real numbers
+        bad = OpenLoopPrimitives("junk", keep_left_right().controls)
+
+        def rollout(states, indices, junk=junk, bad=bad):
+            paths = np.array(OpenLoopPrimitives.rollout(bad, states, indices), dtype=object)
+            paths[0, 3, 1] = junk
+            return paths
+
+        bad.rollout = rollout
+        with pytest.raises(ValueError, match="'junk' returned paths that are not an array of numbers"):
+            plan(scenario, bad)
 
 
 @pytest.mark.parametrize("attr, value", [("n_primitives", True), ("adaptive", "no")])

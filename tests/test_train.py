@@ -318,25 +318,29 @@ def test_a_checkpoint_without_settings_is_matched_by_preset_name(short_run):
     assert train(preset, out, steps=200, seed=0, resume=True, progress=False).steps == 200
 
 
-def test_a_run_named_the_old_way_resumes(tmp_path, monkeypatch, capsys):
-    """Runs were once named with their overrides as written, in order: --resume finds such a folder, and a
+@pytest.mark.parametrize("former", ["gridworld+sac.hidden=(32, 32)+diayn.beta=2e-1",  # overrides as written
+                                    "gridworld+sac.hidden=(32,32)+diayn.beta=0.2"])  # values as held, in order
+def test_a_run_named_as_earlier_versions_named_it_resumes(tmp_path, monkeypatch, capsys, former):
+    """Runs were once named with their overrides in the order given: --resume finds such a folder, and a
     checkpoint from before settings were saved matches by its name read the new way."""
     monkeypatch.chdir(tmp_path)
     written = ["--set", "sac.hidden=(32, 32)", "--set", "diayn.beta=2e-1"]
     main(["gridworld", "--steps", "400", *written])
-    old_folder = tmp_path / "runs" / "gridworld+sac.hidden=(32, 32)+diayn.beta=2e-1"
-    (tmp_path / "runs" / "gridworld+diayn.beta=0.2+sac.hidden=(32,32)").rename(old_folder)  # as named before
+    old_folder = tmp_path / "runs" / former
+    (tmp_path / "runs" / "gridworld+diayn.beta=0.2+sac.hidden=(32,32)").rename(old_folder)
+
     def as_before(state):  # no settings, and the preset's name spelt the old way
         state.pop("settings")
         state["preset"] = old_folder.name
 
     _break_checkpoint(old_folder / "checkpoint.pt", as_before)
     main(["gridworld", "--steps", "800", "--resume", *written])
-    assert "resuming runs/gridworld+sac.hidden=(32, 32)+diayn.beta=2e-1" in capsys.readouterr().err
+    assert f"resuming runs/{former} (a run named as earlier versions named it)" in capsys.readouterr().err
     assert load_skills(old_folder / "skills.pt").steps == 800
-    assert [p.name for p in (tmp_path / "runs").iterdir()] == [old_folder.name]
-    assert canonical_name(old_folder.name) == "gridworld+diayn.beta=0.2+sac.hidden=(32,32)"
+    assert [p.name for p in (tmp_path / "runs").iterdir()] == [former]
+    assert canonical_name(former) == "gridworld+diayn.beta=0.2+sac.hidden=(32,32)"
     assert canonical_name("gridworld+no.such=1") is None and canonical_name("nope") is None
+    assert canonical_name(3) is None
 
 
 def test_override_values_take_the_field_type():
@@ -554,6 +558,18 @@ def test_ctrl_c_says_where_the_run_stands_and_resume_continues_it(tmp_path, monk
     for export in exporting.glob("skills*.pt"):
         export.unlink()
     assert train(preset, exporting, steps=300, export_every=100, progress=False).steps == 300
+    # Ctrl-C while the finished run exports its skills: its final checkpoint is there to resume from.
+    real_save_skills = skills.train.save_skills
+
+    def ctrl_c_on_final_export(skill_set, path):
+        if Path(path).name == "skills.pt":
+            raise KeyboardInterrupt
+        real_save_skills(skill_set, path)
+
+    monkeypatch.setattr(skills.train, "save_skills", ctrl_c_on_final_export)
+    with pytest.raises(KeyboardInterrupt, match=r"after step 300 of 300; continue from its checkpoint at step 300"):
+        train(preset, tmp_path / "final", steps=300, progress=False)
+    monkeypatch.undo()
     # The command line prints that message, without a traceback, and exits as a shell does on Ctrl-C.
     monkeypatch.setattr(DIAYN, "iterate", lambda self: (_ for _ in ()).throw(KeyboardInterrupt))
     with pytest.raises(SystemExit) as stop:
