@@ -129,6 +129,9 @@ def test_missing_truncated_corrupted(trained, tmp_path):
     _expect_error(tmp_path / "text.pt", "not a readable torch file")
     (tmp_path / "empty.pt").write_bytes(b"")
     _expect_error(tmp_path / "empty.pt", "empty or cut off: 0 bytes")
+    for first in (b"\x80", b"P"):  # the first byte of a pickle or a zip archive, and nothing after it
+        (tmp_path / "one_byte.pt").write_bytes(first)
+        _expect_error(tmp_path / "one_byte.pt", "empty or cut off: 1 bytes")
     # A text file of any kind (a README, JSON, a metrics CSV) is another format, not "possibly code".
     for name, text in [("notes.md", "# Title\n\nSome text."), ("run.json", '{"a": 1}'), ("metrics.csv", "iteration,steps\n1,400\n")]:
         (tmp_path / name).write_text(text)

@@ -119,3 +119,6 @@ def test_the_mirror_matrix_plus_shift_is_the_mirror():
     mirrored = EGO_MIRROR(obs)  # computed with the matrix
     assert mirrored.dtype == np.float32 and np.array_equal(mirrored, by_index)  # bit for bit
     np.testing.assert_array_equal(EGO_MIRROR(obs[3]), mirrored[3])  # one observation too
+    for cached in EGO_MIRROR._float32_affine:  # shared by every later call: it must not be written to
+        with pytest.raises(ValueError, match="read-only"):
+            cached[0] = 1.0

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from planner import collision
 from planner.road import ROAD, Road
 from planner.scenario import GOAL_HEADING_TOL, GOAL_LATERAL_TOL, Scenario
 from planner.traffic import TrafficConfig, TrafficScene
@@ -73,6 +74,13 @@ def test_start_in_collision_is_refused_naming_the_vehicle_and_the_likely_cause()
         Scenario.from_vehicles([[-4.65966760570222, 5.0, 0.0, 20.0]], [0.0, 5.0, 0.4660620807840702, 20.0], 2)
     with pytest.raises(ValueError, match=r"this road's 2 m lanes are no wider than a footprint \(2.2 m inflated\)"):
         Scenario.from_vehicles([[0.0, 3.0, 0.0, 21.0]], [0.0, 1.0, 0.0, 21.0], goal_lane=2, road=Road(5, 2.0))
+    exact = 2 * collision.HALF_WIDTH  # lanes exactly as wide as a footprint: neighbours still touch
+    with pytest.raises(ValueError, match="lanes are no wider than a footprint"):
+        Scenario.from_vehicles([[0.0, 1.5 * exact, 0.0, 21.0]], [0.0, 0.5 * exact, 0.0, 21.0], goal_lane=2,
+                               road=Road(5, exact))
+    one_sided = TrafficConfig(clear_behind=0.0, clear_ahead=25.0, p_occupied=1.0)  # too short behind only
+    errors = [error for seed in range(100) if (error := _start_error(seed, traffic_config=one_sided))]
+    assert errors and all("clears the start lane only for dx in (-0, 25) m" in error for error in errors)
     narrow = next(error for seed in range(50) if (error := _start_error(seed, road=Road(5, 2.0))))
     assert "lanes are no wider than a footprint" in narrow and "clears the start lane" not in narrow  # default clearing
     dense = TrafficConfig(clear_behind=0.0, clear_ahead=0.0, p_occupied=1.0)  # a vehicle on top of the start

@@ -8,7 +8,7 @@ from shapely.geometry import box
 from planner import collision, search, vehicle
 from planner.bench import LANE_CHANGE_STEER, lane_change_primitives
 from planner.plot import plot_plan
-from planner.primitives import OpenLoopPrimitives
+from planner.primitives import OpenLoopPrimitives, checked_rollout
 from planner.road import ROAD
 from planner.scenario import Scenario
 from planner.search import FAILURE_REASONS, PlanConfig, plan
@@ -333,6 +333,10 @@ def test_float32_paths_are_accepted_within_their_rounding_and_planned_in_float64
     objects = OpenLoopPrimitives("objects", keep_left_right().controls)
     objects.rollout = lambda states, indices: np.array(OpenLoopPrimitives.rollout(objects, states, indices).tolist(), dtype=object)
     assert plan(scenario, objects).success
+    zeros = np.zeros((2, 4))
+    with pytest.raises(ValueError, match="returned paths of dtype bool, expected real numbers"):
+        checked_rollout(type("Flags", (), {"name": "flags", "n_steps": 3, "rollout": lambda self, s, i: np.zeros((2, 4, 4), bool)})(),
+                        zeros, np.zeros(2, int))
     for junk in [None, "1.5", True]:  # objects that are not real numbers
         bad = OpenLoopPrimitives("junk", keep_left_right().controls)
 

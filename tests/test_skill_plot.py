@@ -7,7 +7,7 @@ import matplotlib.pyplot as plt
 import pytest
 
 from skills.checkpoint import TRAIN_FORMAT, VERSION, load_skills, save_atomic
-from skills.plot import draw_curves, draw_repertoire, main
+from skills.plot import draw_curves, draw_repertoire, main, skill_colours
 
 
 def curves(run):
@@ -197,3 +197,5 @@ def test_more_than_20_skills_get_distinct_colours(small_skill_file):
     assert colours(10) == [plt.get_cmap("tab10")(k) for k in range(10)]
     assert colours(20) == [plt.get_cmap("tab20")(k) for k in range(20)]
     assert len(set(colours(25))) == 25
+    values = [max(rgb[:3]) for rgb in skill_colours(24)]  # HSV value: every other hue darker, so neighbours differ
+    assert all(values[k] < values[k - 1] for k in range(1, 24, 2))

@@ -593,6 +593,9 @@ def test_a_failed_checkpoint_write_keeps_the_last_one_and_says_so(tmp_path, monk
                                       r".*unexpected pos.*\]; the file there is unchanged"):
         train(preset, tmp_path, steps=400, resume=True, checkpoint_every=1, progress=False)
     assert (tmp_path / "checkpoint.pt").read_bytes() == before and not (tmp_path / "checkpoint.pt.tmp").exists()
+    with pytest.raises(OSError, match=r"cannot write .*new.pt .*; nothing was written$"):  # no file there before
+        save_atomic({"a": 1}, tmp_path / "new.pt")
+    assert not (tmp_path / "new.pt").exists() and not (tmp_path / "new.pt.tmp").exists()
     with pytest.raises(SystemExit) as stop:  # the command line: one line, no traceback
         main(["gridworld", "--steps", "800", "--out", str(tmp_path / "cli"), "--checkpoint-every", "1"])
     assert stop.value.code == 1 and capsys.readouterr().err.splitlines()[-1].startswith("skill-train: cannot write ")
