@@ -82,10 +82,8 @@ class DIAYNConfig:
         if self.n_skills < 2:
             raise ValueError(f"n_skills must be >= 2, got {self.n_skills}")
         if self.prior is not None:
-            try:
+            with _naming("prior"):
                 prior_class(self.prior)
-            except ValueError as error:
-                raise ValueError(f"DIAYNConfig.prior: {error}") from None
         if not self.beta >= 0:
             raise ValueError(f"beta must be >= 0, got {self.beta}")
         for name in ("reward_scale", "disc_lr", "num_envs", "steps_per_iteration"):
@@ -107,8 +105,8 @@ class DIAYNConfig:
 
 @contextlib.contextmanager
 def _naming(field: str) -> Iterator[None]:
-    """Re-raise a ``ValueError`` about feature names as one that names ``DIAYNConfig`` field ``field``
-    (what ``--set diayn.features=...`` wrote)."""
+    """Re-raise a ``ValueError`` (an unknown prior or feature name) as one that names ``DIAYNConfig``
+    field ``field`` (what ``--set diayn.FIELD=...`` wrote)."""
     try:
         yield
     except ValueError as error:

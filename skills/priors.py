@@ -114,12 +114,11 @@ def register_prior(cls: type[GaussianPrior]) -> type[GaussianPrior]:
         raise ValueError(f"prior {name!r}: features must be a tuple of observation feature names, got {cls.features!r}")
     if cls.mean_std is GaussianPrior.mean_std:
         raise ValueError(f"prior {name!r}: {cls.__qualname__} does not define mean_std(obs) -> (mean, std)")
-    registered = PRIORS.setdefault(name, cls)
-    if (registered.__module__, registered.__qualname__) == (cls.__module__, cls.__qualname__):
-        PRIORS[name] = cls  # the same class defined again (a notebook cell run twice): the newer one counts
-    elif registered is not cls:
+    registered = PRIORS.get(name, cls)
+    if (registered.__module__, registered.__qualname__) != (cls.__module__, cls.__qualname__):
         raise ValueError(f"a prior named {name!r} is already registered ({registered.__module__}."
                          f"{registered.__qualname__}): give {cls.__qualname__} another name")
+    PRIORS[name] = cls  # new, the same class again, or it defined again (a notebook cell run twice)
     return cls
 
 

@@ -177,7 +177,7 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
     ckpt_path, csv_path = out / "checkpoint.pt", out / "metrics.csv"
     if ckpt_path.exists() and not resume:
         raise FileExistsError(f"{ckpt_path} exists: pass --resume to continue that run, or choose another --out")
-    exported = sorted(p.name for p in out.glob("skills*.pt")) if out.is_dir() else []
+    exported = _exports(out)
     if not ckpt_path.exists() and exported:  # a run's exports, its checkpoint deleted or not yet written
         raise (CheckpointError if resume else FileExistsError)(
             f"{out} holds an earlier run's {exported[0]} and no checkpoint.pt{' to resume from' if resume else ''}: "
@@ -260,11 +260,16 @@ def run(
     return skills
 
 
+def _exports(out: Path) -> list[str]:
+    """The skill files (``skills.pt``, ``skills_<steps>.pt``) a run has exported into ``out``."""
+    return sorted(p.name for p in out.glob("skills*.pt")) if out.is_dir() else []
+
+
 def _how_to_go_on(out: Path, saved_steps: int | None) -> str:
     """What an interrupted run into ``out`` can do next, given the step of its last checkpoint (None: none)."""
     if saved_steps is not None:
         return f"continue from its checkpoint at step {saved_steps} with --resume"
-    exported = sorted(p.name for p in out.glob("skills*.pt"))
+    exported = _exports(out)
     if exported:  # a fresh start refuses a folder holding exports and no checkpoint
         return (f"no checkpoint was written yet: delete this run's {', '.join(exported)} from {out} (or choose "
                 f"another --out) and run it again without --resume")
@@ -316,12 +321,11 @@ def main(argv: list[str] | None = None) -> None:
     try:
         base = get_preset(args.preset)
         preset = base.with_overrides(args.overrides)
-        out = args.out
-        if out is None:
-            out = os.path.join("runs", preset.name)
+        out = args.out or os.path.join("runs", preset.name)
+        if args.resume and args.out is None and not Path(out, "checkpoint.pt").exists():
             former = [os.path.join("runs", name) for name in base.former_names(args.overrides)]
             found = [folder for folder in former if Path(folder, "checkpoint.pt").exists()]
-            if args.resume and not Path(out, "checkpoint.pt").exists() and found:
+            if found:
                 print(f"skill-train: resuming {found[0]} (a run named as earlier versions named it)", file=sys.stderr)
                 out = found[0]
         steps = preset.steps if args.steps is None else args.steps

@@ -35,6 +35,7 @@ def test_candidate_set_is_large_and_holds_lane_changes(candidates):
 def test_greedy_adds_the_farthest_candidate_and_dispersion_falls_with_n(candidates):
     _, features = candidates
     chosen, dispersions = mindisp.greedy_select(features, 100)
+    assert np.all(np.diff(dispersions) <= 0.0)
     for k in (1, 2, 9, 50):  # insertion k is the candidate farthest from the k chosen before it
         nearest = np.min([mindisp.distances_to(features, int(i)) for i in chosen[:k]], axis=0)
         assert nearest[chosen[k]] == pytest.approx(nearest.max()) == pytest.approx(dispersions[k - 1])
