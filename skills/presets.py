@@ -136,6 +136,9 @@ def _presets() -> dict[str, Preset]:
         Preset("gridworld_diagonal", GRIDWORLD, replace(_GRID_DIAYN, prior="diagonal"), _GRID_SAC, 40_000,
                note="Figure 2: diagonal prior, skills head for the four corners at different angles "
                     "(accuracy 0.93 at 40k steps)."),
+        Preset("gridworld_diagonal_strong", GRIDWORLD, replace(_GRID_DIAYN, prior="diagonal", beta=0.5), _GRID_SAC,
+               40_000, note="gridworld_diagonal with the prior weighted 0.5 instead of 0.05: every skill ends in a "
+                            "corner, as Figure 2 shows (docs/experiments.md)."),
         Preset("gridworld_row", GRIDWORLD, replace(_GRID_DIAYN, prior="row"), _GRID_SAC, 40_000,
                note="Figure 3: row prior, skills stay within y in [-3, 3]."),
     ]

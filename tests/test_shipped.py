@@ -16,7 +16,8 @@ from skills.shipped import resolve_skill_file, shipped_skill_names
 
 #: preset -> shipped file name (Table 1's sets under the paper's names)
 SHIPPED = {
-    "gridworld": "gridworld", "gridworld_diagonal": "gridworld_diagonal", "gridworld_row": "gridworld_row",
+    "gridworld": "gridworld", "gridworld_diagonal": "gridworld_diagonal",
+    "gridworld_diagonal_strong": "gridworld_diagonal_strong", "gridworld_row": "gridworld_row",
     "highway_full": "highway_full", "highway_lines": "highway_lines", "highway_speed_lane": "diayn",
     "highway_prior": "diayn_prior", "highway_prior_warmup": "diayn_prior_warmup",
     "highway_prior_tied": "diayn_prior_tied", "traffic_prior": "traffic_prior",
@@ -57,18 +58,31 @@ def test_gridworld_skills_settle_at_distinct_points():
     assert gaps.min() > 1.0  # ten distinct end points
 
 
-def test_diagonal_prior_sends_skills_outward_to_the_corners():
-    """Paper: every skill ends near a corner, approached at different angles. Here every skill is
-    driven to the box's edge and most reach a corner; the rest stop on an edge (see docs)."""
-    _, states, _ = rollout("gridworld_diagonal")
+def _corner_rollouts(name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Each skill's farthest end from a corner over its rollouts, and each skill's mean position after 5 steps."""
+    _, states, _ = rollout(name)
     end = states[:, :, -1, :2]
     assert np.abs(end).max(axis=-1).min() > 9.0  # every rollout ends at the box's edge
-    near_corner = np.linalg.norm(np.abs(end) - 10.0, axis=-1).max(axis=1) < 3.0
-    assert near_corner.sum() >= 6
+    return np.linalg.norm(np.abs(end) - 10.0, axis=-1).max(axis=1), states[:, :, 5, :2].mean(axis=1)
+
+
+def test_diagonal_prior_sends_skills_outward_to_the_corners():
+    """Paper: every skill ends near a corner, approached at different angles. At the paper's beta 0.05
+    every skill is driven to the box's edge and most reach a corner; the rest stop on an edge (see docs)."""
+    corner_distance, first = _corner_rollouts("gridworld_diagonal")
+    assert (corner_distance < 3.0).sum() >= 6
     # different angles: the skills' headings out of the origin spread over all four quadrants
-    first = states[:, :, 5, :2].mean(axis=1)
     quadrants = {(bool(x > 0), bool(y > 0)) for x, y in first}
     assert len(quadrants) == 4
+
+
+def test_stronger_diagonal_prior_sends_every_skill_to_a_corner():
+    """With beta 0.5 the paper's Figure 2 holds as stated: every rollout of every skill ends within 3 m
+    of a corner, and the angles at which the skills head out of the origin span at least 30 degrees."""
+    corner_distance, first = _corner_rollouts("gridworld_diagonal_strong")
+    assert (corner_distance < 3.0).all()
+    angles = np.degrees(np.arctan2(np.abs(first[:, 1]), np.abs(first[:, 0])))  # 45: the prior's diagonal
+    assert np.ptp(angles) >= 30.0
 
 
 def test_row_prior_skills_stay_in_the_band():

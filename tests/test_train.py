@@ -36,9 +36,9 @@ def _rows(path):
 
 
 def test_presets_are_complete_and_valid():
-    expected = {"gridworld", "gridworld_diagonal", "gridworld_row", "highway_full", "highway_lines",
-                "highway_speed_lane", "highway_prior", "highway_prior_warmup", "highway_prior_tied", "traffic_prior",
-                "highway_speed_lane_random", "highway_prior_random"}
+    expected = {"gridworld", "gridworld_diagonal", "gridworld_diagonal_strong", "gridworld_row", "highway_full",
+                "highway_lines", "highway_speed_lane", "highway_prior", "highway_prior_warmup", "highway_prior_tied",
+                "traffic_prior", "highway_speed_lane_random", "highway_prior_random"}
     assert set(PRESETS) == expected
     warmup, paper = get_preset("highway_prior_warmup"), get_preset("highway_prior")
     assert warmup.diayn == replace(paper.diayn, beta_warmup_steps=100_000) and warmup.sac == paper.sac
@@ -48,6 +48,8 @@ def test_presets_are_complete_and_valid():
     assert get_preset("highway_prior_random").env_kwargs == {"start_lane": "random"}
     assert get_preset("highway_prior").env_kwargs == {}  # the environment's default: the middle lane
     assert get_preset("highway_prior").diayn.prior == "lane_keeping"
+    strong, diagonal = get_preset("gridworld_diagonal_strong"), get_preset("gridworld_diagonal")
+    assert strong.diayn == replace(diagonal.diayn, beta=0.5) and strong.sac == diagonal.sac
     assert get_preset("highway_lines").diayn.features == "speed,lane,dist_left_line,dist_right_line"
     assert get_preset("gridworld").sac.gamma == 0.95 and get_preset("highway_full").sac.gamma == 0.99
     for preset in PRESETS.values():
