@@ -46,6 +46,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--min-dispersion", action="append", metavar="N_OR_FILE[,...]",
                         help="min-dispersion set sizes, e.g. 10,50,100, or .npz files (python -m baselines.mindisp "
                              "build --out DIR); repeatable")
+    parser.add_argument("--lane-change", action="store_true",
+                        help="add the closed-loop lane-change set (baselines.lane_change: pure pursuit toward the lane "
+                             "0, 1 or 2 over, at two accelerations; 10 primitives)")
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=0, help="run seed; episode i uses a seed derived from (seed, i)")
     parser.add_argument("--workers", type=int, default=1, help="processes (results do not depend on it)")
@@ -72,6 +75,8 @@ def primitive_specs(args: argparse.Namespace) -> list[PrimitiveSpec]:
     specs += [PrimitiveSpec("skills", s, mirrored=True) for s in args.mirrored_skills]
     for text in args.min_dispersion or ():  # given empty, it is refused rather than running the default comparison
         specs += parse_min_dispersion(text)
+    if args.lane_change:
+        specs.append(PrimitiveSpec("lane-change", "default"))
     if not specs:  # the shipped files by path, so that a local file or folder named diayn cannot stand in
         from skills.shipped import SHIPPED_DIR
 

@@ -18,13 +18,15 @@ from planner.fields import check_fields, is_int
 from planner.primitives import PrimitiveSet
 from planner.search import check_primitive_set
 
-KINDS = ("skills", "min-dispersion")
+KINDS = ("skills", "min-dispersion", "lane-change")
 
 
 @dataclass(frozen=True)
 class PrimitiveSpec:
-    """``kind="skills"`` with a path or shipped name, or ``kind="min-dispersion"`` with a size or a
-    ``.npz`` file (``baselines.mindisp.load_min_dispersion`` reads either).
+    """``kind="skills"`` with a path or shipped name, ``kind="min-dispersion"`` with a size or a
+    ``.npz`` file (``baselines.mindisp.load_min_dispersion`` reads either), or ``kind="lane-change"``
+    with ``"default"``: ``baselines.lane_change.LaneChangePrimitives()`` (build another one yourself and
+    pass it as it is).
 
     ``mirrored`` (skills only) adds each skill's mirror image (``SkillPrimitives(mirrored=True)``).
     """
@@ -39,6 +41,10 @@ class PrimitiveSpec:
         check_fields(self)
         if self.kind not in KINDS:
             raise ValueError(f"unknown primitive kind {self.kind!r}; known: {', '.join(KINDS)}")
+        if self.kind == "lane-change" and self.value != "default":
+            raise ValueError(f"a lane-change set is 'default' (baselines.lane_change.LaneChangePrimitives()), got "
+                             f"{self.value!r}; for other shifts or accelerations build LaneChangePrimitives(...) "
+                             "and pass it as it is")
         if not self.value.strip():
             needs = "skill file path or a shipped name" if self.kind == "skills" else "size"
             raise ValueError(f"a {self.kind} set needs a {needs}, got {self.value!r}")
@@ -64,6 +70,10 @@ class PrimitiveSpec:
             from baselines.mindisp import load_min_dispersion
 
             return load_min_dispersion(self.value)  # a size, or a file built with `mindisp build --out DIR`
+        if self.kind == "lane-change":
+            from baselines.lane_change import LaneChangePrimitives
+
+            return LaneChangePrimitives()
         from skills.adapter import SkillPrimitives
         from skills.checkpoint import load_skills
         from skills.shipped import resolve_skill_file, shipped_skill_names

@@ -22,7 +22,8 @@ import numpy as np
 
 from planner import vehicle
 from planner.fields import check_fields, check_finite, check_shape
-from planner.road import ROAD, Road
+from planner.pursuit import LOOKAHEAD_TIME, MIN_LOOKAHEAD, pure_pursuit_steer
+from planner.road import ROAD
 from skills.features import FeatureLayout
 
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
@@ -179,12 +180,10 @@ class RowPrior(GaussianPrior):
 
 @dataclass(frozen=True)
 class PurePursuitConfig:
-    """Pure-pursuit lane keeping (appendix B.2) and its Gaussian widths."""
+    """The lane-keeping prior: pure pursuit's lookahead (``planner.pursuit``) and the Gaussian's widths."""
 
-    #: lookahead distance = lookahead_time * speed (REFERENCE: "proportional to speed"; 1 s brings the
-    #: ego from 1 m off centre to within 0.2 m in under 5 s in every lane, tests/test_priors.py) ...
-    lookahead_time: float = 1.0
-    min_lookahead: float = 5.0  #: ... but at least this, m (a floor for low speeds)
+    lookahead_time: float = LOOKAHEAD_TIME  #: s; lookahead distance = lookahead_time * speed ...
+    min_lookahead: float = MIN_LOOKAHEAD  #: ... but at least this, m
     steer_std: float = 0.1
     accel_std: float = 1.0
 
@@ -193,32 +192,6 @@ class PurePursuitConfig:
         for name in ("lookahead_time", "min_lookahead", "steer_std", "accel_std"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-
-
-def pure_pursuit_steer(
-    y: np.ndarray, heading: np.ndarray, speed: np.ndarray, config: PurePursuitConfig = PurePursuitConfig(),
-    road: Road = ROAD,
-) -> np.ndarray:
-    """Normalised steering that tracks the centre line of the current lane (Coulter 1992).
-
-    The goal point lies on the centre line one lookahead distance ahead; the
-    steering angle of the arc through it is ``atan(2 L sin(alpha) / l_d)``.
-    """
-    for name, value in (("y", y), ("heading", heading), ("speed", speed)):
-        check_finite(f"pure pursuit {name}", np.asarray(value))  # NaN would give a NaN steering, silently
-    return _pure_pursuit_steer(y, heading, speed, config, road)
-
-
-def _pure_pursuit_steer(
-    y: np.ndarray, heading: np.ndarray, speed: np.ndarray, config: PurePursuitConfig, road: Road
-) -> np.ndarray:
-    """``pure_pursuit_steer`` of inputs already checked (the prior's observations are)."""
-    lookahead = np.maximum(config.lookahead_time * speed, config.min_lookahead)
-    lateral = -road.lane_offset(y)
-    alpha = np.arctan2(lateral, lookahead) - heading
-    distance = np.hypot(lookahead, lateral)
-    delta = np.arctan(2.0 * vehicle.WHEELBASE * np.sin(alpha) / distance)
-    return np.clip(delta / vehicle.MAX_STEER, -1.0, 1.0)
 
 
 @register_prior
@@ -235,7 +208,8 @@ class LaneKeepingPrior(GaussianPrior):
     def mean_std(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         y, heading, speed = (self._feature(obs, n)[:, 0] for n in ("y", "heading", "speed"))
         mean = np.zeros((len(obs), 2))
-        mean[:, 1] = _pure_pursuit_steer(y, heading, speed, self.config, ROAD)
+        mean[:, 1] = pure_pursuit_steer(y, heading, speed, None, self.config.lookahead_time,
+                                        self.config.min_lookahead, ROAD)
         std = np.empty_like(mean)
         std[:, 0], std[:, 1] = self.config.accel_std, self.config.steer_std
         return mean, std

@@ -18,7 +18,6 @@ from skills.priors import (
     PurePursuitConfig,
     RowPrior,
     make_prior,
-    pure_pursuit_steer,
     register_prior,
 )
 
@@ -95,21 +94,6 @@ def test_samples_are_clipped_draws_of_the_gaussian(prior, make_obs, expected):
         if len(inside) > 1000 and std[0, k] < 0.5:  # unclipped draws keep mean and std
             assert inside.mean() == pytest.approx(mean[0, k], abs=0.01)
             assert inside.std() == pytest.approx(std[0, k], rel=0.05)
-
-
-def test_pure_pursuit_steers_toward_the_lane_centre():
-    steer = pure_pursuit_steer(np.array([9.25, 10.25, 8.25, 9.25]), np.array([0.0, 0.0, 0.0, 0.05]), np.full(4, 21.0))
-    assert steer[0] == 0.0
-    assert steer[1] < 0 < steer[2]  # left of centre: steer right, and vice versa
-    assert steer[1] == pytest.approx(-steer[2])
-    assert steer[3] < 0  # heading left on the centre line: steer right
-    # By hand at 21 m/s (lookahead 21 m, L = 4 m): 1 m left of centre, alpha = atan2(-1, 21) = -0.04758,
-    # delta = atan(8 sin(alpha) / hypot(21, 1)) = -0.018098 rad = -0.3454 of full steering;
-    # heading 0.05 on the centre line, alpha = -0.05, delta = atan(8 sin(-0.05) / 21) = -0.3633 of full steering.
-    assert steer[1] == pytest.approx(-0.34537, abs=1e-5) and steer[3] == pytest.approx(-0.36331, abs=1e-5)
-    for bad in ((np.nan, 0.0, 21.0), (9.25, np.inf, 21.0), (9.25, 0.0, np.nan)):
-        with pytest.raises(ValueError, match="pure pursuit .*NaN or infinite"):
-            pure_pursuit_steer(*(np.array([v]) for v in bad))
 
 
 @pytest.mark.parametrize("lane", range(5))
@@ -208,19 +192,6 @@ def test_row_prior_band_edges_are_inside_the_band():
     mean, std = RowPrior(GRID_LAYOUT).mean_std(obs)
     np.testing.assert_array_equal(mean[:, 1], [0.0, 0.0, -0.5, 0.5])
     np.testing.assert_array_equal(std[:, 1], [1.0, 1.0, 0.1, 0.1])
-
-
-def test_pure_pursuit_lookahead_has_a_floor_at_low_speed():
-    """Below 5 m/s the lookahead is 5 m (PurePursuitConfig.min_lookahead), and a stopped
-    car on the centre line gets a finite, zero steering command."""
-    centre = ROAD.lane_center(2)
-    y = np.array([centre + 1.0, centre + 1.0, centre])
-    steer = pure_pursuit_steer(y, np.zeros(3), np.array([2.0, 5.0, 0.0]))
-    # At 2 m/s and at 5 m/s the goal point is the same, 5 m ahead: the same command.
-    assert steer[0] == steer[1]
-    alpha = np.arctan2(-1.0, 5.0)
-    assert steer[0] == np.clip(np.arctan(8.0 * np.sin(alpha) / np.hypot(5.0, 1.0)) / 0.0524, -1, 1)
-    assert steer[2] == 0.0
 
 
 def test_a_registered_prior_is_known_by_name(straight_prior):

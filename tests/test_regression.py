@@ -17,13 +17,15 @@ EPISODES, SEED = 200, 0
 #: measured at shipping (plan-bench --skills diayn --skills diayn_prior --min-dispersion 10 --episodes 200):
 #: min-dispersion-10 93.5 % / 73.9, diayn 99.5 % / 34.8, diayn_prior 73.0 % / 67.2;
 #: and beyond Table 1 (plan-bench --mirrored-skills diayn_prior_warmup --episodes 200): 98.0 % / 72.4,
-#: (plan-bench --skills diayn_prior_tied --episodes 200): 99.0 % / 71.9
+#: (plan-bench --skills diayn_prior_tied --episodes 200): 99.0 % / 71.9,
+#: and the closed-loop controller baseline (plan-bench --lane-change --episodes 200): 100.0 % / 24.6
 THRESHOLDS = {
     "min-dispersion-10": (0.90, 85.0),
     "diayn": (0.97, 45.0),
     "diayn_prior": (0.68, 80.0),
     "diayn_prior_warmup+mirror": (0.95, 85.0),
     "diayn_prior_tied": (0.96, 85.0),
+    "lane-change-5x2": (0.975, 35.0),
 }
 
 
@@ -31,7 +33,7 @@ THRESHOLDS = {
 def report() -> BenchmarkResult:
     specs = [PrimitiveSpec("min-dispersion", "10"), PrimitiveSpec("skills", "diayn"),
              PrimitiveSpec("skills", "diayn_prior"), PrimitiveSpec("skills", "diayn_prior_warmup", mirrored=True),
-             PrimitiveSpec("skills", "diayn_prior_tied")]
+             PrimitiveSpec("skills", "diayn_prior_tied"), PrimitiveSpec("lane-change", "default")]
     return run_benchmark(specs, episodes=EPISODES, seed=SEED)
 
 
@@ -87,3 +89,11 @@ def test_tied_prior_set_needs_fewer_samples_than_diayn_for_one_lane_changes(resu
     tied, diayn = (results[name]["by_lane_distance"]["1"] for name in ("diayn_prior_tied", "diayn"))
     assert tied["success_rate"] >= 0.97 and diayn["success_rate"] >= 0.97
     assert tied["avg_samples"] < 0.9 * diayn["avg_samples"]
+
+
+def test_the_lane_keeping_controller_as_primitives_beats_every_learned_set_on_samples(report):
+    """Beyond the paper (README): the prior's own controller, aimed at the lanes around the start
+    (``baselines.lane_change``), needs fewer samples than DIAYN on the episodes both solved (measured on
+    these 200: 10.5 fewer, 95 % CI [5.3, 21.7], on 199 episodes) and fails none that DIAYN solves."""
+    (c,) = [c for c in report.comparisons if (c["a"], c["b"]) == ("diayn", "lane-change-5x2")]
+    assert c["only_a_solved"] == 0 and c["difference_ci95"][1] < 0

@@ -1,0 +1,38 @@
+"""Pure-pursuit steering (Coulter 1992): the lane-keeping controller of the paper's appendix B.2.
+
+One controller serves two users: the lane-keeping prior (``skills.priors``), which
+tracks the current lane's centre line, and the closed-loop lane-change primitives
+(``baselines.lane_change``), which track a chosen lane's centre line. The goal
+point lies on the tracked line one lookahead distance ahead; the steering angle
+of the arc through it is ``atan(2 L sin(alpha) / l_d)``, normalised by
+``vehicle.MAX_STEER`` and clipped to ``[-1, 1]``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planner import vehicle
+from planner.fields import check_finite
+from planner.road import ROAD, Road
+
+#: lookahead distance = LOOKAHEAD_TIME * speed (REFERENCE: "proportional to speed"; 1 s brings the ego
+#: from 1 m off centre to within 0.2 m in under 5 s in every lane, tests/test_priors.py) ...
+LOOKAHEAD_TIME = 1.0
+MIN_LOOKAHEAD = 5.0  #: ... but at least this, m (a floor for low speeds)
+
+
+def pure_pursuit_steer(
+    y: np.ndarray, heading: np.ndarray, speed: np.ndarray, target_y: np.ndarray | None = None,
+    lookahead_time: float = LOOKAHEAD_TIME, min_lookahead: float = MIN_LOOKAHEAD, road: Road = ROAD,
+) -> np.ndarray:
+    """Normalised steering toward the line ``y = target_y``; by default the centre line of the current lane."""
+    for name, value in (("y", y), ("heading", heading), ("speed", speed), ("target_y", target_y)):
+        if value is not None:
+            check_finite(f"pure pursuit {name}", np.asarray(value))  # NaN would give a NaN steering, silently
+    lookahead = np.maximum(lookahead_time * speed, min_lookahead)
+    lateral = -road.lane_offset(y) if target_y is None else target_y - y
+    alpha = np.arctan2(lateral, lookahead) - heading
+    distance = np.hypot(lookahead, lateral)
+    delta = np.arctan(2.0 * vehicle.WHEELBASE * np.sin(alpha) / distance)
+    return np.clip(delta / vehicle.MAX_STEER, -1.0, 1.0)

@@ -1,0 +1,85 @@
+"""The closed-loop lane-change baseline (baselines.lane_change): what each primitive does, and bad input."""
+
+import numpy as np
+import pytest
+
+from baselines.lane_change import LaneChangePrimitives
+from evaluation.cli import build_parser, primitive_specs
+from evaluation.primitive_sets import PrimitiveSpec
+from planner.road import ROAD, CRUISE_SPEED
+from planner.scenario import Scenario
+from planner.search import check_primitive_set, plan
+
+
+def start(lane: int, offset: float = 0.0, speed: float = CRUISE_SPEED) -> np.ndarray:
+    return np.array([[0.0, ROAD.lane_center(lane) + offset, 0.0, speed]])
+
+
+def test_default_set_has_ten_adaptive_primitives():
+    lc = LaneChangePrimitives()
+    check_primitive_set(lc)
+    assert (lc.name, lc.n_primitives, lc.n_steps, lc.adaptive) == ("lane-change-5x2", 10, 10, True)
+    assert sorted(set(lc.shifts.tolist())) == [-2, -1, 0, 1, 2] and sorted(set(lc.accelerations)) == [-0.5, 0.5]
+    states = np.repeat(start(2), 10, axis=0)
+    paths = lc.rollout(states, np.arange(10))
+    assert paths.shape == (10, 11, 4) and np.array_equal(paths[:, 0], states)
+
+
+@pytest.mark.parametrize("shift", [-2, -1, 1, 2])
+def test_a_shift_ends_on_the_target_lane_centre_and_stays(shift):
+    """The target lane is chosen once, at the start: after 8 s the car holds that lane's centre, straight,
+    rather than moving on as it would if the shift were applied again in each new lane."""
+    lc = LaneChangePrimitives(shifts=(shift,), accelerations=(0.0,), n_steps=40)
+    path = lc.rollout(start(2), np.array([0]))[0]
+    assert abs(path[-1, 1] - ROAD.lane_center(2 + shift)) < 0.2 and abs(path[-1, 2]) < 0.02
+    assert (path[10, 1] - path[0, 1]) * shift > 1.0  # well on its way after one 2 s primitive
+
+
+def test_keeping_the_lane_closes_on_its_centre_and_accelerations_set_the_speed():
+    lc = LaneChangePrimitives(shifts=(0,), accelerations=(-0.5, 0.5), n_steps=25)
+    paths = lc.rollout(np.repeat(start(1, offset=1.0), 2, axis=0), np.array([0, 1]))
+    assert np.all(ROAD.lane_index(paths[..., 1]) == 1)  # never leaves the lane
+    assert np.all(np.abs(ROAD.lane_offset(paths[:, -1, 1])) < 0.2)
+    assert paths[0, -1, 3] < CRUISE_SPEED < paths[1, -1, 3]
+
+
+def test_a_target_off_the_road_is_not_clipped():
+    """From the leftmost lane, one lane further left lies off the road: that primitive leaves it."""
+    lc = LaneChangePrimitives(shifts=(0, 1), accelerations=(0.0,), n_steps=20)
+    paths = lc.rollout(np.repeat(start(ROAD.n_lanes - 1), 2, axis=0), np.array([0, 1]))
+    assert not ROAD.off_road(paths[0, :, 1]).any() and ROAD.off_road(paths[1, :, 1]).any()
+
+
+def test_it_plans_and_is_a_plan_bench_row():
+    result = plan(Scenario.from_seed(3), LaneChangePrimitives())
+    assert result.success
+    specs = primitive_specs(build_parser().parse_args(["--lane-change", "--min-dispersion", "10"]))
+    assert [(s.kind, s.value) for s in specs] == [("min-dispersion", "10"), ("lane-change", "default")]
+    assert specs[1].load().name == "lane-change-5x2"
+    for bad in ["", "5x2"]:
+        with pytest.raises(ValueError, match="a lane-change set is 'default'.*build LaneChangePrimitives"):
+            PrimitiveSpec("lane-change", bad)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"shifts": ()}, "shifts must be distinct whole numbers"),
+    ({"shifts": (0, 0.5)}, "shifts must be distinct whole numbers"),
+    ({"shifts": (1, 1)}, "shifts must be distinct whole numbers"),
+    ({"shifts": (True,)}, "shifts must be distinct whole numbers"),
+    ({"accelerations": ()}, "accelerations must be distinct normalised values"),
+    ({"accelerations": (1.5,)}, "accelerations must be distinct normalised values"),
+    ({"accelerations": (float("nan"),)}, "accelerations must be distinct normalised values"),
+    ({"accelerations": (0.5, 0.5)}, "accelerations must be distinct normalised values"),
+    ({"accelerations": (False,)}, "accelerations must be distinct normalised values"),
+    ({"n_steps": 0}, "n_steps must be an integer >= 1"),
+    ({"road": "ROAD"}, "road must be a planner.road.Road"),
+    ({"name": ""}, "name must be a non-empty string"),
+])
+def test_bad_settings_are_refused_by_name(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        LaneChangePrimitives(**kwargs)
+
+
+def test_numpy_settings_are_accepted():
+    lc = LaneChangePrimitives(shifts=np.array([-1, 0, 1]), accelerations=np.array([0.0], dtype=np.float32))
+    assert lc.n_primitives == 3 and lc.name == "lane-change-3x1"
