@@ -6,7 +6,8 @@ lane once, at its start: the lane it starts in plus ``shift`` (positive to the
 left). For ``n_steps`` control periods it then steers by pure pursuit
 (``planner.pursuit``) toward that lane's centre line and holds the normalised
 acceleration. A target off the road is not clipped: that primitive leaves the
-road and the planner refuses its child, as it would any other set's.
+road and the planner refuses its child, as it would any other set's. A shift
+that reaches no lane from any start lane (``|shift| >= road.n_lanes``) is refused.
 
 The default set has ten primitives, as Table 1's sets: shifts -2 to 2 lanes at
 accelerations -0.5 and 0.5. Adaptive: the controls depend on the state, so the
@@ -15,7 +16,6 @@ same primitive closes on a lane centre from wherever the previous one ended.
 
 from __future__ import annotations
 
-import itertools
 import numbers
 
 import numpy as np
@@ -37,21 +37,26 @@ class LaneChangePrimitives:
         self, shifts: tuple[int, ...] = (-2, -1, 0, 1, 2), accelerations: tuple[float, ...] = (-0.5, 0.5),
         n_steps: int = 10, road: Road = ROAD, name: str | None = None,
     ) -> None:
-        shifts, accelerations = tuple(shifts), tuple(accelerations)
+        if not isinstance(road, Road):
+            raise ValueError(f"road must be a planner.road.Road, got {type(road).__name__}")
+        shifts, accelerations = _as_tuple("shifts", shifts), _as_tuple("accelerations", accelerations)
         if not shifts or not all(is_int(s) for s in shifts) or len(set(shifts)) < len(shifts):
             raise ValueError(f"shifts must be distinct whole numbers of lanes, got {shifts!r}")
-        if (not accelerations or len(set(accelerations)) < len(accelerations)
-                or not all(isinstance(a, numbers.Real) and not isinstance(a, bool) and -1.0 <= a <= 1.0 for a in accelerations)):
+        far = [int(s) for s in shifts if abs(s) >= road.n_lanes]
+        if far:  # off the road from every start lane: a primitive that could never be kept
+            raise ValueError(f"shifts {far} reach no lane of a {road.n_lanes}-lane road from any lane")
+        if (not accelerations
+                or not all(isinstance(a, numbers.Real) and not isinstance(a, bool) and -1.0 <= a <= 1.0 for a in accelerations)
+                or len(set(accelerations)) < len(accelerations)):
             raise ValueError(f"accelerations must be distinct normalised values in [-1, 1], got {accelerations!r}")
         if not is_int(n_steps) or n_steps < 1:
             raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
-        if not isinstance(road, Road):
-            raise ValueError(f"road must be a planner.road.Road, got {type(road).__name__}")
         self.name = f"lane-change-{len(shifts)}x{len(accelerations)}" if name is None else name
         check_name(self.name)
-        pairs = np.array(list(itertools.product(shifts, accelerations)), dtype=float)
-        self.shifts, self.accelerations = pairs[:, 0].astype(int), pairs[:, 1]  #: per primitive
-        self.n_primitives, self.n_steps, self.road = len(pairs), n_steps, road
+        #: per primitive, in the order of itertools.product(shifts, accelerations)
+        self.shifts = np.repeat(np.array(shifts, dtype=np.int64), len(accelerations))
+        self.accelerations = np.tile(np.array(accelerations, dtype=float), len(shifts))
+        self.n_primitives, self.n_steps, self.road = len(self.shifts), n_steps, road
 
     def rollout(self, states: np.ndarray, indices: np.ndarray) -> np.ndarray:
         """Simulate primitive ``indices[b]`` from ``states[b]``: ``(B, 4), (B,) -> (B, n_steps + 1, 4)``."""
@@ -70,3 +75,11 @@ class LaneChangePrimitives:
 
     def __repr__(self) -> str:
         return f"LaneChangePrimitives({self.name!r}, n_primitives={self.n_primitives}, n_steps={self.n_steps})"
+
+
+def _as_tuple(name: str, values: object) -> tuple:
+    """``values`` as a tuple, refused unless it is a sequence (a bare number is a common slip)."""
+    try:
+        return tuple(values)
+    except TypeError:
+        raise ValueError(f"{name} must be a sequence, got {values!r}") from None

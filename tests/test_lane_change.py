@@ -6,7 +6,7 @@ import pytest
 from baselines.lane_change import LaneChangePrimitives
 from evaluation.cli import build_parser, primitive_specs
 from evaluation.primitive_sets import PrimitiveSpec
-from planner.road import ROAD, CRUISE_SPEED
+from planner.road import ROAD, CRUISE_SPEED, Road
 from planner.scenario import Scenario
 from planner.search import check_primitive_set, plan
 
@@ -66,11 +66,17 @@ def test_it_plans_and_is_a_plan_bench_row():
     ({"shifts": (0, 0.5)}, "shifts must be distinct whole numbers"),
     ({"shifts": (1, 1)}, "shifts must be distinct whole numbers"),
     ({"shifts": (True,)}, "shifts must be distinct whole numbers"),
+    ({"shifts": 1}, "shifts must be a sequence"),
+    ({"shifts": (5,)}, r"shifts \[5\] reach no lane of a 5-lane road from any lane"),
+    ({"shifts": (-1, 10**20)}, r"shifts \[100000000000000000000\] reach no lane"),
+    ({"shifts": (2,), "road": Road(n_lanes=2)}, r"shifts \[2\] reach no lane of a 2-lane road"),
     ({"accelerations": ()}, "accelerations must be distinct normalised values"),
     ({"accelerations": (1.5,)}, "accelerations must be distinct normalised values"),
     ({"accelerations": (float("nan"),)}, "accelerations must be distinct normalised values"),
     ({"accelerations": (0.5, 0.5)}, "accelerations must be distinct normalised values"),
     ({"accelerations": (False,)}, "accelerations must be distinct normalised values"),
+    ({"accelerations": ([0.5],)}, "accelerations must be distinct normalised values"),
+    ({"accelerations": 0.5}, "accelerations must be a sequence"),
     ({"n_steps": 0}, "n_steps must be an integer >= 1"),
     ({"road": "ROAD"}, "road must be a planner.road.Road"),
     ({"name": ""}, "name must be a non-empty string"),
