@@ -10,6 +10,9 @@ of the arc through it is ``atan(2 L sin(alpha) / l_d)``, normalised by
 
 from __future__ import annotations
 
+import math
+import numbers
+
 import numpy as np
 
 from planner import vehicle
@@ -26,7 +29,14 @@ def pure_pursuit_steer(
     y: np.ndarray, heading: np.ndarray, speed: np.ndarray, target_y: np.ndarray | None = None,
     lookahead_time: float = LOOKAHEAD_TIME, min_lookahead: float = MIN_LOOKAHEAD, road: Road = ROAD,
 ) -> np.ndarray:
-    """Normalised steering toward the line ``y = target_y``; by default the centre line of the current lane."""
+    """Normalised steering toward the line ``y = target_y``; by default the centre line of the current lane.
+
+    ``lookahead_time`` (s) and ``min_lookahead`` (m) must be finite and > 0: a zero lookahead at rest
+    divides by zero, a negative one aims at a point behind the car.
+    """
+    for name, value in (("lookahead_time", lookahead_time), ("min_lookahead", min_lookahead)):
+        if not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0):
+            raise ValueError(f"pure pursuit {name} must be finite and > 0, got {value!r}")
     for name, value in (("y", y), ("heading", heading), ("speed", speed), ("target_y", target_y)):
         if value is not None:
             check_finite(f"pure pursuit {name}", np.asarray(value))  # NaN would give a NaN steering, silently

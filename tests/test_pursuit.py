@@ -36,6 +36,12 @@ def test_pure_pursuit_lookahead_has_a_floor_at_low_speed():
     assert steer[2] == 0.0
 
 
+@pytest.mark.parametrize("name", ["lookahead_time", "min_lookahead"])
+@pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), float("inf")])
+def test_a_lookahead_that_is_not_positive_and_finite_is_refused(name, value):
+    """A zero lookahead at rest gave a NaN steering, a negative one steered by a point behind the car."""
+    with pytest.raises(ValueError, match=f"pure pursuit {name} must be finite and > 0"):
+        pure_pursuit_steer(np.array([ROAD.lane_center(2)]), np.zeros(1), np.zeros(1), **{name: value})
 
 
 def test_pure_pursuit_steers_toward_a_given_line():
