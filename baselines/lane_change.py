@@ -29,7 +29,11 @@ from planner.road import ROAD, Road, center_of
 
 class LaneChangePrimitives:
     """Pure pursuit toward the centre of the start lane shifted by each of ``shifts`` lanes, at each of
-    ``accelerations`` (normalised, in [-1, 1]): ``len(shifts) * len(accelerations)`` primitives."""
+    ``accelerations`` (normalised, in [-1, 1]): ``len(shifts) * len(accelerations)`` primitives.
+
+    It steers by the lanes of ``road``, which it declares: ``planner.search.plan`` refuses it on a
+    scenario of another road (build it with ``road=scenario.road``).
+    """
 
     adaptive = True
 

@@ -25,7 +25,11 @@ from planner.fields import check_finite, check_shape
 
 @runtime_checkable
 class PrimitiveSet(Protocol):
-    """A set of ``n_primitives`` motion primitives of ``n_steps`` control periods each."""
+    """A set of ``n_primitives`` motion primitives of ``n_steps`` control periods each.
+
+    A set that steers by a road's lanes may also declare that ``planner.road.Road`` as ``road``;
+    ``planner.search.plan`` then refuses it on a scenario of another road.
+    """
 
     name: str
     n_primitives: int

@@ -33,6 +33,7 @@ import numpy as np
 from planner import collision, vehicle
 from planner.fields import check_fields
 from planner.primitives import PrimitiveSet, check_name, check_paths
+from planner.road import Road
 from planner.scenario import Scenario
 
 EXPANSIONS = ("all", "one")
@@ -155,6 +156,16 @@ def check_horizon(config: PlanConfig, primitives: PrimitiveSet) -> None:
     if config.horizon < primitives.n_steps:
         raise ValueError(f"horizon={config.horizon} steps is shorter than one primitive of {primitives.name!r} "
                          f"({primitives.n_steps} steps)")
+
+
+def check_road(scenario: Scenario, primitives: PrimitiveSet) -> None:
+    """Refuse a set that declares the road whose lanes it steers by (``road``, as
+    ``baselines.lane_change.LaneChangePrimitives`` does) on a scenario of another road: it would aim at
+    centre lines that are not there, and plan worse without a word."""
+    road = getattr(primitives, "road", None)
+    if isinstance(road, Road) and road != scenario.road:
+        raise ValueError(f"primitive set {primitives.name!r} steers by the lanes of {road}, but the scenario's road "
+                         f"is {scenario.road}; build the set with road=scenario.road")
 
 
 def _unseen(states: np.ndarray, step: int, cells: np.ndarray, seen: set) -> np.ndarray:
@@ -284,6 +295,7 @@ def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = Plan
     check_plan_config(config)
     check_primitive_set(primitives)
     check_horizon(config, primitives)
+    check_road(scenario, primitives)
     n_prims, n_steps = int(primitives.n_primitives), int(primitives.n_steps)
     t_start = time.perf_counter()
     t_primitives = t_collision = 0.0

@@ -89,3 +89,18 @@ def test_bad_settings_are_refused_by_name(kwargs, message):
 def test_numpy_settings_are_accepted():
     lc = LaneChangePrimitives(shifts=np.array([-1, 0, 1]), accelerations=np.array([0.0], dtype=np.float32))
     assert lc.n_primitives == 3 and lc.name == "lane-change-3x1"
+
+
+def test_it_tracks_the_lanes_of_its_own_road_and_is_refused_on_another():
+    """On a 4 x 3.2 m road the set built for it keeps a lane on that road's centre lines; the default set
+    (the paper's 5 x 3.7 m lanes) is refused there rather than steering toward lines of another road."""
+    road = Road(n_lanes=4, lane_width=3.2)
+    lc = LaneChangePrimitives(shifts=(0, 1), accelerations=(0.0,), road=road, n_steps=40)
+    starts = np.repeat([[0.0, road.lane_center(1) + 0.8, 0.0, CRUISE_SPEED]], 2, axis=0)
+    ends = lc.rollout(starts, np.array([0, 1]))[:, -1, 1]
+    np.testing.assert_allclose(ends, [road.lane_center(1), road.lane_center(2)], atol=0.2)
+    scenario = Scenario.from_seed(3, road=road)
+    assert plan(scenario, LaneChangePrimitives(road=road)).success
+    with pytest.raises(ValueError, match=r"'lane-change-5x2' steers by the lanes of Road\(n_lanes=5.*scenario's road "
+                                         r"is Road\(n_lanes=4.*road=scenario.road"):
+        plan(scenario, LaneChangePrimitives())
