@@ -94,6 +94,10 @@ def test_tied_prior_set_needs_fewer_samples_than_diayn_for_one_lane_changes(resu
 def test_the_lane_keeping_controller_as_primitives_beats_every_learned_set_on_samples(report):
     """Beyond the paper (README): the prior's own controller, aimed at the lanes around the start
     (``baselines.lane_change``), needs fewer samples than DIAYN on the episodes both solved (measured on
-    these 200: 10.5 fewer, 95 % CI [5.3, 21.7], on 199 episodes) and fails none that DIAYN solves."""
-    (c,) = [c for c in report.comparisons if (c["a"], c["b"]) == ("diayn", "lane-change-5x2")]
-    assert c["only_a_solved"] == 0 and c["difference_ci95"][1] < 0
+    these 200: 10.5 fewer, 95 % CI [5.3, 21.7], on 199 episodes), and so does every other set of the
+    report (the CI's upper end is -5.3 for DIAYN, below -25 for the rest); it fails none that any solves."""
+    others = [r["name"] for r in report.results if r["name"] != "lane-change-5x2"]
+    compared = {c["a"]: c for c in report.comparisons if c["b"] == "lane-change-5x2"}
+    assert sorted(compared) == sorted(others)
+    for name in others:
+        assert compared[name]["only_a_solved"] == 0 and compared[name]["difference_ci95"][1] < 0, name
