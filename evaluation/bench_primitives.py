@@ -49,7 +49,7 @@ def us_per_sample(primitives: PrimitiveSet, batch: int, calls: int, repeats: int
 
 
 def parse_set(text: str) -> PrimitiveSpec:
-    """``"min-dispersion:10"`` or ``"skills:PATH_OR_NAME"``."""
+    """``"min-dispersion:10"``, ``"skills:PATH_OR_NAME"`` or ``"lane-change:default"``."""
     kind, _, value = text.partition(":")
     return PrimitiveSpec(kind, value)
 
