@@ -35,6 +35,21 @@ def test_a_shift_ends_on_the_target_lane_centre_and_stays(shift):
     assert (path[10, 1] - path[0, 1]) * shift > 1.0  # well on its way after one 2 s primitive
 
 
+def test_one_primitive_ends_a_one_lane_change_near_the_centre_line_as_the_docs_say():
+    """docs/experiments.md: after 2 s a one-lane change is 0.10-0.14 m short of the centre line and
+    2.0-2.3 degrees off straight, a two-lane change 0.7-0.9 m short and 6-7 degrees off."""
+    lc = LaneChangePrimitives()
+    for lane in range(ROAD.n_lanes):
+        keep = (lane + lc.shifts >= 0) & (lane + lc.shifts < ROAD.n_lanes)
+        ends = lc.rollout(np.repeat(start(lane), keep.sum(), axis=0), np.flatnonzero(keep))[:, -1]
+        shifts = lc.shifts[keep]
+        short = (ROAD.lane_center(lane + shifts) - ends[:, 1]) * np.sign(shifts)
+        off = np.degrees(ends[:, 2]) * np.sign(shifts)
+        one, two = np.abs(shifts) == 1, np.abs(shifts) == 2
+        assert np.all((0.09 < short[one]) & (short[one] < 0.15) & (1.9 < off[one]) & (off[one] < 2.4))
+        assert np.all((0.7 < short[two]) & (short[two] < 0.9) & (5.9 < off[two]) & (off[two] < 7.0))
+
+
 def test_keeping_the_lane_closes_on_its_centre_and_accelerations_set_the_speed():
     lc = LaneChangePrimitives(shifts=(0,), accelerations=(-0.5, 0.5), n_steps=25)
     paths = lc.rollout(np.repeat(start(1, offset=1.0), 2, axis=0), np.array([0, 1]))
