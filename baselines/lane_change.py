@@ -49,9 +49,9 @@ class LaneChangePrimitives:
         far = [int(s) for s in shifts if abs(s) >= road.n_lanes]
         if far:  # off the road from every start lane: a primitive that could never be kept
             raise ValueError(f"shifts {far} reach no lane of a {road.n_lanes}-lane road from any lane")
-        if (not accelerations
-                or not all(isinstance(a, numbers.Real) and not isinstance(a, bool) and -1.0 <= a <= 1.0 for a in accelerations)
-                or len(set(accelerations)) < len(accelerations)):
+        normalised = all(isinstance(a, numbers.Real) and not isinstance(a, bool) and -1.0 <= a <= 1.0
+                         for a in accelerations)
+        if not accelerations or not normalised or len(set(accelerations)) < len(accelerations):
             raise ValueError(f"accelerations must be distinct normalised values in [-1, 1], got {accelerations!r}")
         if not is_int(n_steps) or n_steps < 1:
             raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")

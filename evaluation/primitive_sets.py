@@ -1,10 +1,11 @@
 """Naming and loading the primitive sets a benchmark compares.
 
 A ``PrimitiveSpec`` is a small picklable description (a skill file or a shipped
-skill name, a min-dispersion size or file, or the default lane-change set) that each worker process turns into a
-primitive set once, so no network weights travel between processes. A benchmark
-also takes any object with the planner's primitive interface (``planner.primitives.
-PrimitiveSet``) as it is: a user's own set, reported with kind ``"custom"``.
+skill name, a min-dispersion size or file, or the default lane-change set) that
+each worker process turns into a primitive set once, so no network weights
+travel between processes. A benchmark also takes any object with the planner's
+primitive interface (``planner.primitives.PrimitiveSet``) as it is: a user's own
+set, reported with kind ``"custom"``.
 """
 
 from __future__ import annotations

@@ -48,7 +48,8 @@ RESULT_SCHEMA = {
                              "avg_samples", "us_per_sample", "wall_s"],
                 "properties": {
                     "name": {"type": "string"},
-                    "kind": {"enum": ["skills", "min-dispersion", "lane-change", "custom"]},  # custom: a PrimitiveSet given as it is
+                    # custom: a PrimitiveSet given as it is
+                    "kind": {"enum": ["skills", "min-dispersion", "lane-change", "custom"]},
                     "n_primitives": {"type": "integer", "minimum": 1},
                     "episodes": {"type": "integer", "minimum": 1},
                     "successes": {"type": "integer", "minimum": 0},
