@@ -160,12 +160,14 @@ def check_horizon(config: PlanConfig, primitives: PrimitiveSet) -> None:
 
 def check_road(scenario: Scenario, primitives: PrimitiveSet) -> None:
     """Refuse a set that declares the road whose lanes it steers by (``road``, as
-    ``baselines.lane_change.LaneChangePrimitives`` does) on a scenario of another road: it would aim at
-    centre lines that are not there, and plan worse without a word."""
+    ``baselines.lane_change.LaneChangePrimitives`` and learned skills do) on a scenario of another road:
+    it would aim at centre lines that are not there, and plan worse without a word."""
     road = getattr(primitives, "road", None)
     if isinstance(road, Road) and road != scenario.road:
         raise ValueError(f"primitive set {primitives.name!r} steers by the lanes of {road}, but the scenario's road "
-                         f"is {scenario.road}; build the set with road=scenario.road")
+                         f"is {scenario.road}; plan it on scenarios of its road, or build a set for this one "
+                         "(LaneChangePrimitives: road=scenario.road; learned skills know only the road they were "
+                         "trained on)")
 
 
 def _unseen(states: np.ndarray, step: int, cells: np.ndarray, seen: set) -> np.ndarray:

@@ -30,6 +30,7 @@ import numpy as np
 from planner import vehicle
 from planner.fields import is_int
 from planner.primitives import check_name, check_rollout_inputs
+from planner.road import ROAD
 from skills.checkpoint import SkillSet
 from skills.highway import EGO_LAYOUT, EGO_MIRROR, observe_ego
 
@@ -41,7 +42,8 @@ class SkillPrimitives:
 
     The skills observe states on the road they were trained on, the paper's
     5-lane ``planner.road.ROAD`` (so do their mirror images), whatever road a
-    scenario has: plan with them on that road only.
+    scenario has; the set declares it as ``road``, so ``planner.search.plan``
+    refuses it on a scenario of another road.
 
     A row's path can differ in its last float32 bits (about 1e-7 m) with the batch
     it runs in, since the BLAS blocks its products by batch size; a given batch
@@ -49,6 +51,7 @@ class SkillPrimitives:
     """
 
     adaptive = True
+    road = ROAD  #: the road whose lanes the skills observe (``planner.search.check_road``)
 
     def __init__(self, skills: SkillSet, n_steps: int = 10, name: str | None = None, mirrored: bool = False) -> None:
         if not isinstance(skills, SkillSet):

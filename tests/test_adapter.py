@@ -90,3 +90,17 @@ def test_mirrored_primitive_is_the_mirror_image_of_its_skill(skills_of):
     # 1e-5: the mirror acts on the float32 observation (y -> width - y rounds there), not on the state.
     np.testing.assert_allclose(mirrored.rollout(states, idx + 10), expected, atol=1e-5)
     assert np.ptp(expected[:, -1, 1] - states[:, 1]) > 0.05  # not a trivially symmetric policy
+
+
+def test_skills_are_refused_on_a_road_they_were_not_trained_on():
+    """The skills observe the paper's 5 x 3.7 m road whatever the scenario's road; planning them on a
+    4-lane road is refused by name, where it used to steer by lanes that are not there."""
+    from planner.road import Road
+    from planner.scenario import Scenario
+    from planner.search import plan
+
+    skills = SkillPrimitives(load_skills(resolve_skill_file("diayn")))
+    assert skills.road == ROAD and plan(Scenario.from_seed(3), skills).success
+    with pytest.raises(ValueError, match=r"'diayn:highway_speed_lane' steers by the lanes of Road\(n_lanes=5.*learned skills know "
+                                         r"only the road they were trained on"):
+        plan(Scenario.from_seed(3, road=Road(n_lanes=4)), skills)
