@@ -23,7 +23,7 @@ import numpy as np
 from planner import vehicle
 from planner.fields import is_int
 from planner.primitives import check_name, check_rollout_inputs
-from planner.pursuit import pure_pursuit_steer
+from planner.pursuit import LOOKAHEAD_TIME, MIN_LOOKAHEAD, steer_unchecked
 from planner.road import ROAD, Road, center_of
 
 
@@ -73,7 +73,8 @@ class LaneChangePrimitives:
         paths[:, 0] = states
         for t in range(self.n_steps):
             now = paths[:, t]
-            controls[:, 1] = pure_pursuit_steer(now[:, 1], now[:, 2], now[:, 3], target_y, road=self.road)
+            controls[:, 1] = steer_unchecked(now[:, 1], now[:, 2], now[:, 3], target_y, LOOKAHEAD_TIME, MIN_LOOKAHEAD,
+                                             self.road)  # states checked on entry, finite ever after
             paths[:, t + 1] = vehicle.step(now, controls)
         return paths
 

@@ -40,6 +40,15 @@ def pure_pursuit_steer(
     for name, value in (("y", y), ("heading", heading), ("speed", speed), ("target_y", target_y)):
         if value is not None:
             check_finite(f"pure pursuit {name}", np.asarray(value))  # NaN would give a NaN steering, silently
+    return steer_unchecked(y, heading, speed, target_y, lookahead_time, min_lookahead, road)
+
+
+def steer_unchecked(
+    y: np.ndarray, heading: np.ndarray, speed: np.ndarray, target_y: np.ndarray | None,
+    lookahead_time: float, min_lookahead: float, road: Road,
+) -> np.ndarray:
+    """``pure_pursuit_steer`` of inputs already checked: the prior's observations and the lane-change
+    primitives' states are, and their lookaheads are validated settings (it runs every control period)."""
     lookahead = np.maximum(lookahead_time * speed, min_lookahead)
     lateral = -road.lane_offset(y) if target_y is None else target_y - y
     alpha = np.arctan2(lateral, lookahead) - heading

@@ -22,7 +22,7 @@ import numpy as np
 
 from planner import vehicle
 from planner.fields import check_fields, check_finite, check_shape
-from planner.pursuit import LOOKAHEAD_TIME, MIN_LOOKAHEAD, pure_pursuit_steer
+from planner.pursuit import LOOKAHEAD_TIME, MIN_LOOKAHEAD, steer_unchecked
 from planner.road import ROAD
 from skills.features import FeatureLayout
 
@@ -208,8 +208,8 @@ class LaneKeepingPrior(GaussianPrior):
     def mean_std(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         y, heading, speed = (self._feature(obs, n)[:, 0] for n in ("y", "heading", "speed"))
         mean = np.zeros((len(obs), 2))
-        mean[:, 1] = pure_pursuit_steer(y, heading, speed, None, self.config.lookahead_time,
-                                        self.config.min_lookahead, ROAD)
+        mean[:, 1] = steer_unchecked(y, heading, speed, None, self.config.lookahead_time, self.config.min_lookahead,
+                                     ROAD)  # the observations are checked
         std = np.empty_like(mean)
         std[:, 0], std[:, 1] = self.config.accel_std, self.config.steer_std
         return mean, std

@@ -101,6 +101,6 @@ def test_skills_are_refused_on_a_road_they_were_not_trained_on():
 
     skills = SkillPrimitives(load_skills(resolve_skill_file("diayn")))
     assert skills.road == ROAD and plan(Scenario.from_seed(3), skills).success
-    with pytest.raises(ValueError, match=r"'diayn:highway_speed_lane' steers by the lanes of Road\(n_lanes=5.*learned skills know "
-                                         r"only the road they were trained on"):
+    with pytest.raises(ValueError, match=r"'diayn:highway_speed_lane' steers by the lanes of Road\(n_lanes=5.*"
+                                         r"learned skills know only the road they were trained on"):
         plan(Scenario.from_seed(3, road=Road(n_lanes=4)), skills)
