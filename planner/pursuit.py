@@ -32,14 +32,19 @@ def pure_pursuit_steer(
     """Normalised steering toward the line ``y = target_y``; by default the centre line of the current lane.
 
     ``lookahead_time`` (s) and ``min_lookahead`` (m) must be finite and > 0: a zero lookahead at rest
-    divides by zero, a negative one aims at a point behind the car.
+    divides by zero, a negative one aims at a point behind the car. The arrays must have one shape (a
+    scalar broadcasts): a ``(B, 1)`` target beside ``(B,)`` states would silently give ``(B, B)`` steerings.
     """
     for name, value in (("lookahead_time", lookahead_time), ("min_lookahead", min_lookahead)):
         if not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0):
             raise ValueError(f"pure pursuit {name} must be finite and > 0, got {value!r}")
-    for name, value in (("y", y), ("heading", heading), ("speed", speed), ("target_y", target_y)):
-        if value is not None:
-            check_finite(f"pure pursuit {name}", np.asarray(value))  # NaN would give a NaN steering, silently
+    arrays = {name: np.asarray(value) for name, value in
+              (("y", y), ("heading", heading), ("speed", speed), ("target_y", target_y)) if value is not None}
+    for name, value in arrays.items():
+        check_finite(f"pure pursuit {name}", value)  # NaN would give a NaN steering, silently
+    shapes = {name: value.shape for name, value in arrays.items() if value.ndim > 0}
+    if len(set(shapes.values())) > 1:
+        raise ValueError(f"pure pursuit inputs must have one shape (or be scalars), got {shapes}")
     return steer_unchecked(y, heading, speed, target_y, lookahead_time, min_lookahead, road)
 
 

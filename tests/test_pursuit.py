@@ -58,3 +58,12 @@ def test_pure_pursuit_steers_toward_a_given_line():
                                   pure_pursuit_steer(off, np.zeros(1), np.full(1, 21.0), target_y=np.array([centre])))
     with pytest.raises(ValueError, match="pure pursuit target_y .*NaN or infinite"):
         pure_pursuit_steer(y, heading, speed, target_y=np.full(3, np.nan))
+
+
+def test_inputs_of_different_shapes_are_refused_by_name():
+    y = np.full(3, ROAD.lane_center(2))
+    with pytest.raises(ValueError, match=r"one shape.*target_y.*\(3, 1\)"):
+        pure_pursuit_steer(y, np.zeros(3), np.full(3, 21.0), target_y=y[:, None])  # would broadcast to (3, 3)
+    scalar_target = pure_pursuit_steer(y, np.zeros(3), np.full(3, 21.0), target_y=ROAD.lane_center(3))
+    np.testing.assert_array_equal(scalar_target, pure_pursuit_steer(y, np.zeros(3), np.full(3, 21.0),
+                                                                     target_y=np.full(3, ROAD.lane_center(3))))
