@@ -55,13 +55,14 @@ def plot_plan(
 ) -> Axes:
     """Draw lane lines, traffic and ego at ``n_snapshots`` times, and the path coloured by primitive.
 
-    The title gives the lanes, the outcome and the samples, after ``label``.
+    Traffic is drawn within ``window`` m of the ego at each snapshot, and the x axis spans the path plus
+    ``window`` m either side. The title gives the lanes, the outcome and the samples, after ``label``.
     """
     if ax is None:
         _, ax = plt.subplots(figsize=(12, 3.2), layout="constrained")
     road = scenario.road
     path = result.path
-    x_low, x_high = path[:, 0].min() - 30.0, path[:, 0].max() + 30.0
+    x_low, x_high = path[:, 0].min() - window, path[:, 0].max() + window
 
     draw_lane_lines(ax, road)
     ax.axhspan(scenario.goal_y - road.lane_width / 2, scenario.goal_y + road.lane_width / 2, color="gold", alpha=0.12)

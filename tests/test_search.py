@@ -241,6 +241,9 @@ def test_plot_draws_one_line_per_segment():
     assert len(ax.patches) > 2 * vehicle.STATE_DIM  # traffic and ego footprints
     assert "reached the goal lane" in ax.get_title()
     assert plot_plan(scenario, result, label="my set: ").get_title().startswith("my set: lane ")
+    narrow = plot_plan(scenario, result, window=5.0)
+    assert narrow.get_xlim() == (result.path[:, 0].min() - 5.0, result.path[:, 0].max() + 5.0)
+    assert len(narrow.patches) < len(ax.patches)  # fewer traffic cars within 5 m than within 30 m
 
 
 def test_epsilon_makes_node_picks_random():
