@@ -281,6 +281,8 @@ class SkillSet:
         ``rng`` draws the noise of ``deterministic=False``: a Generator (or a legacy
         ``RandomState``), an integer seed (a new generator for this call) or None (fresh entropy).
         """
+        if not isinstance(deterministic, (bool, np.bool_)):  # the string "false" is truthy: it would act deterministically
+            raise TypeError(f"deterministic must be True or False, got {deterministic!r}")
         if not (rng is None or is_int(rng) or isinstance(rng, (np.random.Generator, np.random.RandomState))):
             raise TypeError(f"rng must be a numpy Generator or RandomState, an integer seed or None, "
                             f"got {type(rng).__name__}")
@@ -328,6 +330,8 @@ class SkillSet:
         """
         if not is_int(n_per_skill) or n_per_skill < 0:
             raise ValueError(f"n_per_skill must be an integer >= 0, got {n_per_skill!r}")
+        if not is_int(seed) or seed < 0:  # numpy's own message does not say which argument
+            raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
         n = self.n_skills * n_per_skill
         if n == 0:  # no episodes, and a vector env has at least one environment: empty arrays of the same shapes
             core = self.make_env(1).core

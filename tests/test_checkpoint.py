@@ -416,3 +416,24 @@ def test_rollout_seed_seeds_the_environments(trained):
         np.testing.assert_array_equal(states[:, :, 0].reshape(20, 4), expected)
         starts[seed] = states[:, :, 0, 1]
     assert not np.array_equal(starts[0], starts[5])
+
+
+@pytest.mark.parametrize("deterministic", ["false", "no", 0, None])
+def test_act_and_rollout_refuse_a_deterministic_flag_that_is_not_a_bool(trained, deterministic):
+    """The string "false" is truthy: it ran the deterministic policy without a word."""
+    diayn, path = trained
+    skills = load_skills(path)
+    obs = diayn.env.reset(seed=0)[0]
+    with pytest.raises(TypeError, match="deterministic must be True or False"):
+        skills.act(obs, 2, deterministic=deterministic)
+    with pytest.raises(TypeError, match="deterministic must be True or False"):
+        skills.rollout(1, deterministic=deterministic)
+    assert skills.act(obs, 2, deterministic=np.bool_(True)).shape == (len(obs), 2)
+
+
+@pytest.mark.parametrize("seed", [-1, 1.5, "0", None])
+def test_rollout_refuses_a_bad_seed_by_name(trained, seed):
+    """numpy's 'expected non-negative integer' / SeedSequence TypeError did not say which argument."""
+    _, path = trained
+    with pytest.raises(ValueError, match="seed must be an integer >= 0"):
+        load_skills(path).rollout(1, seed=seed)
