@@ -65,6 +65,9 @@ def test_refuses_traffic_and_gridworld_skills_and_bad_input(skills_of):
     for name in ["", 3]:
         with pytest.raises(ValueError, match="a primitive set's name must be a non-empty string"):
             SkillPrimitives(skills_of("highway_prior"), name=name)
+    for flag in ["false", 0, None]:  # "false" is truthy: it gave a mirrored set of 20 primitives silently
+        with pytest.raises(ValueError, match="mirrored must be True or False"):
+            SkillPrimitives(skills_of("highway_prior"), mirrored=flag)
     prims = SkillPrimitives(skills_of("highway_prior"))
     with pytest.raises(ValueError, match="indices"):
         prims.rollout(_starts(2), np.array([0, 10]))
