@@ -84,7 +84,10 @@ class GaussianPrior:
         return np.sum(-0.5 * z**2 - np.log(std) - _LOG_SQRT_2PI, axis=-1)
 
     def sample(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Draw ``(B, 2)`` actions, clipped to ``[-1, 1]``."""
+        """Draw ``(B, 2)`` actions, clipped to ``[-1, 1]``, with ``rng`` (a numpy Generator or RandomState)."""
+        if not isinstance(rng, (np.random.Generator, np.random.RandomState)):  # else an AttributeError from deep inside
+            raise TypeError(f"prior {self.name!r}: rng must be a numpy Generator (np.random.default_rng(seed)) or "
+                            f"RandomState, got {type(rng).__name__}")
         mean, std = self._checked_mean_std(obs)
         return np.clip(mean + std * rng.standard_normal(mean.shape), -1.0, 1.0)
 

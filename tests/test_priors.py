@@ -172,6 +172,10 @@ def test_bad_input_raises_value_error_naming_it():
         prior.sample(np.array([[np.inf, 0.0]]), RNG)
     with pytest.raises(ValueError, match=r"observation for prior 'diagonal' must have shape \(N, 2\)"):
         prior.sample(np.zeros((3, 5)), RNG)
+    for rng in (0, None, "1"):  # an AttributeError ('int' object has no attribute 'standard_normal') before
+        with pytest.raises(TypeError, match="prior 'diagonal': rng must be a numpy Generator"):
+            prior.sample(obs, rng)
+    assert prior.sample(obs, np.random.RandomState(0)).shape == (3, 2)
     with pytest.raises(ValueError, match="action for prior 'diagonal'.*NaN"):
         prior.log_prob(obs, np.array([[0.0, 0.0], [np.nan, 0.0], [0.0, 0.0]]))
     with pytest.raises(ValueError, match=r"action for prior 'diagonal' must have shape \(3, 2\)"):
