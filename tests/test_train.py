@@ -366,6 +366,19 @@ def test_nested_env_config_cannot_be_set_from_text():
         get_preset("traffic_prior").with_overrides(["env.traffic_config=3"])
 
 
+@pytest.mark.parametrize("kwargs, message", [
+    ({"seed": 1.5}, "seed must be an integer, got 1.5"),  # was numpy's SeedSequence TypeError
+    ({"checkpoint_every": 1.5}, "checkpoint_every must be an integer"),  # checkpointed at iterations 3, 6, ...
+    ({"steps": 400.0}, "steps must be an integer"),
+    ({"export_every": True}, "export_every must be an integer"),
+    ({"resume": "no"}, "resume must be True or False"),  # truthy: it resumed
+])
+def test_train_refuses_arguments_of_the_wrong_type_by_name(tmp_path, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        train("gridworld", tmp_path / "run", **{"steps": 400, **kwargs}, progress=False)
+    assert not (tmp_path / "run").exists()
+
+
 def test_preset_steps_must_be_an_integer():
     with pytest.raises(ValueError, match="steps must be an integer"):
         replace(get_preset("gridworld"), steps=2.5)
