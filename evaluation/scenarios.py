@@ -10,6 +10,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from planner.fields import is_int
 from planner.primitives import PrimitiveSet
 from planner.scenario import Scenario
 from planner.search import PlanConfig, PlanResult, plan
@@ -17,8 +18,9 @@ from planner.search import PlanConfig, PlanResult, plan
 
 def episode_seed(run_seed: int, episode: int) -> int:
     """The seed of ``episode`` in a run seeded ``run_seed`` (independent streams per episode)."""
-    if episode < 0:
-        raise ValueError(f"episode index must be >= 0, got {episode}")
+    for name, value in (("run seed", run_seed), ("episode index", episode)):
+        if not is_int(value) or value < 0:  # numpy's message ("expected non-negative integer") names neither
+            raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
     return int(np.random.SeedSequence([run_seed, episode]).generate_state(1, dtype=np.uint64)[0])
 
 

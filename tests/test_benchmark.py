@@ -37,6 +37,17 @@ def test_episode_seeds_are_distinct_and_reproducible():
     assert (a.start_lane, a.goal_lane) == (b.start_lane, b.goal_lane) and a.start_lane != a.goal_lane
 
 
+@pytest.mark.parametrize("run_seed, episode, message", [
+    (-1, 0, "run seed must be an integer >= 0, got -1"), (1.5, 0, "run seed must be an integer >= 0, got 1.5"),
+    (0, -1, "episode index must be an integer >= 0, got -1"), (0, 2.0, "episode index must be an integer >= 0"),
+    (True, 0, "run seed must be an integer"),
+])
+def test_episode_seeds_refuse_bad_run_seeds_and_episodes_by_name(run_seed, episode, message):
+    for function in (episode_seed, make_scenario):  # numpy said 'expected non-negative integer' / 'seed must be integer'
+        with pytest.raises(ValueError, match=message):
+            function(run_seed, episode)
+
+
 def test_the_run_seed_changes_the_scenarios_and_each_episode_seeds_its_own_search():
     a, b = (run_benchmark([MD10], episodes=20, seed=s).episodes["min-dispersion-10"] for s in (0, 1))
     assert [r["scenario_seed"] for r in a] == [episode_seed(0, i) for i in range(20)]
