@@ -25,10 +25,18 @@ from planner.search import PlanResult  # noqa: E402
 
 
 def save_figure(fig: plt.Figure, out: str | Path, dpi: int = 110) -> Path:
-    """Save ``fig`` as ``out``, with ``.png`` added when it has no extension, creating its folder; the path written."""
+    """Save ``fig`` as ``out``, with ``.png`` added when it has no extension, creating its folder; the path written.
+
+    An ``out`` that is a folder is refused (``ValueError``), rather than written beside it as ``out.png``.
+    """
     path = Path(out)
+    if path.is_dir():
+        raise ValueError(f"{out} is a directory; give an image file path, e.g. {path / 'figure.png'}")
     if not path.suffix:  # matplotlib would add it silently
         path = path.with_name(f"{path.name}.png")
+    blocking = next((p for p in path.parents if p.exists() and not p.is_dir()), None)
+    if blocking is not None:  # mkdir's "[Errno 17] File exists" does not say that it is in the way
+        raise ValueError(f"cannot write {path}: {blocking} is a file, not a folder")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi)
     return path

@@ -72,6 +72,21 @@ def test_cli_errors_name_the_problem(args, message, tmp_path):
     assert message in str(info.value) and not (tmp_path / "x.png").exists()
 
 
+def test_cli_refuses_an_output_that_is_a_folder_or_under_a_file(tmp_path):
+    """--out DIR wrote DIR.png beside the folder; --out FILE/x.png said only "[Errno 17] File exists"."""
+    (tmp_path / "figs").mkdir()
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "metrics.csv").write_text("steps,episode_return,disc_accuracy\n1000,-3.0,0.12\n")
+    with pytest.raises(SystemExit) as info:
+        main(["--curves", str(tmp_path / "run"), "--out", str(tmp_path / "figs")])
+    assert f"{tmp_path / 'figs'} is a directory; give an image file path" in str(info.value)
+    assert not (tmp_path / "figs.png").exists()
+    (tmp_path / "a_file").write_text("")
+    with pytest.raises(SystemExit) as info:
+        main(["--curves", str(tmp_path / "run"), "--out", str(tmp_path / "a_file" / "x.png")])
+    assert f"{tmp_path / 'a_file'} is a file, not a folder" in str(info.value)
+
+
 def test_cli_refuses_a_negative_number_of_rollouts_naming_the_flag(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["diayn", "--rollouts", "-2", "--out", str(tmp_path / "x.png")])
