@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_fields, is_int, positive_ints
+from planner.fields import check_fields, check_finite, check_shape, is_int, positive_ints
 from planner.primitives import OpenLoopPrimitives
 from planner.road import CRUISE_SPEED, ROAD
 
@@ -180,7 +180,11 @@ def greedy_select(features: np.ndarray, n: int, first: int = 0) -> tuple[np.ndar
     candidate farthest from its nearest chosen path; a running nearest-distance
     array makes each insertion one vectorised pass over the candidates. This is
     the classical 2-approximation of the minimum-dispersion (k-centre) subset.
+    ``features`` are ``(N, T, D)`` poses, as ``path_features`` gives them.
     """
+    features = np.asarray(features, dtype=float)
+    check_shape("path features", features, ("N", "T", "D"))  # (N, D) would pick candidate `first` n times
+    check_finite("path features", features)  # NaN distances would do the same
     if not 1 <= n <= len(features):
         raise ValueError(f"n must be in [1, {len(features)}] (the candidate count), got {n}")
     if not 0 <= first < len(features):  # a negative index would silently start from the end

@@ -229,6 +229,17 @@ def test_candidates_need_constant_speed_and_may_skip_random_profiles():
     assert len(with_random) == len(grid_only) + 5
 
 
+def test_greedy_refuses_features_it_would_select_from_wrongly():
+    """(N, D) features or NaN distances picked candidate `first` n times over, without a word."""
+    features = np.random.default_rng(0).random((5, 4, 3))
+    assert len(set(mindisp.greedy_select(features, 3)[0].tolist())) == 3
+    with pytest.raises(ValueError, match=r"path features must have shape \(N, T, D\), got \(5, 3\)"):
+        mindisp.greedy_select(features[:, 0], 3)
+    features[2, 1, 0] = np.nan
+    with pytest.raises(ValueError, match=r"path features contains NaN or infinite values \(first at index \[2, 1, 0\]\)"):
+        mindisp.greedy_select(features, 3)
+
+
 @pytest.mark.parametrize("first", [-1, 10])
 def test_greedy_refuses_a_first_candidate_out_of_range(first):
     features = np.zeros((10, 3, 3))
