@@ -281,6 +281,8 @@ def test_search_settings_reach_the_planner_and_the_report(tmp_path):
         ([MD10], {"episodes": 2, "workers": "2"}, "workers must be an integer, got '2'"),
         (["diayn"], {"episodes": 2}, r"takes PrimitiveSpec entries.*or primitive sets.*got 'diayn'"),
         ([], {"episodes": 2}, "no primitive set"),
+        (MD10, {"episodes": 2}, r"takes a list of primitive sets, got one: PrimitiveSpec.*pass it in a list"),
+        ("diayn", {"episodes": 2}, "takes a list of primitive sets, got one: 'diayn'"),  # was "got 'd'"
         ([MD10], {"episodes": 2, "config": {"budget": 10}}, r"config must be a planner.search.PlanConfig, got a dict"),
     ],
 )
