@@ -70,17 +70,21 @@ class CheckpointError(ValueError):
 def save_atomic(obj: dict, path: str | os.PathLike) -> None:
     """``torch.save`` to a temporary file beside ``path``, then move it into place.
 
-    A failed write (a full disk, a folder made read-only) removes the temporary file and
-    raises ``OSError`` naming ``path``; a file already at ``path`` is left as it was.
+    A failed write (a full disk, a folder made read-only, a file where a folder above ``path``
+    should be) removes the temporary file and raises ``OSError`` naming ``path``; a file already
+    at ``path`` is left as it was, and a folder there is refused.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    if path.is_dir():
+        raise IsADirectoryError(f"cannot write {path}: a directory, not a file; give a file path")
     tmp = path.with_name(path.name + ".tmp")
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         torch.save(obj, tmp)
         os.replace(tmp, path)
     except BaseException as exc:  # Ctrl-C included: no partial file is left behind
-        tmp.unlink(missing_ok=True)
+        if tmp.exists():  # False, not an error, where a file is in the way of its folder
+            tmp.unlink()
         if not isinstance(exc, (OSError, RuntimeError)):  # torch reports a short write as a RuntimeError
             raise
         try:

@@ -437,3 +437,17 @@ def test_rollout_refuses_a_bad_seed_by_name(trained, seed):
     _, path = trained
     with pytest.raises(ValueError, match="seed must be an integer >= 0"):
         load_skills(path).rollout(1, seed=seed)
+
+
+def test_save_refuses_a_folder_and_names_a_file_in_the_way(trained, tmp_path):
+    """A file above the path gave a bare "[Errno 17] File exists: ..."; a folder at it was written as FOLDER.tmp first."""
+    _, path = trained
+    skills = load_skills(path)
+    (tmp_path / "folder").mkdir()
+    with pytest.raises(OSError, match="cannot write .*folder: a directory, not a file"):
+        save_skills(skills, tmp_path / "folder")
+    assert not (tmp_path / "folder.tmp").exists()
+    (tmp_path / "a_file").write_text("kept")
+    with pytest.raises(OSError, match=r"cannot write .*a_file/skills.pt .*File exists.*; nothing was written"):
+        save_skills(skills, tmp_path / "a_file" / "skills.pt")
+    assert (tmp_path / "a_file").read_text() == "kept"
