@@ -225,6 +225,7 @@ class PathSet:
 
     @property
     def n(self) -> int:
+        """How many paths the set holds."""
         return len(self.controls)
 
 

@@ -179,6 +179,7 @@ class OpenLoopPrimitives:
         self.n_primitives, self.n_steps = controls.shape[:2]
 
     def rollout(self, states: np.ndarray, indices: np.ndarray) -> np.ndarray:
+        """Replay the controls of primitive ``indices[b]`` from ``states[b]``: ``(B, 4), (B,) -> (B, T + 1, 4)``."""
         states, indices = check_rollout_inputs(self, states, indices)
         return vehicle.rollout(states, self.controls[indices])
 

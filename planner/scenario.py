@@ -156,6 +156,7 @@ class Scenario:
 
     @property
     def start_lane(self) -> int:
+        """The lane the ego starts in (0 is the rightmost)."""
         return int(self.road.lane_index(self.start[1]))
 
     @cached_property

@@ -99,6 +99,7 @@ class TrafficScene:
 
     @property
     def n_vehicles(self) -> int:
+        """How many vehicles the scene holds."""
         return len(self.initial)
 
     def states_at(self, steps: np.ndarray | int) -> np.ndarray:

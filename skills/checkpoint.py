@@ -359,6 +359,7 @@ class SkillSet:
         return out.reshape(self.n_skills, n_per_skill, *out.shape[1:]), lengths.reshape(self.n_skills, n_per_skill)
 
     def to_dict(self) -> dict:
+        """The skill file's contents: format, version and the metadata (what ``save_skills`` writes)."""
         return {"format": SKILLS_FORMAT, "version": VERSION, **self.meta}
 
     def __repr__(self) -> str:
@@ -386,6 +387,7 @@ def skill_meta(
 
 
 def save_skills(skills: SkillSet, path: str | os.PathLike) -> None:
+    """Write ``skills`` as a skill file at ``path``, atomically (``save_atomic``); ``load_skills`` reads it."""
     save_atomic(skills.to_dict(), path)
 
 

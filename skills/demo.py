@@ -18,11 +18,13 @@ import numpy as np
 
 from planner.fields import non_negative_int, positive_int
 from planner.plot import draw_lane_lines, save_figure
-from skills.envs import make_gridworld_vec, make_highway_vec
-from skills.priors import DiagonalPrior, LaneKeepingPrior, RowPrior
+from skills.envs import BatchVectorEnv, make_gridworld_vec, make_highway_vec
+from skills.priors import DiagonalPrior, GaussianPrior, LaneKeepingPrior, RowPrior
 
 
-def prior_rollout(env, prior, rng: np.random.Generator, n_steps: int, start_noise: float) -> np.ndarray:
+def prior_rollout(
+    env: BatchVectorEnv, prior: GaussianPrior, rng: np.random.Generator, n_steps: int, start_noise: float,
+) -> np.ndarray:
     """States visited by ``prior`` in the vector ``env``: ``(n_steps + 1, num_envs, state_dim)``."""
     env.reset(seed=int(rng.integers(2**31)))
     core = env.core

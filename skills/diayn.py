@@ -100,6 +100,7 @@ class DIAYNConfig:
         check_widths("disc_hidden", self.disc_hidden)
 
     def to_dict(self) -> dict:
+        """The fields by name as plain values (tuples as lists): what checkpoints and skill files store."""
         return plain_dict(self)
 
 
@@ -192,6 +193,7 @@ class DIAYN:
         return cfg.beta * min(1.0, self.total_steps / cfg.beta_warmup_steps) if cfg.beta_warmup_steps else cfg.beta
 
     def normalise(self, obs: np.ndarray | torch.Tensor) -> torch.Tensor:
+        """Observations scaled by the run's normaliser, ``(obs - obs_offset) / obs_scale``, as float32."""
         return (torch.as_tensor(obs, dtype=torch.float32) - self.obs_offset) / self.obs_scale
 
     def policy_input(self, obs: np.ndarray, skills: np.ndarray) -> torch.Tensor:
@@ -209,6 +211,7 @@ class DIAYN:
         return x if self.disc_relative is None else x - self.disc_relative * self.episode_start
 
     def disc_log_probs(self, disc_input: torch.Tensor) -> torch.Tensor:
+        """The discriminator's log-probabilities of every skill, ``(B, n_skills)``."""
         return torch.log_softmax(self.discriminator(disc_input), dim=-1)
 
     @torch.no_grad()

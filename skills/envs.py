@@ -220,10 +220,12 @@ def _factories(env_id: str, core_cls: type) -> tuple[Callable, Callable]:
         return config_cls(**_FIXED_SETTINGS[env_id], **kwargs)
 
     def make_single(render_mode: str | None = None, **kwargs: Any) -> SingleEnv:
+        """One environment of this id; ``kwargs`` are its settings (what ``gymnasium.make`` passes)."""
         _check_render_mode(render_mode)
         return SingleEnv(core_cls(1, config(kwargs)))
 
     def make_vector(num_envs: int = 1, render_mode: str | None = None, **kwargs: Any) -> BatchVectorEnv:
+        """``num_envs`` environments of this id stepped as one batch (what ``gymnasium.make_vec`` builds)."""
         _check_render_mode(render_mode)
         if not is_int(num_envs) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")

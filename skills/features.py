@@ -53,6 +53,7 @@ class FeatureLayout:
 
     @property
     def names(self) -> tuple[str, ...]:
+        """The feature names, in column order."""
         return tuple(f.name for f in self.features)
 
     def columns(self, name: str) -> slice:
@@ -83,10 +84,12 @@ class FeatureLayout:
         return offset.astype(np.float32), scale.astype(np.float32)
 
     def to_dict(self) -> list[dict]:
+        """The features as plain dicts, as a skill file stores them (``from_dict`` reads them back)."""
         return [asdict(f) for f in self.features]
 
     @classmethod
     def from_dict(cls, data: list[dict]) -> "FeatureLayout":
+        """The layout ``to_dict`` wrote."""
         return cls([Feature(**d) for d in data])
 
     def __eq__(self, other: object) -> bool:

@@ -81,11 +81,13 @@ class ObsMirror:
         return ObsMirror(self.perm, tuple(np.sign(sign)), tuple(shift), self.action_sign)
 
     def to_dict(self) -> dict:
+        """The mirror as plain lists, as a skill file stores it (``from_dict`` reads it back)."""
         return {"perm": list(self.perm), "sign": list(self.sign), "shift": list(self.shift),
                 "action_sign": list(self.action_sign)}
 
     @classmethod
     def from_dict(cls, data: dict) -> "ObsMirror":
+        """The mirror ``to_dict`` wrote."""
         return cls(data["perm"], data["sign"], data["shift"], data["action_sign"])
 
 

@@ -73,6 +73,7 @@ class SACConfig:
             raise ValueError(f"log_std_min must be < log_std_max, got {self.log_std_min}, {self.log_std_max}")
 
     def to_dict(self) -> dict:
+        """The fields by name as plain values (tuples as lists): what checkpoints and skill files store."""
         return plain_dict(self)
 
 
@@ -110,6 +111,7 @@ class ReplayBuffer:
         self.size = min(self.size + n, self.capacity)
 
     def sample(self, n: int, generator: torch.Generator | None = None) -> dict[str, torch.Tensor]:
+        """``n`` stored transitions drawn uniformly with replacement, as ``(n, width)`` tensors by name."""
         if self.size == 0:
             raise ValueError("cannot sample from an empty replay buffer")
         rows = self.data[torch.randint(self.size, (n,), generator=generator)]
@@ -121,6 +123,7 @@ class ReplayBuffer:
         return {"data": self.data[order].clone(), "capacity": self.capacity, "widths": dict(self.widths)}
 
     def load_state_dict(self, state: dict) -> None:
+        """Restore what ``state_dict`` saved; ``ValueError`` when its widths or capacity are not this buffer's."""
         if state["widths"] != self.widths or state["capacity"] != self.capacity:
             raise ValueError(
                 f"replay buffer layout mismatch: saved {state['widths']} x {state['capacity']}, "
@@ -174,6 +177,7 @@ class Actor(nn.Module):
         return torch.tanh(u), log_prob
 
     def act(self, x: torch.Tensor, deterministic: bool, generator: torch.Generator | None = None) -> torch.Tensor:
+        """Squashed actions ``(B, act_dim)``: ``tanh`` of the mean, or of a sample when not ``deterministic``."""
         if deterministic:
             return torch.tanh(self(x)[0])
         return self.sample(x, generator)[0]
@@ -198,6 +202,7 @@ class Ensemble(nn.Module):
             self.biases.append(nn.Parameter(torch.empty(n, 1, fan_out).uniform_(-bound, bound)))
 
     def parameters_list(self) -> list[torch.Tensor]:
+        """Every weight and bias of the ensemble, weights first."""
         return [*self.weights, *self.biases]
 
     def forward(self, x: torch.Tensor, detach: bool = False) -> torch.Tensor:
@@ -231,10 +236,12 @@ class SAC(nn.Module):
         self.optimizer = make_adam(self.trainable(), config.lr, config.fused_adam)
 
     def trainable(self) -> list[torch.Tensor]:
+        """The tensors the optimiser updates: actor, critics and the log temperature."""
         return [*self.actor.parameters(), *self.critic.parameters_list(), self.log_alpha]
 
     @property
     def alpha(self) -> float:
+        """The entropy temperature, ``exp(log_alpha)``."""
         return float(self.log_alpha.detach().exp())
 
     def losses(self, batch: dict[str, torch.Tensor], reward: torch.Tensor) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:

@@ -18,3 +18,41 @@ def test_readme_example_runs(code, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)  # anything an example writes stays out of the checkout
     exec(compile(code, str(README), "exec"), {"__name__": "readme_example"})
     capsys.readouterr()
+
+
+LIBRARY_MODULES = [
+    "planner.primitives", "planner.scenario", "planner.search", "planner.traffic", "planner.plot",
+    "skills.checkpoint", "skills.adapter", "skills.envs", "skills.features", "skills.mirror", "skills.priors",
+    "skills.diayn", "skills.sac", "skills.train", "skills.demo", "baselines.mindisp", "baselines.lane_change",
+    "evaluation.runner", "evaluation.primitive_sets", "evaluation.scenarios",
+]
+
+
+def _undocumented(module_name):
+    """Public functions, methods and properties of ``module_name`` without a docstring (an override
+    counts as documented when the method it overrides is), and functions missing type hints."""
+    import importlib
+    import inspect
+
+    module = importlib.import_module(module_name)
+    found = []
+    for name, obj in vars(module).items():
+        if name.startswith("_") or getattr(obj, "__module__", None) != module_name or name == "main":
+            continue
+        if inspect.isfunction(obj):
+            signature = inspect.signature(obj)
+            if not inspect.getdoc(obj):
+                found.append(name)
+            if any(p.annotation is inspect.Parameter.empty for p in signature.parameters.values()):
+                found.append(f"{name} (type hints)")
+        elif inspect.isclass(obj):
+            for attr, member in vars(obj).items():
+                is_method = inspect.isfunction(getattr(member, "__func__", member)) or isinstance(member, property)
+                if not attr.startswith("_") and is_method and not inspect.getdoc(getattr(obj, attr)):
+                    found.append(f"{name}.{attr}")
+    return found
+
+
+@pytest.mark.parametrize("module_name", LIBRARY_MODULES)
+def test_the_library_api_is_documented(module_name):
+    assert _undocumented(module_name) == []
