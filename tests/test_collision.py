@@ -72,6 +72,18 @@ def test_touching_edges_count_as_overlap():
     assert not collision.overlaps(a, b)
 
 
+@pytest.mark.parametrize("offset", [(4.4, 0.0), (0.0, 2.2), (-4.4, 2.2)], ids=["bumper", "side", "corner"])
+def test_the_compiled_traffic_test_counts_touching_edges_as_overlap_too(offset):
+    # path_collides and egos_collide share the straight-traffic test: at the exact touching distance
+    # they answer as overlaps and shapely do (closed rectangles), and 1e-9 m further apart they do not.
+    ego = np.zeros(4)
+    for gap, expected in ((0.0, True), (1e-9, False)):
+        car = np.array([offset[0] + np.sign(offset[0]) * gap, offset[1] + np.sign(offset[1]) * gap, 0.0, 0.0])
+        assert collision.overlaps(ego, car) == expected and shapely_overlaps(ego, car) == expected
+        assert collision.path_collides(ego[None, None], 0, TrafficScene(car[None]))[0] == expected
+        assert collision.egos_collide(ego[None], [0.0], car[None, None], [1])[0] == expected
+
+
 def test_broadcasts_candidates_by_steps_by_vehicles():
     rng = np.random.default_rng(4)
     ego = random_states(rng, 3 * 5, 6.0).reshape(3, 5, 4)
