@@ -244,6 +244,16 @@ def test_logged_episode_return_is_the_scaled_pseudo_reward():
                                         b["prior_log_prob"][:, 0], 10, 0.05)
     per_step = (0.5 * (r_disc + r_prior)).reshape(5, 2)  # (steps, envs)
     assert abs(float(per_step.sum(0).mean()) - out["episode_return"]) < 1e-4
+    # The next episodes' returns start from zero: each sums its own five steps, not the ones before.
+    later = diayn.collect(20)  # two more episodes per env
+    assert (later["episodes"], later["episode_length"]) == (4, 5.0)
+    data = diayn.buffer.data[10 : diayn.buffer.size]
+    b = {k: data[:, s] for k, s in diayn.buffer.slices.items()}
+    with torch.no_grad():
+        r_disc, r_prior = pseudo_reward(diayn.disc_log_probs(b["disc"]), b["skill"][:, 0].long(),
+                                        b["prior_log_prob"][:, 0], 10, 0.05)
+    per_episode = (0.5 * (r_disc + r_prior)).reshape(2, 5, 2).sum(1)  # (episodes, envs)
+    assert abs(float(per_episode.mean()) - later["episode_return"]) < 1e-4
 
 
 def test_update_metrics_are_detached():
