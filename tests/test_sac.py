@@ -276,6 +276,14 @@ def test_replay_buffer_loaded_part_full_appends_after_its_rows():
     assert other.state_dict()["data"][:, 0].tolist() == [1.0, 2.0, 3.0, 4.0, 5.0]
 
 
+def test_a_part_full_buffer_samples_only_its_filled_rows():
+    """The empty rows (zeros) of a buffer not yet full are never drawn."""
+    buf = ReplayBuffer(100, {"a": 1})
+    buf.add(a=torch.arange(1.0, 4.0)[:, None])  # 3 of 100 rows
+    drawn = buf.sample(500, torch.Generator().manual_seed(0))["a"][:, 0]
+    assert set(drawn.tolist()) == {1.0, 2.0, 3.0}
+
+
 def test_networks_end_in_a_linear_layer():
     # Critics estimate returns of any size and the actor's head is a mean and a log std: no tanh at the end.
     assert [type(m).__name__ for m in mlp([3, 8, 8, 2])] == ["Linear", "Tanh", "Linear", "Tanh", "Linear"]
