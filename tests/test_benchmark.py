@@ -263,15 +263,27 @@ def test_bad_input_exits_with_one_clear_line(args, message):
     assert "Traceback" not in proc.stderr
 
 
-def test_search_settings_reach_the_planner_and_the_report(tmp_path):
-    out = tmp_path / "r.json"
+def test_search_settings_reach_the_planner_and_the_report(tmp_path, capsys):
+    out, csv_path, md = tmp_path / "r.json", tmp_path / "episodes.csv", tmp_path / "tables.md"
     assert main(["--min-dispersion", "10", "--episodes", "3", "--expand", "one", "--epsilon", "0.2", "--quiet",
-                 "--lattice", "8,1,0.1,2", "--json", str(out)]) == 0
+                 "--lattice", "8,1,0.1,2", "--budget", "300", "--horizon", "40", "--json", str(out),
+                 "--csv", str(csv_path), "--markdown", str(md)]) == 0
+    printed = capsys.readouterr().out
     jsonschema.validate(json.loads(out.read_text()), RESULT_SCHEMA)
     config = json.loads(out.read_text())["config"]
     assert (config["expand"], config["epsilon"], config["lattice"]) == ("one", 0.2, [8.0, 1.0, 0.1, 2.0])
-    expected = run_benchmark([MD10], 3, config=PlanConfig(expand="one", epsilon=0.2, lattice=(8.0, 1.0, 0.1, 2.0)))
+    assert (config["budget"], config["horizon_steps"]) == (300, 40)
+    settings = PlanConfig(expand="one", epsilon=0.2, lattice=(8.0, 1.0, 0.1, 2.0), budget=300, horizon=40)
+    expected = run_benchmark([MD10], 3, config=settings)
     assert json.loads(out.read_text())["results"][0]["avg_samples"] == expected.results[0]["avg_samples"]
+    # The CSV holds one row per episode, as the run recorded it; the markdown is the printed tables.
+    import csv
+
+    with csv_path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["primitive_set"], int(r["episode"]), int(r["samples"]), r["success"]) for r in rows] == [
+        ("min-dispersion-10", r["episode"], r["samples"], str(r["success"])) for r in expected.episodes["min-dispersion-10"]]
+    assert md.read_text() == printed and "| min-dispersion-10 |" in printed
 
 
 @pytest.mark.parametrize(
