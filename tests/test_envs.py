@@ -398,3 +398,22 @@ def test_left_and_right_neighbour_slots_follow_the_lane_numbering():
     np.testing.assert_allclose(right_front, [20.0, -ROAD.lane_width, 0.0, 2.0], atol=1e-5)
     np.testing.assert_allclose(right_rear, [-SENSING_RANGE, -ROAD.lane_width, 0.0, 0.0], atol=1e-5)
     np.testing.assert_allclose(front, [SENSING_RANGE, 0.0, 0.0, 0.0], atol=1e-5)
+
+
+def test_neighbour_slots_at_their_boundaries():
+    """A vehicle level with the ego (dx = 0) is in a front slot, one exactly 50 m away is still seen,
+    one a hair farther is not: as ``brute_force_neighbours`` (and appendix B.1's sensing range) says."""
+    ego = np.array([[100.0, ROAD.lane_center(2), 0.0, 21.0]])
+    others = np.array([[[100.0, ROAD.lane_center(3), 0.0, 21.0],                    # left lane, level
+                        [100.0 - SENSING_RANGE, ROAD.lane_center(1), 0.0, 21.0],    # right lane, 50 m behind
+                        [100.0 + SENSING_RANGE, ROAD.lane_center(2), 0.0, 22.0],    # own lane, 50 m ahead
+                        [100.0 - SENSING_RANGE - 1e-9, ROAD.lane_center(2), 0.0, 20.0]]])  # own lane, just out
+    valid = np.ones((1, 4), dtype=bool)
+    obs = observe_neighbours(ego, others, valid).reshape(6, 4)
+    np.testing.assert_allclose(obs.ravel(), brute_force_neighbours(ego[0], others[0], valid[0]), atol=1e-5)
+    front, rear, left_front, left_rear, right_front, right_rear = obs
+    np.testing.assert_allclose(left_front, [0.0, ROAD.lane_width, 0.0, 0.0], atol=1e-5)
+    np.testing.assert_allclose(left_rear, [-SENSING_RANGE, ROAD.lane_width, 0.0, 0.0], atol=1e-5)  # placeholder
+    np.testing.assert_allclose(right_rear, [-SENSING_RANGE, -ROAD.lane_width, 0.0, 0.0], atol=1e-5)
+    np.testing.assert_allclose(front, [SENSING_RANGE, 0.0, 0.0, 1.0], atol=1e-5)  # the real car: dv = 1
+    np.testing.assert_allclose(rear, [-SENSING_RANGE, 0.0, 0.0, 0.0], atol=1e-5)  # placeholder, not the car (dv -1)
