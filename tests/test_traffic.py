@@ -100,6 +100,9 @@ def test_states_at_moves_every_vehicle_at_21_mps():
     batch = scene.states_at(steps)
     assert batch.shape == (2, 2, scene.n_vehicles, 4)
     np.testing.assert_allclose(batch[1, 1, :, 0], scene.initial[:, 0] + 21.0 * 0.2 * 50)
+    # A scene on its own clock steps by its own dt, not the vehicle model's period.
+    slow_clock = TrafficScene(np.array([[10.0, ROAD.lane_center(1), 0.0, 20.0]]), dt=0.5)
+    assert slow_clock.states_at(4)[0, 0] == pytest.approx(10.0 + 20.0 * 0.5 * 4)
 
 
 def test_empty_scene():
