@@ -302,6 +302,18 @@ def test_paths_that_do_not_start_at_the_given_states_are_refused():
     primitives = WrongStart("wrong-start", lane_change_primitives([0.0, LANE_CHANGE_STEER]).controls)
     with pytest.raises(ValueError, match="'wrong-start' returned paths that do not start at the given states"):
         plan(scenario, primitives)
+    # An offset in any state column is refused, heading and speed included.
+    for column in range(vehicle.STATE_DIM):
+        shifted = OpenLoopPrimitives(f"shifted-{column}", lane_change_primitives([0.0, LANE_CHANGE_STEER]).controls)
+
+        def rollout(states, indices, shifted=shifted, column=column):
+            paths = OpenLoopPrimitives.rollout(shifted, states, indices)
+            paths[:, 0, column] += 1e-6
+            return paths
+
+        shifted.rollout = rollout
+        with pytest.raises(ValueError, match=f"'shifted-{column}' returned paths that do not start"):
+            plan(scenario, shifted)
 
 
 class Float32Paths(OpenLoopPrimitives):
