@@ -82,6 +82,11 @@ def is_int(value: object) -> bool:
     return isinstance(value, numbers.Integral) and not isinstance(value, bool)
 
 
+def is_bool(value: object) -> bool:
+    """True for ``True`` / ``False`` (Python or numpy), False for the rest (``"false"`` and ``0`` included)."""
+    return isinstance(value, (bool, np.bool_))
+
+
 def positive_int(text: str) -> int:
     """An ``argparse`` type: the integer ``text``, refused (one usage line) unless it is >= 1."""
     return _int_at_least(text, 1)

@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from planner import vehicle
-from planner.fields import is_int
+from planner.fields import is_bool, is_int
 from planner.primitives import check_name, check_rollout_inputs
 from planner.road import ROAD
 from skills.checkpoint import SkillSet
@@ -69,8 +69,9 @@ class SkillPrimitives:
                              f"version's ego observation {EGO_LAYOUT}")
         if not is_int(n_steps) or n_steps < 1:
             raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
-        if not isinstance(mirrored, (bool, np.bool_)):  # the string "false" is truthy: it would double the set
+        if not is_bool(mirrored):  # the string "false" is truthy: it would double the set
             raise ValueError(f"mirrored must be True or False, got {mirrored!r}")
+        mirrored = bool(mirrored)
         if mirrored and skills.mirror:
             raise ValueError(f"{skills.source}: this set was trained with its mirror images; mirrored=True would repeat them")
         if name is not None:

@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import torch
 
-from planner.fields import check_finite, is_int
+from planner.fields import check_finite, is_bool, is_int
 from planner.vehicle import ACTION_DIM
 from skills.envs import ENV_IDS, BatchVectorEnv, plain_env_kwargs
 from skills.features import FeatureLayout
@@ -285,7 +285,7 @@ class SkillSet:
         ``rng`` draws the noise of ``deterministic=False``: a Generator (or a legacy
         ``RandomState``), an integer seed (a new generator for this call) or None (fresh entropy).
         """
-        if not isinstance(deterministic, (bool, np.bool_)):  # the string "false" is truthy: it would act deterministically
+        if not is_bool(deterministic):  # the string "false" is truthy: it would act deterministically
             raise TypeError(f"deterministic must be True or False, got {deterministic!r}")
         if not (rng is None or is_int(rng) or isinstance(rng, (np.random.Generator, np.random.RandomState))):
             raise TypeError(f"rng must be a numpy Generator or RandomState, an integer seed or None, "

@@ -38,7 +38,7 @@ from typing import Callable
 import torch
 from tqdm import tqdm
 
-from planner.fields import is_int, positive_int
+from planner.fields import is_bool, is_int, positive_int
 from skills.checkpoint import (
     TRAIN_FORMAT, VERSION, CheckpointError, SkillSet, load_checked, save_atomic, save_skills, skills_from_training,
 )
@@ -168,8 +168,9 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
                         ("export_every", 0 if export_every is None else export_every)):
         if not is_int(value):  # 1.5 would fail deep in numpy (a seed) or checkpoint at odd iterations (a cadence)
             raise ValueError(f"{name} must be an integer, got {value!r}")
-    if not isinstance(resume, bool):  # the string "no" is truthy: it would resume
+    if not is_bool(resume):  # the string "no" is truthy: it would resume
         raise ValueError(f"resume must be True or False, got {resume!r}")
+    resume = bool(resume)
     if checkpoint_every < 1 or seed < 0:
         raise ValueError(f"checkpoint_every must be >= 1 and seed >= 0, got {checkpoint_every}, {seed}")
     per_iteration = preset.diayn.steps_per_iteration  # a run stops only at the end of an iteration

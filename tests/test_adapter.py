@@ -68,6 +68,7 @@ def test_refuses_traffic_and_gridworld_skills_and_bad_input(skills_of):
     for flag in ["false", 0, None]:  # "false" is truthy: it gave a mirrored set of 20 primitives silently
         with pytest.raises(ValueError, match="mirrored must be True or False"):
             SkillPrimitives(skills_of("highway_prior"), mirrored=flag)
+    assert SkillPrimitives(skills_of("highway_prior"), mirrored=np.bool_(True)).mirrored is True  # stored as a bool
     prims = SkillPrimitives(skills_of("highway_prior"))
     with pytest.raises(ValueError, match="indices"):
         prims.rollout(_starts(2), np.array([0, 10]))

@@ -4,6 +4,7 @@ import csv
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -17,7 +18,7 @@ from skills.presets import PRESETS, canonical_name, get_preset
 import skills.train
 from skills.plot import main as plot_main
 from skills.priors import register_prior
-from skills.train import main, train
+from skills.train import main, set_up, train
 
 
 def _tiny(name="gridworld"):
@@ -377,6 +378,13 @@ def test_train_refuses_arguments_of_the_wrong_type_by_name(tmp_path, kwargs, mes
     with pytest.raises(ValueError, match=message):
         train("gridworld", tmp_path / "run", **{"steps": 400, **kwargs}, progress=False)
     assert not (tmp_path / "run").exists()
+
+
+def test_train_takes_numpy_integers_and_a_numpy_bool_resume(tmp_path):
+    """Settings read from numpy arrays are as good as Python ones; resume=np.False_ was refused."""
+    diayn, export_every = set_up(get_preset("gridworld"), tmp_path / "run", np.int64(400), seed=np.int64(0),
+                                 resume=np.bool_(False), checkpoint_every=np.int64(10), export_every=np.int64(0))
+    assert diayn.total_steps == 0 and export_every == 0 and (tmp_path / "run" / "metrics.csv").is_file()
 
 
 def test_preset_steps_must_be_an_integer():
