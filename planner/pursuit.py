@@ -32,8 +32,9 @@ def pure_pursuit_steer(
     """Normalised steering toward the line ``y = target_y``; by default the centre line of the current lane.
 
     ``lookahead_time`` (s) and ``min_lookahead`` (m) must be finite and > 0: a zero lookahead at rest
-    divides by zero, a negative one aims at a point behind the car. The arrays must have one shape (a
-    scalar broadcasts): a ``(B, 1)`` target beside ``(B,)`` states would silently give ``(B, B)`` steerings.
+    divides by zero, a negative one aims at a point behind the car. The arrays broadcast (a scalar or a
+    ``(1,)`` target, a ``(B, 1)`` target beside ``(B, T)`` states) only to the shape of one of them: a
+    ``(B, 1)`` target beside ``(B,)`` states would silently give ``(B, B)`` steerings, and is refused.
     """
     for name, value in (("lookahead_time", lookahead_time), ("min_lookahead", min_lookahead)):
         if not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0):
@@ -42,9 +43,13 @@ def pure_pursuit_steer(
               (("y", y), ("heading", heading), ("speed", speed), ("target_y", target_y)) if value is not None}
     for name, value in arrays.items():
         check_finite(f"pure pursuit {name}", value)  # NaN would give a NaN steering, silently
-    shapes = {name: value.shape for name, value in arrays.items() if value.ndim > 0}
-    if len(set(shapes.values())) > 1:
-        raise ValueError(f"pure pursuit inputs must have one shape (or be scalars), got {shapes}")
+    shapes = {name: value.shape for name, value in arrays.items()}
+    try:
+        broadcast = np.broadcast_shapes(*shapes.values())
+    except ValueError:
+        broadcast = None
+    if broadcast not in shapes.values():
+        raise ValueError(f"pure pursuit inputs must broadcast to the shape of one of them, got {shapes}")
     return steer_unchecked(y, heading, speed, target_y, lookahead_time, min_lookahead, road)
 
 

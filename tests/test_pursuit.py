@@ -62,8 +62,18 @@ def test_pure_pursuit_steers_toward_a_given_line():
 
 def test_inputs_of_different_shapes_are_refused_by_name():
     y = np.full(3, ROAD.lane_center(2))
-    with pytest.raises(ValueError, match=r"one shape.*target_y.*\(3, 1\)"):
+    with pytest.raises(ValueError, match=r"broadcast to the shape of one of them.*target_y.*\(3, 1\)"):
         pure_pursuit_steer(y, np.zeros(3), np.full(3, 21.0), target_y=y[:, None])  # would broadcast to (3, 3)
+    with pytest.raises(ValueError, match=r"broadcast to the shape of one of them.*heading': \(4,\)"):
+        pure_pursuit_steer(y, np.zeros(4), np.full(3, 21.0))  # numpy's "could not be broadcast" named none
+    # Broadcasting to an input's own shape is kept: a (1,) target, or one target per row of (B, T) states.
+    one_target = pure_pursuit_steer(y, np.zeros(3), np.full(3, 21.0), target_y=np.array([ROAD.lane_center(3)]))
+    np.testing.assert_array_equal(one_target, pure_pursuit_steer(y, np.zeros(3), np.full(3, 21.0),
+                                                                 target_y=ROAD.lane_center(3)))
+    grid = np.tile(y, (2, 1))  # (2, 3)
+    per_row = pure_pursuit_steer(grid, np.zeros((2, 3)), 21.0, target_y=np.array([[ROAD.lane_center(3)],
+                                                                                   [ROAD.lane_center(1)]]))
+    assert per_row.shape == (2, 3) and (per_row[0] > 0).all() and (per_row[1] < 0).all()
     scalar_target = pure_pursuit_steer(y, np.zeros(3), np.full(3, 21.0), target_y=ROAD.lane_center(3))
     np.testing.assert_array_equal(scalar_target, pure_pursuit_steer(y, np.zeros(3), np.full(3, 21.0),
                                                                      target_y=np.full(3, ROAD.lane_center(3))))
