@@ -169,8 +169,10 @@ def run_benchmark(
     """
     check_run_settings(episodes, seed, workers)
     check_plan_config(config)
-    if isinstance(primitive_sets, (str, PrimitiveSpec, PrimitiveSet)):  # list() would fail, or split a name into letters
-        raise ValueError(f"run_benchmark takes a list of primitive sets, got one: {primitive_sets!r}; pass it in a list")
+    # One entry: list() would fail on it, or split a name into letters.
+    if isinstance(primitive_sets, (str, PrimitiveSpec, PrimitiveSet)):
+        raise ValueError(f"run_benchmark takes a list of primitive sets, got one: {primitive_sets!r}; "
+                         f"pass it in a list")
     primitive_sets = list(primitive_sets)  # a generator would be used up by the checks below
     if config.seed != PlanConfig.seed:
         raise ValueError(f"run_benchmark seeds each episode's search from the run seed (seed=...); "

@@ -1,5 +1,6 @@
 """plan-bench: scenario derivation, worker-independence, JSON schema, CLI errors."""
 
+import csv
 import json
 import subprocess
 import sys
@@ -43,7 +44,8 @@ def test_episode_seeds_are_distinct_and_reproducible():
     (True, 0, "run seed must be an integer"),
 ])
 def test_episode_seeds_refuse_bad_run_seeds_and_episodes_by_name(run_seed, episode, message):
-    for function in (episode_seed, make_scenario):  # numpy said 'expected non-negative integer' / 'seed must be integer'
+    # numpy said 'expected non-negative integer' / 'seed must be integer'
+    for function in (episode_seed, make_scenario):
         with pytest.raises(ValueError, match=message):
             function(run_seed, episode)
 
@@ -277,12 +279,11 @@ def test_search_settings_reach_the_planner_and_the_report(tmp_path, capsys):
     expected = run_benchmark([MD10], 3, config=settings)
     assert json.loads(out.read_text())["results"][0]["avg_samples"] == expected.results[0]["avg_samples"]
     # The CSV holds one row per episode, as the run recorded it; the markdown is the printed tables.
-    import csv
-
     with csv_path.open(newline="") as f:
         rows = list(csv.DictReader(f))
     assert [(r["primitive_set"], int(r["episode"]), int(r["samples"]), r["success"]) for r in rows] == [
-        ("min-dispersion-10", r["episode"], r["samples"], str(r["success"])) for r in expected.episodes["min-dispersion-10"]]
+        ("min-dispersion-10", r["episode"], r["samples"], str(r["success"]))
+        for r in expected.episodes["min-dispersion-10"]]
     assert md.read_text() == printed and "| min-dispersion-10 |" in printed
 
 

@@ -441,7 +441,8 @@ def test_rollout_refuses_a_bad_seed_by_name(trained, seed):
 
 
 def test_save_refuses_a_folder_and_names_a_file_in_the_way(trained, tmp_path):
-    """A file above the path gave a bare "[Errno 17] File exists: ..."; a folder at it was written as FOLDER.tmp first."""
+    """A file above the path gave a bare "[Errno 17] File exists: ..."; a folder at it was written as
+    FOLDER.tmp first."""
     _, path = trained
     skills = load_skills(path)
     (tmp_path / "folder").mkdir()

@@ -236,7 +236,8 @@ def test_greedy_refuses_features_it_would_select_from_wrongly():
     with pytest.raises(ValueError, match=r"path features must have shape \(N, T, D\), got \(5, 3\)"):
         mindisp.greedy_select(features[:, 0], 3)
     features[2, 1, 0] = np.nan
-    with pytest.raises(ValueError, match=r"path features contains NaN or infinite values \(first at index \[2, 1, 0\]\)"):
+    with pytest.raises(ValueError, match=r"path features contains NaN or infinite values "
+                                         r"\(first at index \[2, 1, 0\]\)"):
         mindisp.greedy_select(features, 3)
 
 

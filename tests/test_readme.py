@@ -1,5 +1,7 @@
 """The README's Python examples run as printed, so the documented API cannot drift from the code."""
 
+import importlib
+import inspect
 import re
 from pathlib import Path
 
@@ -31,9 +33,6 @@ LIBRARY_MODULES = [
 def _undocumented(module_name):
     """Public functions, methods and properties of ``module_name`` without a docstring (an override
     counts as documented when the method it overrides is), and functions missing type hints."""
-    import importlib
-    import inspect
-
     module = importlib.import_module(module_name)
     found = []
     for name, obj in vars(module).items():
