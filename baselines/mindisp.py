@@ -183,8 +183,8 @@ def greedy_select(features: np.ndarray, n: int, first: int = 0) -> tuple[np.ndar
     ``features`` are ``(N, T, D)`` poses, as ``path_features`` gives them.
     """
     features = np.asarray(features, dtype=float)
-    check_shape("path features", features, ("N", "T", "D"))  # (N, D) would pick candidate `first` n times
-    check_finite("path features", features)  # NaN distances would do the same
+    check_shape("path features", features, ("N", "T", "D"))  # (N, D): `first`, then candidate 0 over and over
+    check_finite("path features", features)  # NaN: the NaN candidate, then 0 over and over
     if not 1 <= n <= len(features):
         raise ValueError(f"n must be in [1, {len(features)}] (the candidate count), got {n}")
     if not 0 <= first < len(features):  # a negative index would silently start from the end
