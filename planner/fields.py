@@ -36,6 +36,7 @@ import math
 import numbers
 import types
 import typing
+from pathlib import Path
 
 import numpy as np
 
@@ -85,6 +86,25 @@ def is_int(value: object) -> bool:
 def is_bool(value: object) -> bool:
     """True for ``True`` / ``False`` (Python or numpy), False for the rest (``"false"`` and ``0`` included)."""
     return isinstance(value, (bool, np.bool_))
+
+
+def random_generator(rng: object, what: str = "rng") -> np.random.Generator | np.random.RandomState:
+    """``rng`` ready to draw from: a Generator or legacy RandomState as it is, an integer seed >= 0 or
+    None (fresh entropy) as a new Generator. Anything else raises ``TypeError`` naming ``what``, rather
+    than an AttributeError from deep inside the first draw."""
+    if isinstance(rng, (np.random.Generator, np.random.RandomState)):
+        return rng
+    if is_int(rng) and rng < 0:
+        raise ValueError(f"{what} seed must be >= 0, got {rng}")
+    if rng is None or is_int(rng):
+        return np.random.default_rng(rng)
+    raise TypeError(f"{what} must be a numpy Generator or RandomState, an integer seed or None, got {rng!r}")
+
+
+def file_in_the_way(folder: Path) -> Path | None:
+    """The first of ``folder`` and the folders above it that exists as a file, else None: creating
+    ``folder`` would fail there with a bare "[Errno 17] File exists" that does not say which."""
+    return next((p for p in (folder, *folder.parents) if p.exists() and not p.is_dir()), None)
 
 
 def positive_int(text: str) -> int:

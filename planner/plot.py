@@ -19,6 +19,7 @@ from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
 from planner import vehicle  # noqa: E402
+from planner.fields import file_in_the_way  # noqa: E402
 from planner.road import ROAD, Road  # noqa: E402
 from planner.scenario import Scenario  # noqa: E402
 from planner.search import PlanResult  # noqa: E402
@@ -34,8 +35,8 @@ def save_figure(fig: plt.Figure, out: str | Path, dpi: int = 110) -> Path:
         raise ValueError(f"{out} is a directory; give an image file path, e.g. {path / 'figure.png'}")
     if not path.suffix:  # matplotlib would add it silently
         path = path.with_name(f"{path.name}.png")
-    blocking = next((p for p in path.parents if p.exists() and not p.is_dir()), None)
-    if blocking is not None:  # mkdir's "[Errno 17] File exists" does not say that it is in the way
+    blocking = file_in_the_way(path.parent)
+    if blocking is not None:
         raise ValueError(f"cannot write {path}: {blocking} is a file, not a folder")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi)

@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import torch
 
-from planner.fields import check_finite, is_bool, is_int
+from planner.fields import check_finite, is_bool, is_int, random_generator
 from planner.vehicle import ACTION_DIM
 from skills.envs import ENV_IDS, BatchVectorEnv, plain_env_kwargs
 from skills.features import FeatureLayout
@@ -282,14 +282,12 @@ class SkillSet:
 
         ``skill`` is one integer for all rows or ``B`` integers. Bad inputs raise
         ``ValueError`` rather than giving NaN actions or running another skill.
-        ``rng`` draws the noise of ``deterministic=False``: a Generator (or a legacy
-        ``RandomState``), an integer seed (a new generator for this call) or None (fresh entropy).
+        ``rng`` draws the noise of ``deterministic=False`` (it is unused otherwise): a Generator (or a
+        legacy ``RandomState``), an integer seed (a new generator for this call) or None (fresh entropy).
         """
         if not is_bool(deterministic):  # the string "false" is truthy: it would act deterministically
             raise TypeError(f"deterministic must be True or False, got {deterministic!r}")
-        if not (rng is None or is_int(rng) or isinstance(rng, (np.random.Generator, np.random.RandomState))):
-            raise TypeError(f"rng must be a numpy Generator or RandomState, an integer seed or None, "
-                            f"got {type(rng).__name__}")
+        generator = None if deterministic else random_generator(rng)
         obs = np.asarray(obs, dtype=np.float32)
         if obs.ndim not in (1, 2) or obs.shape[-1] != self.layout.dim:
             raise ValueError(f"observations must have shape ({self.layout.dim},) or (B, {self.layout.dim}) "
@@ -315,9 +313,7 @@ class SkillSet:
         if flip is not None:
             mean = np.where(flip[:, None], self.mirror.actions(mean), mean)
         if not deterministic:
-            if not isinstance(rng, np.random.RandomState):
-                rng = np.random.default_rng(rng)  # passes a Generator through
-            mean = mean + np.exp(log_std) * rng.standard_normal(mean.shape).astype(np.float32)
+            mean = mean + np.exp(log_std) * generator.standard_normal(mean.shape).astype(np.float32)
         actions = np.tanh(mean)
         return actions[0] if single else actions
 

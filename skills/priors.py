@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_fields, check_finite, check_shape
+from planner.fields import check_fields, check_finite, check_shape, random_generator
 from planner.pursuit import LOOKAHEAD_TIME, MIN_LOOKAHEAD, steer_unchecked
 from planner.road import ROAD
 from skills.features import FeatureLayout
@@ -83,11 +83,10 @@ class GaussianPrior:
         z = (action - mean) / std
         return np.sum(-0.5 * z**2 - np.log(std) - _LOG_SQRT_2PI, axis=-1)
 
-    def sample(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Draw ``(B, 2)`` actions, clipped to ``[-1, 1]``, with ``rng`` (a numpy Generator or RandomState)."""
-        if not isinstance(rng, (np.random.Generator, np.random.RandomState)):  # else an AttributeError from deep inside
-            raise TypeError(f"prior {self.name!r}: rng must be a numpy Generator (np.random.default_rng(seed)) or "
-                            f"RandomState, got {type(rng).__name__}")
+    def sample(self, obs: np.ndarray, rng: np.random.Generator | int | None) -> np.ndarray:
+        """Draw ``(B, 2)`` actions, clipped to ``[-1, 1]``, with ``rng``: a numpy Generator or RandomState,
+        an integer seed or None (fresh entropy), as ``SkillSet.act`` takes it."""
+        rng = random_generator(rng, f"prior {self.name!r}: rng")
         mean, std = self._checked_mean_std(obs)
         return np.clip(mean + std * rng.standard_normal(mean.shape), -1.0, 1.0)
 

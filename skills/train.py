@@ -38,7 +38,7 @@ from typing import Callable
 import torch
 from tqdm import tqdm
 
-from planner.fields import is_bool, is_int, positive_int
+from planner.fields import file_in_the_way, is_bool, is_int, positive_int
 from skills.checkpoint import (
     TRAIN_FORMAT, VERSION, CheckpointError, SkillSet, load_checked, save_atomic, save_skills, skills_from_training,
 )
@@ -178,7 +178,7 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
         raise ValueError(f"steps must be a positive multiple of {per_iteration} (the steps per iteration of "
                          f"{preset.name}), got {steps}")
     out = Path(out)
-    blocking = next((p for p in (out, *out.parents) if p.exists() and not p.is_dir()), None)
+    blocking = file_in_the_way(out)
     if blocking is not None:
         raise FileExistsError(f"run folder {out}: {blocking} is a file, not a folder; choose another --out")
     ckpt_path, csv_path = out / "checkpoint.pt", out / "metrics.csv"

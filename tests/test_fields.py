@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from baselines.mindisp import load_min_dispersion
-from planner.fields import check_fields, coerce_text
+from planner.fields import check_fields, coerce_text, file_in_the_way, random_generator
 from planner.primitives import OpenLoopPrimitives
 from planner.road import ROAD, Road
 from planner.scenario import Scenario
@@ -187,3 +187,22 @@ def test_cli_integer_types_refuse_what_they_cannot_take():
     for parse, text in ((positive_int, "0"), (positive_int, "2.5"), (non_negative_int, "-1"), (positive_ints, "10,,100")):
         with pytest.raises(argparse.ArgumentTypeError, match="must be an integer"):
             parse(text)
+
+
+def test_random_generator_passes_generators_through_and_seeds_new_ones():
+    gen, legacy = np.random.default_rng(1), np.random.RandomState(1)
+    assert random_generator(gen) is gen and random_generator(legacy) is legacy
+    assert random_generator(np.int64(5)).integers(1000) == np.random.default_rng(5).integers(1000)
+    assert isinstance(random_generator(None), np.random.Generator)
+    for bad in ("5", 1.5, True, np.random):
+        with pytest.raises(TypeError, match="noise rng must be a numpy Generator or RandomState, an integer seed"):
+            random_generator(bad, "noise rng")
+    with pytest.raises(ValueError, match="noise rng seed must be >= 0, got -2"):
+        random_generator(-2, "noise rng")
+
+
+def test_file_in_the_way_names_the_file_where_a_folder_should_be(tmp_path):
+    (tmp_path / "f").write_text("")
+    assert file_in_the_way(tmp_path / "f" / "a" / "b") == tmp_path / "f"
+    assert file_in_the_way(tmp_path / "f") == tmp_path / "f"
+    assert file_in_the_way(tmp_path / "new" / "folder") is None and file_in_the_way(tmp_path) is None

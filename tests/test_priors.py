@@ -172,10 +172,14 @@ def test_bad_input_raises_value_error_naming_it():
         prior.sample(np.array([[np.inf, 0.0]]), RNG)
     with pytest.raises(ValueError, match=r"observation for prior 'diagonal' must have shape \(N, 2\)"):
         prior.sample(np.zeros((3, 5)), RNG)
-    for rng in (0, None, "1"):  # an AttributeError ('int' object has no attribute 'standard_normal') before
-        with pytest.raises(TypeError, match="prior 'diagonal': rng must be a numpy Generator"):
+    for rng in ("1", 1.5, np.random):  # an AttributeError ('str' object has no attribute 'standard_normal') before
+        with pytest.raises(TypeError, match="prior 'diagonal': rng must be a numpy Generator or RandomState, an integer"):
             prior.sample(obs, rng)
-    assert prior.sample(obs, np.random.RandomState(0)).shape == (3, 2)
+    with pytest.raises(ValueError, match="prior 'diagonal': rng seed must be >= 0, got -1"):
+        prior.sample(obs, -1)
+    # Seeds and None are taken as SkillSet.act takes them: a new generator for this call.
+    np.testing.assert_array_equal(prior.sample(obs, 3), prior.sample(obs, np.random.default_rng(3)))
+    assert prior.sample(obs, None).shape == prior.sample(obs, np.random.RandomState(0)).shape == (3, 2)
     with pytest.raises(ValueError, match="action for prior 'diagonal'.*NaN"):
         prior.log_prob(obs, np.array([[0.0, 0.0], [np.nan, 0.0], [0.0, 0.0]]))
     with pytest.raises(ValueError, match=r"action for prior 'diagonal' must have shape \(3, 2\)"):
