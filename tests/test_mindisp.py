@@ -230,7 +230,8 @@ def test_candidates_need_constant_speed_and_may_skip_random_profiles():
 
 
 def test_greedy_refuses_features_it_would_select_from_wrongly():
-    """(N, D) features or NaN distances picked candidate `first` n times over, without a word."""
+    """(N, D) features picked `first`, then candidate 0 over and over, and NaN ones the NaN candidate, then 0,
+    without a word."""
     features = np.random.default_rng(0).random((5, 4, 3))
     assert len(set(mindisp.greedy_select(features, 3)[0].tolist())) == 3
     with pytest.raises(ValueError, match=r"path features must have shape \(N, T, D\), got \(5, 3\)"):
