@@ -1,5 +1,6 @@
 """The README's Python examples run as printed, so the documented API cannot drift from the code."""
 
+import functools
 import importlib
 import inspect
 import re
@@ -46,7 +47,7 @@ def _undocumented(module_name):
                 found.append(f"{name} (type hints)")
         elif inspect.isclass(obj):
             for attr, member in vars(obj).items():
-                is_method = inspect.isfunction(getattr(member, "__func__", member)) or isinstance(member, property)
+                is_method = inspect.isfunction(getattr(member, "__func__", member)) or isinstance(member, (property, functools.cached_property))
                 if not attr.startswith("_") and is_method and not inspect.getdoc(getattr(obj, attr)):
                     found.append(f"{name}.{attr}")
     return found
