@@ -24,6 +24,7 @@ from pathlib import Path
 from evaluation.primitive_sets import PrimitiveSpec, parse_min_dispersion
 from evaluation.runner import BenchmarkResult, check_run_settings, run_benchmark
 from evaluation.tables import format_tables
+from planner.fields import file_in_the_way
 from planner.search import EXPANSIONS, PlanConfig
 
 DEFAULT_SKILLS = ("diayn", "diayn_prior", "diayn_prior_tied")
@@ -86,37 +87,56 @@ def primitive_specs(args: argparse.Namespace) -> list[PrimitiveSpec]:
 
 
 def check_outputs(args: argparse.Namespace) -> None:
-    """Refuse output paths that cannot be written, and create their folders: now, not after a long run."""
+    """Refuse output paths that cannot be written: now, not after a long run. Folders the check has to
+    create are removed again, so a run that fails before writing leaves nothing behind."""
     for option, path in (("--json", args.json), ("--csv", args.csv), ("--markdown", args.markdown)):
         if path is not None:
             if path.is_dir():
                 raise ValueError(f"{option} {path} is a directory; give a file path")
-            _make_folder(option, path.parent)
-            target = path.resolve()  # where a symbolic link points: the file that will be written
-            existed = target.exists()
-            try:  # open it for appending, as writing it will, without changing what it holds
-                target.open("a").close()
-            except OSError as error:
-                raise ValueError(f"{option} {path} cannot be written: {error.strerror or error}") from None
-            if not existed:
-                target.unlink()
+            created = _make_folder(option, path.parent)
+            try:
+                target = path.resolve()  # where a symbolic link points: the file that will be written
+                existed = target.exists()
+                try:  # open it for appending, as writing it will, without changing what it holds
+                    target.open("a").close()
+                except OSError as error:
+                    raise ValueError(f"{option} {path} cannot be written: {error.strerror or error}") from None
+                if not existed:
+                    target.unlink()
+            finally:
+                _remove_folders(created)
     if args.plots is not None:
         if args.plots.exists() and not args.plots.is_dir():
             raise ValueError(f"--plots {args.plots} is a file; give a directory")
-        _make_folder("--plots", args.plots)
+        _remove_folders(_make_folder("--plots", args.plots))
 
 
-def _make_folder(option: str, folder: Path) -> None:
+def _make_folder(option: str, folder: Path) -> list[Path]:
+    """Create ``folder`` (and the folders above it); return those it created, deepest first."""
+    blocking = file_in_the_way(folder)
+    if blocking is not None:
+        raise ValueError(f"{option}: cannot create folder {folder}: {blocking} is a file, not a folder")
+    created = [p for p in (folder, *folder.parents) if not p.exists()]
     try:
         folder.mkdir(parents=True, exist_ok=True)
-    except FileExistsError:
-        raise ValueError(f"{option}: cannot create folder {folder}: a file of that name is in the way") from None
-    except OSError as error:  # e.g. a file where a folder above it should be
+    except OSError as error:  # e.g. no permission
+        _remove_folders(created)
         raise ValueError(f"{option}: cannot create folder {folder}: {error.strerror or error}") from None
+    return created
+
+
+def _remove_folders(folders: list[Path]) -> None:
+    """Remove the (empty) folders ``_make_folder`` created, deepest first."""
+    for folder in folders:
+        if folder.is_dir():
+            folder.rmdir()
 
 
 def write_outputs(result: BenchmarkResult, tables: str, args: argparse.Namespace,
                   specs: list[PrimitiveSpec], config: PlanConfig) -> None:
+    for path in (args.json, args.markdown, args.csv):
+        if path:
+            path.parent.mkdir(parents=True, exist_ok=True)  # checked before the run, created only now
     if args.json:
         args.json.write_text(json.dumps(result.to_json(), indent=2) + "\n")
     if args.markdown:

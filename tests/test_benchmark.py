@@ -447,7 +447,8 @@ def test_run_benchmark_refuses_a_search_seed_it_would_ignore():
 
 @pytest.mark.skipif(sys.platform != "linux", reason="/proc refuses new files on Linux, even to root")
 @pytest.mark.parametrize("args, message", [
-    (["--json", f"{__file__}/out.json"], f"--json: cannot create folder {__file__}: a file of that name is in the way"),
+    (["--json", f"{__file__}/out.json"],
+     f"--json: cannot create folder {__file__}: {__file__} is a file, not a folder"),
     (["--plots", f"{__file__}/figures"], f"--plots: cannot create folder {__file__}/figures: "),
     (["--skills", ""], "a skills set needs a skill file path or a shipped name, got ''"),
     (["--skills", "  "], "a skills set needs a skill file path or a shipped name, got '  '"),
@@ -462,6 +463,16 @@ def test_an_output_that_cannot_be_written_is_refused_before_the_run(capsys):
     assert main(["--min-dispersion", "10", "--episodes", "2", "--quiet", "--json", "/proc/skillplan.json"]) == 2
     captured = capsys.readouterr()
     assert "cannot be written" in captured.err and "Table 1" not in captured.out  # refused before any episode
+
+
+def test_a_run_that_fails_before_writing_leaves_no_output_folders_behind(tmp_path, capsys):
+    outputs = ["--json", str(tmp_path / "new" / "r.json"), "--plots", str(tmp_path / "figs" / "a"),
+               "--csv", str(tmp_path / "new" / "deeper" / "e.csv")]
+    assert main(["--skills", str(tmp_path / "missing.pt"), "--episodes", "2", "--quiet", *outputs]) == 2
+    assert "missing.pt" in capsys.readouterr().err and list(tmp_path.iterdir()) == []  # the folders checked, then gone
+    assert main(["--min-dispersion", "10", "--episodes", "2", "--quiet", *outputs]) == 0
+    assert (tmp_path / "new" / "r.json").is_file() and (tmp_path / "new" / "deeper" / "e.csv").is_file()
+    assert any((tmp_path / "figs" / "a").iterdir())  # made when the figures are written
 
 
 def test_the_writability_check_leaves_a_symbolic_link_and_its_target_alone(tmp_path):
