@@ -21,7 +21,7 @@ import numbers
 import numpy as np
 
 from planner import vehicle
-from planner.fields import is_int
+from planner.fields import is_bool, is_int
 from planner.primitives import check_name, check_rollout_inputs
 from planner.pursuit import LOOKAHEAD_TIME, MIN_LOOKAHEAD, steer_unchecked
 from planner.road import ROAD, Road, center_of
@@ -49,7 +49,7 @@ class LaneChangePrimitives:
         far = [int(s) for s in shifts if abs(s) >= road.n_lanes]
         if far:  # off the road from every start lane: a primitive that could never be kept
             raise ValueError(f"shifts {far} reach no lane of a {road.n_lanes}-lane road from any lane")
-        normalised = all(isinstance(a, numbers.Real) and not isinstance(a, bool) and -1.0 <= a <= 1.0
+        normalised = all(isinstance(a, numbers.Real) and not is_bool(a) and -1.0 <= a <= 1.0
                          for a in accelerations)
         if not accelerations or not normalised or len(set(accelerations)) < len(accelerations):
             raise ValueError(f"accelerations must be distinct normalised values in [-1, 1], got {accelerations!r}")

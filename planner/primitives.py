@@ -20,7 +20,7 @@ import numba
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_finite, check_shape
+from planner.fields import check_finite, check_shape, is_bool
 
 
 @runtime_checkable
@@ -63,7 +63,7 @@ def check_paths(primitives: PrimitiveSet, states: np.ndarray, paths: np.ndarray)
     try:
         paths = np.asarray(paths)
         if paths.dtype.kind == "O":  # numbers of mixed Python / numpy types (not None, strings or bools)
-            if not all(isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_)) for v in paths.flat):
+            if not all(isinstance(v, numbers.Real) and not is_bool(v) for v in paths.flat):
                 raise TypeError("it holds objects that are not real numbers")
             paths = paths.astype(float)
     except (TypeError, ValueError) as exc:  # ragged nested lists, objects that are not numbers

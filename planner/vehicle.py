@@ -21,6 +21,8 @@ import numbers
 import numba
 import numpy as np
 
+from planner.fields import is_bool
+
 DT = 0.2  #: control period, s (5 Hz)
 LENGTH = 4.0  #: body length, m
 WIDTH = 2.0  #: body width, m
@@ -82,7 +84,7 @@ def _check_dt(dt: float) -> None:
     if type(dt) is float and 0.0 < dt < math.inf:  # every caller's case, tested first: this is the hot path
         return
     real = isinstance(dt, numbers.Real) or (isinstance(dt, np.ndarray) and dt.ndim == 0 and dt.dtype.kind in "fiu")
-    if isinstance(dt, (bool, np.bool_)) or not (real and 0.0 < dt < math.inf):
+    if is_bool(dt) or not (real and 0.0 < dt < math.inf):
         raise ValueError(f"dt must be a finite number of seconds > 0, got {dt!r}")
 
 
