@@ -8,9 +8,12 @@ with the default foreach Adam and with ``fused_adam=True``;
 SB3 runs ``SAC.train(gradient_steps=n)`` (its update alone, no discriminator).
 The two are timed alternately, ``--repeats`` times, and medians are compared.
 
-``--variants`` adds two ways of running the same update that the profile
-suggested and that did not pay off here: ``torch.compile`` of the loss (fp32)
-and matrix products in bfloat16 under ``torch.autocast`` (reduced precision).
+``--variants`` adds ways of running the same update that the profile
+suggested and that did not pay off here: ``torch.compile`` of the loss (fp32),
+matrix products in bfloat16 under ``torch.autocast`` (reduced precision), and,
+with more than one thread, as many independent learners updating at once on
+one thread each (the time per update of all of them together bounds what
+running the independent parts of one update on separate cores could give).
 
 ``--loop`` times whole training loops instead, one gradient update per
 environment step on the highway: SB3's ``learn`` (``train_freq=1``,
@@ -27,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 
 import gymnasium as gym
@@ -76,6 +80,24 @@ def bfloat16_products(diayn: DIAYN) -> DIAYN:
 
     diayn.update_losses = update_losses
     return diayn
+
+
+def parallel_learners(n_learners: int):
+    """``run(n)``: ``n`` fused-Adam updates shared among ``n_learners`` learners updating at once, one torch thread each."""
+    learners = [make_ours(seed, fused_adam=True) for seed in range(n_learners)]
+
+    def run(n: int) -> None:
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)  # process-wide: every learner's products run on its own thread alone
+        try:
+            with ThreadPoolExecutor(n_learners) as pool:
+                shares = [n // n_learners + (i < n % n_learners) for i in range(n_learners)]
+                for done in [pool.submit(learner.update, k) for learner, k in zip(learners, shares)]:
+                    done.result()
+        finally:
+            torch.set_num_threads(threads)
+
+    return run
 
 
 def make_sb3(obs_dim: int, seed: int = 0, env: gym.Env | None = None):
@@ -149,7 +171,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--threads", type=positive_int, default=1, help="torch threads for both learners")
     parser.add_argument("--loop", action="store_true", help="time whole training loops, 1 update per env step")
     parser.add_argument("--variants", action="store_true",
-                        help="also time torch.compile and bfloat16 autocast versions of the fused-Adam update")
+                        help="also time torch.compile, bfloat16 autocast and parallel-learner versions of the "
+                             "fused-Adam update")
     args = parser.parse_args(argv)
     if args.loop and args.variants:
         parser.error("--variants times the update alone; it does not combine with --loop")
@@ -168,6 +191,8 @@ def main(argv: list[str] | None = None) -> None:
         if args.variants:
             runners["  fused, torch.compile of the loss"] = compiled(make_ours(fused_adam=True)).update
             runners["  fused, bfloat16 autocast (not fp32)"] = bfloat16_products(make_ours(fused_adam=True)).update
+            if args.threads > 1:
+                runners[f"  fused, {args.threads} learners at once, 1 thread each"] = parallel_learners(args.threads)
         runners["Stable-Baselines3 SAC (no discriminator)"] = lambda n: sb3.train(gradient_steps=n, batch_size=BATCH)
     for run in runners.values():  # warm up
         run(args.updates if args.loop else 20)
