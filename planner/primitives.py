@@ -147,7 +147,7 @@ def check_rollout_inputs(primitives: PrimitiveSet, states: np.ndarray, indices: 
 @numba.njit(cache=True)
 def _start_problem(states: np.ndarray) -> int:
     """0 for finite ``(B, 4)`` states with speeds the vehicle model can hold, else ``_NOT_FINITE`` or
-    ``_BAD_SPEED``: one compiled pass (numpy's checks cost 6 us per call of ten states)."""
+    ``_BAD_SPEED``: one compiled pass (numpy's checks cost 6.8 us per call of ten states)."""
     if not _all_finite(states):
         return _NOT_FINITE
     for b in range(states.shape[0]):

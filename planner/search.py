@@ -67,7 +67,7 @@ class PlanConfig:
     Defaults were picked by measurement (``python -m planner.bench --controls
     baselines/data/min_dispersion_{10,100}.npz --scenarios 100``, with
     ``--epsilon``, ``--budget``, ``--horizon`` varied): ``"all"`` is 6-25x faster
-    in wall time than ``"one"`` (0.26 s against 1.61 s and 0.11 s against 2.83 s
+    in wall time than ``"one"`` (0.10 s against 0.75 s and 0.06 s against 1.3 s
     per 100 scenarios) at similar samples per solved scenario for n = 10 (91
     against 94) and 1.7x more for n = 100 (269 against 158); with ``"all"``,
     greedy ``epsilon = 0`` needs fewer samples than 0.1 (91 / 269 against
