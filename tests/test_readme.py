@@ -56,3 +56,15 @@ def _undocumented(module_name):
 @pytest.mark.parametrize("module_name", LIBRARY_MODULES)
 def test_the_library_api_is_documented(module_name):
     assert _undocumented(module_name) == []
+
+
+PYPROJECT_SCRIPTS = (README.parent / "pyproject.toml").read_text().split("[project.scripts]\n")[1].split("\n[")[0]
+SCRIPTS = dict(re.findall(r'^([\w-]+) = "([\w.]+:\w+)"$', PYPROJECT_SCRIPTS, re.M))
+
+
+def test_the_readme_names_exactly_the_console_scripts_and_each_points_at_a_function():
+    commands = README.read_text().split("\nCommands: ")[1].split("\n\n")[0]
+    assert len(SCRIPTS) >= 10 and set(re.findall(r"`([\w-]+)`", commands)) == set(SCRIPTS)
+    for name, target in SCRIPTS.items():
+        module, function = target.split(":")
+        assert callable(getattr(importlib.import_module(module), function, None)), name
