@@ -152,6 +152,45 @@ def check_run_settings(episodes: int, seed: int, workers: int) -> None:
             raise ValueError(f"{name} must be >= {minimum}, got {value}")
 
 
+def _check_entries(primitive_sets: list[Entry], workers: int) -> None:
+    """Refuse an empty list, an entry that is neither a ``PrimitiveSpec`` nor a ``PrimitiveSet``, and,
+    with ``workers > 1``, a user's set that cannot be pickled to the workers."""
+    if not primitive_sets:
+        raise ValueError("no primitive set to benchmark")
+    for entry in primitive_sets:
+        if not isinstance(entry, (PrimitiveSpec, PrimitiveSet)):
+            raise ValueError(f"run_benchmark takes PrimitiveSpec entries, e.g. PrimitiveSpec('skills', 'diayn'), "
+                             f"or primitive sets (planner.primitives.PrimitiveSet); got {entry!r}")
+        if workers > 1 and not isinstance(entry, PrimitiveSpec):
+            try:
+                pickle.dumps(entry)
+            except Exception as exc:  # pickling raises many types
+                raise ValueError(f"primitive set {getattr(entry, 'name', entry)!r} cannot be sent to worker processes "
+                                 f"({type(exc).__name__}: {exc}); run it with workers=1") from None
+
+
+def _run_episodes(
+    entry: Entry, primitives: PrimitiveSet, episodes: int, seed: int, config: PlanConfig, workers: int, bar: tqdm,
+) -> list[dict]:
+    """The records of episodes ``0 .. episodes - 1`` of one set, in episode order: planned here with
+    ``primitives`` (``workers == 1``), or in chunks by a pool whose workers each load ``entry``."""
+    if workers == 1:
+        warm_up(primitives, config)
+        records = []
+        for i in range(episodes):
+            records.append(run_episode(primitives, seed, i, config))
+            bar.update()
+        return records
+    chunk = max(1, min(25, episodes // (4 * workers)))
+    jobs = [(list(range(a, min(a + chunk, episodes))), seed, config) for a in range(0, episodes, chunk)]
+    records = []
+    with ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(entry, config)) as pool:
+        for part in pool.map(_run_chunk, jobs):
+            records.extend(part)
+            bar.update(len(part))
+    return records
+
+
 def run_benchmark(
     primitive_sets: list[Entry],
     episodes: int,
@@ -177,18 +216,7 @@ def run_benchmark(
     if config.seed != PlanConfig.seed:
         raise ValueError(f"run_benchmark seeds each episode's search from the run seed (seed=...); "
                          f"config.seed={config.seed} would be ignored, leave it at {PlanConfig.seed}")
-    if not primitive_sets:
-        raise ValueError("no primitive set to benchmark")
-    for entry in primitive_sets:
-        if not isinstance(entry, (PrimitiveSpec, PrimitiveSet)):
-            raise ValueError(f"run_benchmark takes PrimitiveSpec entries, e.g. PrimitiveSpec('skills', 'diayn'), "
-                             f"or primitive sets (planner.primitives.PrimitiveSet); got {entry!r}")
-        if workers > 1 and not isinstance(entry, PrimitiveSpec):
-            try:
-                pickle.dumps(entry)
-            except Exception as exc:  # pickling raises many types
-                raise ValueError(f"primitive set {getattr(entry, 'name', entry)!r} cannot be sent to worker processes "
-                                 f"({type(exc).__name__}: {exc}); run it with workers=1") from None
+    _check_entries(primitive_sets, workers)
     settings = {"episodes": int(episodes), "seed": int(seed), "budget": config.budget, "horizon_steps": config.horizon,
                 "epsilon": config.epsilon, "expand": config.expand, "lattice": list(config.lattice) or None,
                 "dt": vehicle.DT}
@@ -198,20 +226,7 @@ def run_benchmark(
     for entry, primitives in zip(primitive_sets, loaded):
         bar = tqdm(total=episodes, desc=primitives.name, disable=not progress, unit="ep", leave=True)
         start = time.perf_counter()
-        if workers == 1:
-            warm_up(primitives, config)
-            records = []
-            for i in range(episodes):
-                records.append(run_episode(primitives, seed, i, config))
-                bar.update()
-        else:
-            chunk = max(1, min(25, episodes // (4 * workers)))
-            jobs = [(list(range(a, min(a + chunk, episodes))), seed, config) for a in range(0, episodes, chunk)]
-            records = []
-            with ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(entry, config)) as pool:
-                for part in pool.map(_run_chunk, jobs):
-                    records.extend(part)
-                    bar.update(len(part))
+        records = _run_episodes(entry, primitives, episodes, seed, config, workers, bar)
         bar.close()
         wall = time.perf_counter() - start
         name, k = primitives.name, 2
