@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner import collision, vehicle
-from planner.fields import check_fields, is_bool
+from planner.fields import check_fields, is_bool, is_int
 from planner.primitives import PrimitiveSet, check_name, check_paths
 from planner.road import Road
 from planner.scenario import Scenario
@@ -138,7 +138,7 @@ def check_primitive_set(primitives: PrimitiveSet) -> None:
     check_name(name)
     for attr in ("n_primitives", "n_steps"):
         value = getattr(primitives, attr)
-        if isinstance(value, bool) or not (isinstance(value, (int, np.integer)) and value >= 1):
+        if not (is_int(value) and value >= 1):
             raise ValueError(f"primitive set {name!r} declares {attr}={value!r}, expected an integer >= 1")
     if not is_bool(primitives.adaptive):
         raise ValueError(f"primitive set {name!r} declares adaptive={primitives.adaptive!r}, expected True or False")
