@@ -154,6 +154,11 @@ def _resume(diayn: DIAYN, ckpt_path: Path, preset: Preset, seed: int) -> int:
     return int(state.get("export_every", 0))  # absent from checkpoints written before exports existed
 
 
+def _exports(out: Path) -> list[str]:
+    """The skill files (``skills.pt``, ``skills_<steps>.pt``) a run has exported into ``out``."""
+    return sorted(p.name for p in out.glob("skills*.pt")) if out.is_dir() else []
+
+
 def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, resume: bool = False,
            checkpoint_every: int = 10, export_every: int | None = None) -> tuple[DIAYN, int]:
     """The DIAYN of a run into ``out``, fresh or resumed from ``out/checkpoint.pt``, and its export cadence.
@@ -216,6 +221,17 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
     return diayn, export_every
 
 
+def _how_to_go_on(out: Path, saved_steps: int | None) -> str:
+    """What an interrupted run into ``out`` can do next, given the step of its last checkpoint (None: none)."""
+    if saved_steps is not None:
+        return f"continue from its checkpoint at step {saved_steps} with --resume"
+    exported = _exports(out)
+    if exported:  # a fresh start refuses a folder holding exports and no checkpoint
+        return (f"no checkpoint was written yet: delete this run's {', '.join(exported)} from {out} (or choose "
+                f"another --out) and run it again without --resume")
+    return "no checkpoint was written yet: run it again without --resume"
+
+
 def run(
     diayn: DIAYN, preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, checkpoint_every: int = 10,
     progress: bool = True, callback: Callable[[dict], None] | None = None, export_every: int = 0,
@@ -265,22 +281,6 @@ def run(
     finally:
         bar.close()  # before any message, which then gets a line of its own
     return skills
-
-
-def _exports(out: Path) -> list[str]:
-    """The skill files (``skills.pt``, ``skills_<steps>.pt``) a run has exported into ``out``."""
-    return sorted(p.name for p in out.glob("skills*.pt")) if out.is_dir() else []
-
-
-def _how_to_go_on(out: Path, saved_steps: int | None) -> str:
-    """What an interrupted run into ``out`` can do next, given the step of its last checkpoint (None: none)."""
-    if saved_steps is not None:
-        return f"continue from its checkpoint at step {saved_steps} with --resume"
-    exported = _exports(out)
-    if exported:  # a fresh start refuses a folder holding exports and no checkpoint
-        return (f"no checkpoint was written yet: delete this run's {', '.join(exported)} from {out} (or choose "
-                f"another --out) and run it again without --resume")
-    return "no checkpoint was written yet: run it again without --resume"
 
 
 def train(
