@@ -15,6 +15,7 @@ name as metadata, so it loads, plans and plots where the prior is not registered
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass
 
@@ -105,7 +106,8 @@ def register_prior(cls: type[GaussianPrior]) -> type[GaussianPrior]:
     again does nothing, and a class defined again under the same module and name (a
     notebook cell run twice) replaces it; another class of a registered name is refused, as are a class that
     is not a ``GaussianPrior`` subclass, one without its own non-empty string ``name``,
-    ``features`` that are not a tuple of feature names and a missing ``mean_std``.
+    ``features`` that are not a tuple of feature names, a missing ``mean_std`` and an ``__init__`` that
+    needs more than the layout (training builds a prior as ``cls(layout)``).
     """
     if not (isinstance(cls, type) and issubclass(cls, GaussianPrior)) or cls is GaussianPrior:
         raise TypeError(f"register_prior takes a subclass of skills.priors.GaussianPrior, got {cls!r}")
@@ -117,6 +119,11 @@ def register_prior(cls: type[GaussianPrior]) -> type[GaussianPrior]:
         raise ValueError(f"prior {name!r}: features must be a tuple of observation feature names, got {cls.features!r}")
     if cls.mean_std is GaussianPrior.mean_std:
         raise ValueError(f"prior {name!r}: {cls.__qualname__} does not define mean_std(obs) -> (mean, std)")
+    try:
+        inspect.signature(cls).bind(None)  # the layout, as make_prior passes it
+    except TypeError as exc:
+        raise ValueError(f"prior {name!r}: training builds it as {cls.__qualname__}(layout), which its __init__"
+                         f"{inspect.signature(cls)} cannot take ({exc}); give its other parameters defaults") from None
     registered = PRIORS.get(name, cls)
     if (registered.__module__, registered.__qualname__) != (cls.__module__, cls.__qualname__):
         raise ValueError(f"a prior named {name!r} is already registered ({registered.__module__}."

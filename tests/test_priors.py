@@ -249,10 +249,21 @@ def test_register_prior_refuses_what_would_fail_later(straight_prior):
         register_prior(NoMeanStd)
     with pytest.raises(ValueError, match="features must be a tuple of observation feature names, got 'heading'"):
         register_prior(OneFeature)
+
+    class NeedsWidth(StraightPrior):
+        name = "needs_width"
+
+        def __init__(self, layout, width):
+            super().__init__(layout)
+
+    with pytest.raises(ValueError, match=r"prior 'needs_width': training builds it as .*NeedsWidth\(layout\).*"
+                                         r"missing a required argument: 'width'.*give its other parameters defaults"):
+        register_prior(NeedsWidth)
     for not_a_prior in (GaussianPrior, int, "straight", StraightPrior(EGO_LAYOUT)):
         with pytest.raises(TypeError, match="register_prior takes a subclass of skills.priors.GaussianPrior"):
             register_prior(not_a_prior)
     assert priors.PRIORS["lane_keeping"] is LaneKeepingPrior and "no_mean_std" not in priors.PRIORS
+    assert "needs_width" not in priors.PRIORS
 
 
 class BadPrior(GaussianPrior):
