@@ -66,7 +66,7 @@ def check_paths(primitives: PrimitiveSet, states: np.ndarray, paths: np.ndarray)
             if not all(isinstance(v, numbers.Real) and not is_bool(v) for v in paths.flat):
                 raise TypeError("it holds objects that are not real numbers")
             paths = paths.astype(float)
-    except (TypeError, ValueError) as exc:  # ragged nested lists, objects that are not numbers
+    except (TypeError, ValueError, RuntimeError) as exc:  # ragged lists, non-numbers, a torch tensor needing grad
         raise ValueError(f"primitive set {primitives.name!r} returned paths that are not an array of numbers "
                          f"({exc})") from None
     if paths.dtype.kind not in "fiu":

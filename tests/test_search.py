@@ -365,6 +365,21 @@ def test_float32_paths_are_accepted_within_their_rounding_and_planned_in_float64
             plan(scenario, bad)
 
 
+
+def test_torch_paths_are_planned_and_ones_that_need_grad_are_refused_by_name():
+    """A torch model's output converts as numpy's arrays do; one still tracking gradients cannot, and the
+    planner's message names the set, not only torch's."""
+    torch = pytest.importorskip("torch")
+    scenario = Scenario.from_vehicles(np.zeros((0, 4)), start_state(0), goal_lane=2)
+    model = OpenLoopPrimitives("model", keep_left_right().controls)
+    model.rollout = lambda states, indices: torch.from_numpy(OpenLoopPrimitives.rollout(model, states, indices)).float()
+    assert plan(scenario, model).success
+    grad = OpenLoopPrimitives("grad", keep_left_right().controls)
+    grad.rollout = lambda states, indices: torch.from_numpy(OpenLoopPrimitives.rollout(grad, states, indices)).requires_grad_()
+    with pytest.raises(ValueError, match=r"'grad' returned paths that are not an array of numbers \(.*detach"):
+        plan(scenario, grad)
+
+
 @pytest.mark.parametrize("attr, value", [("n_primitives", True), ("adaptive", "no")])
 def test_badly_typed_declarations_are_refused(attr, value):
     primitives = Counting(keep_left_right())
