@@ -190,12 +190,19 @@ _FIXED_SETTINGS: dict[str, dict[str, Any]] = {
 }
 
 
-def _check_not_fixed(env_id: str, kwargs: dict) -> None:
-    """Refuse a setting that ``env_id`` fixes, naming the ids that offer each value of it."""
+def _check_setting_names(env_id: str, kwargs: dict) -> None:
+    """Refuse a setting that ``env_id`` fixes, naming the ids that offer each value of it, and one it does
+    not have, listing those it has (rather than the settings dataclass's TypeError)."""
     for name in kwargs:
         if name in _FIXED_SETTINGS[env_id]:
             ids = " or ".join(f"{i} ({name}={fixed[name]})" for i, fixed in _FIXED_SETTINGS.items() if name in fixed)
             raise ValueError(f"{name!r} is fixed by the environment id, not a setting of {env_id!r}: use {ids} instead")
+    config_type = env_config_type(env_id)
+    known = [f.name for f in fields(config_type) if f.name not in _FIXED_SETTINGS[env_id]]
+    unknown = sorted(repr(k) for k in kwargs if k not in known)
+    if unknown:
+        raise ValueError(f"unknown environment setting {', '.join(unknown)} for {env_id!r} "
+                         f"(the settings of {config_type.__name__} are {', '.join(known)})")
 
 
 #: the settings dataclass of each environment id (what its keyword arguments build)
@@ -216,7 +223,7 @@ def _factories(env_id: str, core_cls: type) -> tuple[Callable, Callable]:
     config_cls = ENV_CONFIGS[env_id]
 
     def config(kwargs: dict) -> Any:
-        _check_not_fixed(env_id, kwargs)
+        _check_setting_names(env_id, kwargs)
         return config_cls(**_FIXED_SETTINGS[env_id], **kwargs)
 
     def make_single(render_mode: str | None = None, **kwargs: Any) -> SingleEnv:
@@ -254,13 +261,8 @@ def plain_env_kwargs(env_id: str, kwargs: dict) -> dict:
     """Settings ``kwargs`` of environment ``env_id`` as its settings dataclass holds them: numpy
     scalars as Python numbers, nested configs as dicts of their fields, so that a skill file can
     store them and load with ``weights_only=True``. A ``ValueError`` names an unknown or bad setting."""
-    _check_not_fixed(env_id, kwargs)
+    _check_setting_names(env_id, kwargs)
     config_type = env_config_type(env_id)
-    known = [f.name for f in fields(config_type) if f.name not in _FIXED_SETTINGS[env_id]]
-    unknown = sorted(repr(k) for k in kwargs if k not in known)
-    if unknown:
-        raise ValueError(f"unknown environment setting {', '.join(unknown)} for {env_id!r} "
-                         f"(the settings of {config_type.__name__} are {', '.join(known)})")
     try:
         config = config_type(**_FIXED_SETTINGS[env_id], **kwargs)
     except (TypeError, ValueError) as exc:

@@ -253,6 +253,13 @@ def test_bad_settings_raise_value_error_naming_them():
         gym.make_vec("skillplan/HighwayTraffic-v0", num_envs=2, start_lane=7)
     with pytest.raises(ValueError, match="max_steps"):
         gym.make("skillplan/Gridworld-v0", max_steps=0)
+    # A misspelt or foreign setting is named with the settings there are, not as the dataclass's TypeError.
+    with pytest.raises(ValueError, match=r"unknown environment setting 'start_lanes' for 'skillplan/Highway-v0' "
+                                         r"\(the settings of HighwayConfig are start_lane, start_speed"):
+        gym.make("skillplan/Highway-v0", start_lanes="random")
+    with pytest.raises(ValueError, match=r"unknown environment setting 'start_lane' for 'skillplan/Gridworld-v0' "
+                                         r"\(the settings of GridworldConfig are half_size, max_steps\)"):
+        gym.make_vec("skillplan/Gridworld-v0", num_envs=2, start_lane=2)
     with pytest.raises(ValueError, match="seeds for 3 environments"):
         gym.make_vec("skillplan/Gridworld-v0", num_envs=3).reset(seed=[1, 2])
 
