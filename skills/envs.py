@@ -224,6 +224,9 @@ def _factories(env_id: str, core_cls: type) -> tuple[Callable, Callable]:
 
     def config(kwargs: dict) -> Any:
         _check_setting_names(env_id, kwargs)
+        if "traffic_config" in kwargs and _FIXED_SETTINGS[env_id].get("traffic") is False:  # it would be ignored
+            raise ValueError(f"traffic_config has no effect in {env_id!r}, which has no traffic: use "
+                             f"skillplan/HighwayTraffic-v0 for traffic")
         return config_cls(**_FIXED_SETTINGS[env_id], **kwargs)
 
     def make_single(render_mode: str | None = None, **kwargs: Any) -> SingleEnv:

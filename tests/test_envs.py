@@ -300,6 +300,16 @@ def test_traffic_is_fixed_by_the_env_id_not_a_setting(env_id, value):
     assert "traffic," not in str(error.value)
 
 
+def test_traffic_config_without_traffic_is_refused_not_ignored():
+    dense = TrafficConfig(p_occupied=1.0)
+    assert gym.make("skillplan/HighwayTraffic-v0", traffic_config=dense).unwrapped.core.config.traffic_config == dense
+    for make in (lambda **kw: gym.make("skillplan/Highway-v0", **kw),
+                 lambda **kw: gym.make_vec("skillplan/Highway-v0", num_envs=2, **kw)):
+        with pytest.raises(ValueError, match=r"traffic_config has no effect in 'skillplan/Highway-v0', which has no "
+                                             r"traffic: use skillplan/HighwayTraffic-v0"):
+            make(traffic_config=dense)
+
+
 @pytest.mark.parametrize("num_envs", [0, -1, 2.0, True, "2"])
 def test_make_vec_refuses_a_bad_number_of_envs(num_envs):
     with pytest.raises(ValueError, match=f"num_envs must be an integer >= 1, got {num_envs!r}"):
