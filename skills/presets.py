@@ -40,6 +40,8 @@ class Preset:
 
     def __post_init__(self) -> None:
         check_fields(self)
+        if not self.name.strip():  # it names the skill file's rows in benchmark tables and plots
+            raise ValueError(f"name must be a non-empty string, got {self.name!r}")
         if self.env_id not in ENV_IDS:
             raise ValueError(f"env_id must be one of {', '.join(ENV_IDS)}, got {self.env_id!r}")
         if self.steps < 1:

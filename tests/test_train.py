@@ -390,6 +390,9 @@ def test_train_takes_numpy_integers_and_a_numpy_bool_resume(tmp_path):
 def test_preset_steps_must_be_an_integer():
     with pytest.raises(ValueError, match="steps must be an integer"):
         replace(get_preset("gridworld"), steps=2.5)
+    for blank in ("", "  "):  # a skill file's rows would be named "diayn:"
+        with pytest.raises(ValueError, match=f"name must be a non-empty string, got {blank!r}"):
+            replace(get_preset("gridworld"), name=blank)
 
 
 @pytest.mark.parametrize("args", [
