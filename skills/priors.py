@@ -33,6 +33,13 @@ _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 class GaussianPrior:
     """Base class: subclasses give ``mean_std(obs) -> (mean, std)``, both ``(B, 2)``, finite, std > 0.
 
+    ``obs`` are the environment's observations as it returns them (not the policy's
+    normalised inputs), as float64 ``(B, layout.dim)``; ``self._feature(obs, name)`` gives a
+    feature's columns ``(B, width)``. The Gaussian is over the normalised action: on the
+    highway ``(acceleration, steering)`` (``planner.vehicle``), in the gridworld ``(dx, dy)``.
+    Training calls ``log_prob`` once per environment step on the ``num_envs`` rows stepped,
+    and builds the prior as ``cls(layout)``.
+
     ``log_prob`` and ``sample`` check what ``mean_std`` returns, so that a faulty prior
     is refused by name instead of turning the pseudo-reward into NaN.
     """
