@@ -39,7 +39,9 @@ class PrimitiveSet(Protocol):
     def rollout(self, states: np.ndarray, indices: np.ndarray) -> np.ndarray:
         """Simulate primitive ``indices[b]`` from ``states[b]``: ``(B, 4), (B,) -> (B, T + 1, 4)``.
 
-        Row 0 of each path is its start state; rows are ``vehicle.DT`` apart.
+        Row 0 of each path is its start state; rows are ``vehicle.DT`` apart. ``indices`` may
+        be any of the primitives, in any order (``plan`` asks for fewer than all under
+        ``expand="one"`` and when the budget cuts an expansion short).
         """
         ...
 
@@ -73,9 +75,11 @@ def check_paths(primitives: PrimitiveSet, states: np.ndarray, paths: np.ndarray)
         raise ValueError(f"primitive set {primitives.name!r} returned paths of dtype {paths.dtype}, expected real numbers")
     expected = (len(states), primitives.n_steps + 1, vehicle.STATE_DIM)
     if paths.shape != expected:
+        rows = (f": one path per (state, index) pair it was given, {len(states)} here, not one per primitive"
+                if paths.ndim == 3 and paths.shape[0] != len(states) else "")
         raise ValueError(
             f"primitive set {primitives.name!r} returned paths of shape {paths.shape}, "
-            f"expected {expected} (B, n_steps + 1, 4) for its declared n_steps={primitives.n_steps}"
+            f"expected {expected} (B, n_steps + 1, 4) for its declared n_steps={primitives.n_steps}{rows}"
         )
     dtype = paths.dtype
     narrow = dtype.kind == "f" and dtype.itemsize < 8

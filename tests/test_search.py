@@ -61,6 +61,8 @@ class Faulty(OpenLoopPrimitives):
             return [p.tolist() for p in paths[:-1]] + [paths[-1, :5].tolist()]
         if self.fault == "text":
             return paths.astype(str)
+        if self.fault == "rows":  # every primitive, whatever indices asked for
+            return super().rollout(states[:1].repeat(self.n_primitives, axis=0), np.arange(self.n_primitives))
         return paths[:, :7]  # "duration": 6 steps instead of the declared 10
 
 
@@ -165,11 +167,13 @@ def test_same_seed_same_plan():
 
 
 @pytest.mark.parametrize("fault, message", [("shape", "shape"), ("nan", "NaN"), ("duration", "n_steps=10"),
-                                            ("ragged", "not an array"), ("text", "dtype <U32, expected real numbers")])
+                                            ("ragged", "not an array"), ("text", "dtype <U32, expected real numbers"),
+                                            ("rows", r"one path per \(state, index\) pair it was given, 1 here")])
 def test_faulty_primitive_sets_are_refused_by_name(fault, message):
     scenario = Scenario.from_vehicles(np.zeros((0, 4)), start_state(0), goal_lane=2)
+    config = PlanConfig(expand="one") if fault == "rows" else PlanConfig()  # all at once asks for every primitive
     with pytest.raises(ValueError, match=f"faulty-{fault}.*{message}"):
-        plan(scenario, Faulty(fault))
+        plan(scenario, Faulty(fault), config)
 
 
 def test_objects_without_the_interface_and_short_horizons_are_refused():
