@@ -21,8 +21,8 @@ from evaluation.scenarios import episode_seed, plan_episode
 from evaluation.stats import mean_interval, paired_comparison, wilson_interval
 from planner import vehicle
 from planner.fields import is_int
-from planner.primitives import PrimitiveSet
-from planner.search import PlanConfig, check_plan_config
+from planner.primitives import PRIMITIVE_SET_MEMBERS, PrimitiveSet
+from planner.search import PlanConfig, check_plan_config, check_primitive_set
 
 #: record fields that are wall-clock measurements: they differ between runs of the same seed
 TIMING_FIELDS = ("t_primitives", "t_collision", "t_search", "us_per_sample", "us_per_sample_total", "wall_s")
@@ -159,6 +159,8 @@ def _check_entries(primitive_sets: list[Entry], workers: int) -> None:
         raise ValueError("no primitive set to benchmark")
     for entry in primitive_sets:
         if not isinstance(entry, (PrimitiveSpec, PrimitiveSet)):
+            if any(hasattr(entry, m) for m in PRIMITIVE_SET_MEMBERS):  # meant as a set: name what it lacks
+                check_primitive_set(entry)
             raise ValueError(f"run_benchmark takes PrimitiveSpec entries, e.g. PrimitiveSpec('skills', 'diayn'), "
                              f"or primitive sets (planner.primitives.PrimitiveSet); got {entry!r}")
         if workers > 1 and not isinstance(entry, PrimitiveSpec):
@@ -166,16 +168,17 @@ def _check_entries(primitive_sets: list[Entry], workers: int) -> None:
                 pickle.dumps(entry)
             except Exception as exc:  # pickling raises many types
                 raise ValueError(f"primitive set {getattr(entry, 'name', entry)!r} cannot be sent to worker processes "
-                                 f"({type(exc).__name__}: {exc}); run it with workers=1") from None
+                                 f"({type(exc).__name__}: {exc}); define its class at module level (no lambdas "
+                                 f"or local functions in it), or run it with workers=1") from None
 
 
 def _run_episodes(
     entry: Entry, primitives: PrimitiveSet, episodes: int, seed: int, config: PlanConfig, workers: int, bar: tqdm,
 ) -> list[dict]:
     """The records of episodes ``0 .. episodes - 1`` of one set, in episode order: planned here with
-    ``primitives`` (``workers == 1``), or in chunks by a pool whose workers each load ``entry``."""
+    ``primitives`` (``workers == 1``, warmed up already), or in chunks by a pool whose workers each load
+    and warm up ``entry``."""
     if workers == 1:
-        warm_up(primitives, config)
         records = []
         for i in range(episodes):
             records.append(run_episode(primitives, seed, i, config))
@@ -221,8 +224,11 @@ def run_benchmark(
                 "epsilon": config.epsilon, "expand": config.expand, "lattice": list(config.lattice) or None,
                 "dt": vehicle.DT}
     out = BenchmarkResult(config=settings)
-    # Load every set up front, so that a bad file fails before any long run starts.
+    # Load and warm up every set up front, so that a bad file, or a set that fails its first plan, fails
+    # here with its own error: before any long run starts, and not as a broken pool of workers.
     loaded = [load_entry(entry) for entry in primitive_sets]
+    for primitives in loaded:
+        warm_up(primitives, config)
     for entry, primitives in zip(primitive_sets, loaded):
         bar = tqdm(total=episodes, desc=primitives.name, disable=not progress, unit="ep", leave=True)
         start = time.perf_counter()

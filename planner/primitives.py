@@ -46,6 +46,10 @@ class PrimitiveSet(Protocol):
         ...
 
 
+#: what an object needs to be a ``PrimitiveSet``
+PRIMITIVE_SET_MEMBERS = ("name", "n_primitives", "n_steps", "adaptive", "rollout")
+
+
 def check_name(name: object) -> None:
     """Refuse a primitive set's name that is not a non-empty string (tables, figures and JSON show it)."""
     if not isinstance(name, str) or not name:

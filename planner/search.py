@@ -32,7 +32,7 @@ import numpy as np
 
 from planner import collision, vehicle
 from planner.fields import check_fields, is_bool, is_int
-from planner.primitives import PrimitiveSet, check_name, check_paths
+from planner.primitives import PRIMITIVE_SET_MEMBERS, PrimitiveSet, check_name, check_paths
 from planner.road import Road
 from planner.scenario import Scenario
 
@@ -133,7 +133,9 @@ def check_primitive_set(primitives: PrimitiveSet) -> None:
     if not isinstance(primitives, PrimitiveSet):
         name = getattr(primitives, "name", None)
         what = f"primitive set {name!r}" if isinstance(name, str) else f"a {type(primitives).__name__}"
-        raise ValueError(f"{what} lacks the PrimitiveSet interface (name, n_primitives, n_steps, adaptive, rollout)")
+        missing = [m for m in PRIMITIVE_SET_MEMBERS if not hasattr(primitives, m)]
+        raise ValueError(f"{what} lacks the PrimitiveSet interface ({', '.join(PRIMITIVE_SET_MEMBERS)}): "
+                         f"it has no {', '.join(missing)}")
     name = primitives.name
     check_name(name)
     for attr in ("n_primitives", "n_steps"):

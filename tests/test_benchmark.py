@@ -386,7 +386,7 @@ def test_a_users_own_primitive_set_is_benchmarked_as_it_is():
 
     local = Local("local", mine.controls)
     assert run_benchmark([local], episodes=2).results[0]["kind"] == "custom"
-    with pytest.raises(ValueError, match="'local' cannot be sent to worker processes.*run it with workers=1"):
+    with pytest.raises(ValueError, match="'local' cannot be sent to worker processes.*define its class at module level.*run it with workers=1"):
         run_benchmark([local], episodes=2, workers=2)
 
 
@@ -429,15 +429,31 @@ def test_summary_figure_draws_both_intervals(tmp_path):
         "summary.png", "example_runs_a_b.png"]
 
 
-def test_each_set_is_warmed_up_before_its_episodes_are_timed(monkeypatch):
+def test_every_set_is_warmed_up_before_any_episode_is_timed(monkeypatch):
     # A fresh install compiles (or loads) numba code on first use; that must not count as primitive time.
+    # All sets warm up first, so that one failing its first plan stops the run before the others run.
     import evaluation.runner as runner
 
     calls, run_episode = [], runner.run_episode
     monkeypatch.setattr(runner, "warm_up", lambda primitives, config: calls.append(primitives.name))
     monkeypatch.setattr(runner, "run_episode", lambda *args: calls.append("episode") or run_episode(*args))
     runner.run_benchmark([MD10, PrimitiveSpec("min-dispersion", "50")], episodes=2)
-    assert calls == ["min-dispersion-10", "episode", "episode", "min-dispersion-50", "episode", "episode"]
+    assert calls == ["min-dispersion-10", "min-dispersion-50", "episode", "episode", "episode", "episode"]
+
+
+class NoRollout:
+    """A primitive set but for its rollout method."""
+
+    name, n_primitives, n_steps, adaptive = "no-rollout", 3, 10, False
+
+
+def test_a_set_that_fails_its_first_plan_raises_its_own_error_with_workers():
+    # Planned only in worker processes, the error came back as a BrokenProcessPool.
+    with pytest.raises(ValueError, match="horizon=5 steps is shorter than one primitive of 'min-dispersion-10'"):
+        run_benchmark([MD10], episodes=4, workers=2, config=PlanConfig(horizon=5))
+    # An object meant as a set is told what it lacks, not that it is no PrimitiveSpec.
+    with pytest.raises(ValueError, match="primitive set 'no-rollout' lacks the PrimitiveSet interface .*: it has no rollout$"):
+        run_benchmark([NoRollout()], episodes=2)
 
 
 def test_run_benchmark_refuses_a_search_seed_it_would_ignore():

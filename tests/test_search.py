@@ -178,7 +178,8 @@ def test_faulty_primitive_sets_are_refused_by_name(fault, message):
 
 def test_objects_without_the_interface_and_short_horizons_are_refused():
     scenario = Scenario.from_vehicles(np.zeros((0, 4)), start_state(0), goal_lane=2)
-    with pytest.raises(ValueError, match="a object lacks the PrimitiveSet interface"):
+    with pytest.raises(ValueError, match="a object lacks the PrimitiveSet interface .*: it has no name, n_primitives, "
+                                         "n_steps, adaptive, rollout$"):
         plan(scenario, object())
     # Arguments swapped: one line naming the types, not the objects' reprs.
     with pytest.raises(ValueError, match="scenario must be a Scenario, got a OpenLoopPrimitives") as caught:
