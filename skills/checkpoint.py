@@ -46,8 +46,10 @@ if TYPE_CHECKING:
 SKILLS_FORMAT = "skillplan-skills"
 TRAIN_FORMAT = "skillplan-train"
 VERSION = 1
-#: the file ``skill-train`` writes each format to in its run folder
-_RUN_FILES = {SKILLS_FORMAT: "skills.pt", TRAIN_FORMAT: "checkpoint.pt"}
+#: the files of a ``skill-train`` run folder: exported skills, training checkpoint, metrics log
+RUN_SKILLS, RUN_CHECKPOINT, RUN_METRICS = "skills.pt", "checkpoint.pt", "metrics.csv"
+#: the file of a run folder that holds each format (named when a folder is given as a file)
+_RUN_FILES = {SKILLS_FORMAT: RUN_SKILLS, TRAIN_FORMAT: RUN_CHECKPOINT}
 
 #: metadata fields of a skill file and their types
 _SKILL_FIELDS: dict[str, type | tuple[type, ...]] = {

@@ -30,7 +30,9 @@ import numpy as np
 from planner.fields import non_negative_int
 from planner.plot import draw_lane_lines, save_figure
 from planner.road import ROAD
-from skills.checkpoint import TRAIN_FORMAT, CheckpointError, SkillSet, load_checked, load_skills
+from skills.checkpoint import (
+    RUN_CHECKPOINT, RUN_METRICS, RUN_SKILLS, TRAIN_FORMAT, CheckpointError, SkillSet, load_checked, load_skills,
+)
 from skills.gridworld import GridworldConfig
 from skills.shipped import resolve_skill_file
 from skills.train import COLUMNS as METRICS_COLUMNS
@@ -79,7 +81,7 @@ MARKERS_UP_TO = 20
 
 def metrics_path(run: str | Path) -> Path:
     """``RUN_DIR/metrics.csv``, or ``run`` itself when it names a CSV file."""
-    return Path(run) if Path(run).suffix == ".csv" else Path(run) / "metrics.csv"
+    return Path(run) if Path(run).suffix == ".csv" else Path(run) / RUN_METRICS
 
 
 def read_metrics(run: str | Path, required: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
@@ -126,7 +128,7 @@ def run_n_skills(run_dir: str | Path) -> int | None:
     skill), so that a run still training gets its chance line too.
     """
     run_dir = Path(run_dir)
-    skills_file, checkpoint = run_dir / "skills.pt", run_dir / "checkpoint.pt"
+    skills_file, checkpoint = run_dir / RUN_SKILLS, run_dir / RUN_CHECKPOINT
     if skills_file.is_file():
         return load_skills(skills_file).n_skills
     if not checkpoint.is_file():

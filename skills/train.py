@@ -40,7 +40,8 @@ from tqdm import tqdm
 
 from planner.fields import file_in_the_way, is_bool, is_int, positive_int
 from skills.checkpoint import (
-    TRAIN_FORMAT, VERSION, CheckpointError, SkillSet, load_checked, save_atomic, save_skills, skills_from_training,
+    RUN_CHECKPOINT, RUN_METRICS, RUN_SKILLS, TRAIN_FORMAT, VERSION, CheckpointError, SkillSet, load_checked, save_atomic,
+    save_skills, skills_from_training,
 )
 from skills.diayn import DIAYN
 from skills.presets import PRESETS, Preset, canonical_name, get_preset
@@ -186,7 +187,7 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
     blocking = file_in_the_way(out)
     if blocking is not None:
         raise FileExistsError(f"run folder {out}: {blocking} is a file, not a folder; choose another --out")
-    ckpt_path, csv_path = out / "checkpoint.pt", out / "metrics.csv"
+    ckpt_path, csv_path = out / RUN_CHECKPOINT, out / RUN_METRICS
     if ckpt_path.exists() and not resume:
         raise FileExistsError(f"{ckpt_path} exists: pass --resume to continue that run, or choose another --out")
     exported = _exports(out)
@@ -243,7 +244,7 @@ def run(
     so it does not change the run).
     """
     out = Path(out)
-    ckpt_path, csv_path = out / "checkpoint.pt", out / "metrics.csv"
+    ckpt_path, csv_path = out / RUN_CHECKPOINT, out / RUN_METRICS
 
     def save_checkpoint() -> None:
         save_atomic({"format": TRAIN_FORMAT, "version": VERSION, "preset": preset.name, "seed": seed,
@@ -273,7 +274,7 @@ def run(
         save_checkpoint()
         saved_steps = diayn.total_steps
         skills = skills_from_training(diayn, preset, seed)
-        save_skills(skills, out / "skills.pt")
+        save_skills(skills, out / RUN_SKILLS)
     except KeyboardInterrupt:  # Ctrl-C: say what is kept and how to go on
         raise KeyboardInterrupt(f"training interrupted after step {diayn.total_steps} of {steps}; "
                                 f"{_how_to_go_on(out, saved_steps)} (checkpoints every {checkpoint_every} "
@@ -329,9 +330,9 @@ def main(argv: list[str] | None = None) -> None:
         base = get_preset(args.preset)
         preset = base.with_overrides(args.overrides)
         out = args.out or os.path.join("runs", preset.name)
-        if args.resume and args.out is None and not Path(out, "checkpoint.pt").exists():
+        if args.resume and args.out is None and not Path(out, RUN_CHECKPOINT).exists():
             former = [os.path.join("runs", name) for name in base.former_names(args.overrides)]
-            found = [folder for folder in former if Path(folder, "checkpoint.pt").exists()]
+            found = [folder for folder in former if Path(folder, RUN_CHECKPOINT).exists()]
             if found:
                 print(f"skill-train: resuming {found[0]} (a run named as earlier versions named it)", file=sys.stderr)
                 out = found[0]
