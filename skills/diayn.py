@@ -33,7 +33,7 @@ from planner.fields import check_fields, check_widths, plain_dict
 from skills.envs import BatchVectorEnv
 from skills.features import parse_names
 from skills.mirror import MirroredActor
-from skills.priors import make_prior, prior_class
+from skills.priors import GaussianPrior, make_prior, prior_class
 from skills.sac import SAC, ReplayBuffer, SACConfig, make_adam, mlp
 
 
@@ -69,6 +69,10 @@ class DIAYNConfig:
     mirror_skills: bool = False
 
     def __post_init__(self) -> None:
+        prior = self.prior
+        if isinstance(prior, GaussianPrior) or (isinstance(prior, type) and issubclass(prior, GaussianPrior)):
+            raise ValueError(f"DIAYNConfig.prior takes a registered prior's name (prior={prior.name!r} once "
+                             f"register_prior has it), got {prior!r}")
         check_fields(self)
         with _naming("features"):
             object.__setattr__(self, "features", ",".join(parse_names(self.features)))

@@ -212,6 +212,9 @@ def test_a_registered_prior_is_known_by_name(straight_prior):
     assert register_prior(StraightPrior) is StraightPrior  # again: nothing changes
     assert isinstance(make_prior("straight", EGO_LAYOUT), StraightPrior)
     assert DIAYNConfig(prior="straight").prior == "straight"
+    for given in (StraightPrior, StraightPrior(EGO_LAYOUT)):  # the class or an instance: told to pass its name
+        with pytest.raises(ValueError, match=r"prior takes a registered prior's name \(prior='straight' once"):
+            DIAYNConfig(prior=given)
 
     def define():  # a notebook cell that defines the prior, run twice
         class Again(GaussianPrior):
