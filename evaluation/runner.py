@@ -226,15 +226,22 @@ def run_benchmark(
     out = BenchmarkResult(config=settings)
     # Load and warm up every set up front, so that a bad file, or a set that fails its first plan, fails
     # here with its own error: before any long run starts, and not as a broken pool of workers.
+    # With workers, a set of the user's own is warmed up on a copy: the workers get it as it was given (a set
+    # that builds state on its first rollout, unpicklable or not, reaches them as it would have before).
     loaded = [load_entry(entry) for entry in primitive_sets]
-    for primitives in loaded:
-        warm_up(primitives, config)
+    warm_s = []
     for entry, primitives in zip(primitive_sets, loaded):
+        start = time.perf_counter()
+        warm_up(primitives if workers == 1 or isinstance(entry, PrimitiveSpec)
+                else pickle.loads(pickle.dumps(primitives)), config)
+        warm_s.append(time.perf_counter() - start)
+    for entry, primitives, warm in zip(primitive_sets, loaded, warm_s):
         bar = tqdm(total=episodes, desc=primitives.name, disable=not progress, unit="ep", leave=True)
         start = time.perf_counter()
         records = _run_episodes(entry, primitives, episodes, seed, config, workers, bar)
         bar.close()
-        wall = time.perf_counter() - start
+        # wall_s includes the warm-up plan, as the workers' start-up and warm-up count with workers > 1
+        wall = time.perf_counter() - start + (warm if workers == 1 else 0.0)
         name, k = primitives.name, 2
         while name in out.episodes:  # e.g. two files both called skills.pt: keep their rows apart
             name, k = f"{primitives.name} ({k})", k + 1

@@ -447,6 +447,32 @@ class NoRollout:
     name, n_primitives, n_steps, adaptive = "no-rollout", 3, 10, False
 
 
+class Planned:
+    """A user's set that notes it was planned with (as one building a cache on its first rollout would)."""
+
+    def __init__(self):
+        from planner.bench import LANE_CHANGE_STEER, lane_change_primitives
+
+        self.inner = lane_change_primitives([0.0, LANE_CHANGE_STEER, -LANE_CHANGE_STEER], name="planned")
+        self.name, self.n_primitives, self.n_steps, self.adaptive = "planned", 3, self.inner.n_steps, False
+        self.rollouts = 0
+
+    def rollout(self, states, indices):
+        self.rollouts += 1
+        return self.inner.rollout(states, indices)
+
+
+def test_with_workers_the_users_set_is_sent_as_given_and_wall_time_counts_the_warm_up(monkeypatch):
+    import evaluation.runner as runner
+
+    mine = Planned()
+    run_benchmark([mine], episodes=2, workers=2)
+    assert mine.rollouts == 0  # warmed up on a copy: a spawned worker unpickles the set as it was given
+    real = runner.warm_up
+    monkeypatch.setattr(runner, "warm_up", lambda *args: (__import__("time").sleep(0.3), real(*args)))
+    assert run_benchmark([MD10], episodes=1).results[0]["wall_s"] >= 0.3  # "warm-up plans included"
+
+
 def test_a_set_that_fails_its_first_plan_raises_its_own_error_with_workers():
     # Planned only in worker processes, the error came back as a BrokenProcessPool.
     with pytest.raises(ValueError, match="horizon=5 steps is shorter than one primitive of 'min-dispersion-10'"):
