@@ -159,7 +159,7 @@ def _check_entries(primitive_sets: list[Entry], workers: int) -> None:
         raise ValueError("no primitive set to benchmark")
     for entry in primitive_sets:
         if not isinstance(entry, (PrimitiveSpec, PrimitiveSet)):
-            if any(hasattr(entry, m) for m in PRIMITIVE_SET_MEMBERS):  # meant as a set: name what it lacks
+            if any(hasattr(entry, m) for m in PRIMITIVE_SET_MEMBERS if m != "name"):  # meant as a set (a Path has a name)
                 check_primitive_set(entry)
             raise ValueError(f"run_benchmark takes PrimitiveSpec entries, e.g. PrimitiveSpec('skills', 'diayn'), "
                              f"or primitive sets (planner.primitives.PrimitiveSet); got {entry!r}")

@@ -66,7 +66,7 @@ class PlanConfig:
 
     Defaults were picked by measurement (``python -m planner.bench --controls
     baselines/data/min_dispersion_{10,100}.npz --scenarios 100``, with
-    ``--epsilon``, ``--budget``, ``--horizon`` varied): ``"all"`` is 6-25x faster
+    ``--epsilon``, ``--budget``, ``--horizon`` varied): ``"all"`` is 7-22x faster
     in wall time than ``"one"`` (0.10 s against 0.75 s and 0.06 s against 1.3 s
     per 100 scenarios) at similar samples per solved scenario for n = 10 (91
     against 94) and 1.7x more for n = 100 (269 against 158); with ``"all"``,
@@ -133,7 +133,7 @@ def check_primitive_set(primitives: PrimitiveSet) -> None:
     if not isinstance(primitives, PrimitiveSet):
         name = getattr(primitives, "name", None)
         what = f"primitive set {name!r}" if isinstance(name, str) else f"a {type(primitives).__name__}"
-        missing = [m for m in PRIMITIVE_SET_MEMBERS if not hasattr(primitives, m)]
+        missing = [m for m in PRIMITIVE_SET_MEMBERS if getattr(primitives, m, None) is None]  # None blocks a method
         raise ValueError(f"{what} lacks the PrimitiveSet interface ({', '.join(PRIMITIVE_SET_MEMBERS)}): "
                          f"it has no {', '.join(missing)}")
     name = primitives.name

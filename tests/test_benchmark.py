@@ -480,6 +480,12 @@ def test_a_set_that_fails_its_first_plan_raises_its_own_error_with_workers():
     # An object meant as a set is told what it lacks, not that it is no PrimitiveSpec.
     with pytest.raises(ValueError, match="primitive set 'no-rollout' lacks the PrimitiveSet interface .*: it has no rollout$"):
         run_benchmark([NoRollout()], episodes=2)
+    blocked = NoRollout()
+    blocked.rollout = None  # a method set to None is no method (typing's Protocol check)
+    with pytest.raises(ValueError, match="'no-rollout' lacks the PrimitiveSet interface .*: it has no rollout$"):
+        run_benchmark([blocked], episodes=2)
+    with pytest.raises(ValueError, match=r"run_benchmark takes PrimitiveSpec entries.*got PosixPath\('skills.pt'\)"):
+        run_benchmark([Path("skills.pt")], episodes=2)  # a file, not a set missing members
 
 
 def test_run_benchmark_refuses_a_search_seed_it_would_ignore():
