@@ -194,6 +194,16 @@ def _run_episodes(
     return records
 
 
+def _timed_warm_up(entry: Entry, primitives: PrimitiveSet, config: PlanConfig, workers: int) -> float:
+    """Seconds ``warm_up`` took on the set. With workers, a set of the user's own is warmed up on a copy, so
+    that the workers get it as it was given (a set building state on its first rollout, picklable or not,
+    reaches them as it would without this warm-up)."""
+    start = time.perf_counter()
+    warm_up(primitives if workers == 1 or isinstance(entry, PrimitiveSpec) else pickle.loads(pickle.dumps(primitives)),
+            config)
+    return time.perf_counter() - start
+
+
 def run_benchmark(
     primitive_sets: list[Entry],
     episodes: int,
@@ -226,15 +236,8 @@ def run_benchmark(
     out = BenchmarkResult(config=settings)
     # Load and warm up every set up front, so that a bad file, or a set that fails its first plan, fails
     # here with its own error: before any long run starts, and not as a broken pool of workers.
-    # With workers, a set of the user's own is warmed up on a copy: the workers get it as it was given (a set
-    # that builds state on its first rollout, unpicklable or not, reaches them as it would have before).
     loaded = [load_entry(entry) for entry in primitive_sets]
-    warm_s = []
-    for entry, primitives in zip(primitive_sets, loaded):
-        start = time.perf_counter()
-        warm_up(primitives if workers == 1 or isinstance(entry, PrimitiveSpec)
-                else pickle.loads(pickle.dumps(primitives)), config)
-        warm_s.append(time.perf_counter() - start)
+    warm_s = [_timed_warm_up(entry, primitives, config, workers) for entry, primitives in zip(primitive_sets, loaded)]
     for entry, primitives, warm in zip(primitive_sets, loaded, warm_s):
         bar = tqdm(total=episodes, desc=primitives.name, disable=not progress, unit="ep", leave=True)
         start = time.perf_counter()
