@@ -4,6 +4,7 @@ import csv
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import jsonschema
@@ -469,7 +470,12 @@ def test_with_workers_the_users_set_is_sent_as_given_and_wall_time_counts_the_wa
     run_benchmark([mine], episodes=2, workers=2)
     assert mine.rollouts == 0  # warmed up on a copy: a spawned worker unpickles the set as it was given
     real = runner.warm_up
-    monkeypatch.setattr(runner, "warm_up", lambda *args: (__import__("time").sleep(0.3), real(*args)))
+
+    def slow_warm_up(*args):
+        time.sleep(0.3)
+        real(*args)
+
+    monkeypatch.setattr(runner, "warm_up", slow_warm_up)
     assert run_benchmark([MD10], episodes=1).results[0]["wall_s"] >= 0.3  # "warm-up plans included"
 
 
