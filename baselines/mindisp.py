@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_fields, check_finite, check_shape, is_int, positive_ints
+from planner.fields import check_fields, check_finite, check_shape, is_int, positive_ints, random_generator
 from planner.primitives import OpenLoopPrimitives
 from planner.road import CRUISE_SPEED, ROAD
 
@@ -199,6 +199,17 @@ def greedy_select(features: np.ndarray, n: int, first: int = 0) -> tuple[np.ndar
         nearest = np.minimum(nearest, distances_to(features, chosen[k]))
         dispersions[k] = nearest.max()
     return chosen, dispersions
+
+
+def random_select(n_candidates: int, n: int, seed: int | np.random.Generator, first: int = 0) -> np.ndarray:
+    """Candidate ``first`` (the straight path, where the greedy starts), then ``n - 1`` others drawn
+    uniformly without replacement: the random path sampling min-dispersion is compared against."""
+    if not (is_int(n) and 1 <= n <= n_candidates):
+        raise ValueError(f"n must be an integer in [1, {n_candidates}] (the candidate count), got {n!r}")
+    if not (is_int(first) and 0 <= first < n_candidates):
+        raise ValueError(f"first must be a candidate index in [0, {n_candidates - 1}], got {first!r}")
+    others = np.delete(np.arange(n_candidates), first)
+    return np.concatenate([[first], random_generator(seed, "random_select").choice(others, n - 1, replace=False)])
 
 
 # --- building, saving and loading ---------------------------------------------------

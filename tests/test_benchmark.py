@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import scipy.stats
 
+from baselines import mindisp
 from evaluation.cli import build_parser, check_outputs, main
 from evaluation.primitive_sets import PrimitiveSpec
 from evaluation.runner import TIMING_FIELDS, run_benchmark
@@ -588,3 +589,24 @@ def test_table_2_and_its_distance_rows_need_several_min_dispersion_sizes():
     distance = both.split("**By lane distance")[1].split("\n\n")[1]  # the table under its title
     rows = [line.split("|")[1].strip() for line in distance.splitlines() if line.startswith("| min-dispersion")]
     assert rows == ["min-dispersion-10", "min-dispersion-50"]  # Table 1's set first, then Table 2's others
+
+
+def test_random_path_study_compares_min_dispersion_with_seeded_random_subsets(tmp_path, capsys):
+    from evaluation import random_paths
+
+    out = tmp_path / "random.json"
+    random_paths.main(["--draws", "2", "--episodes", "3", "--json", str(out)])
+    result = json.loads(out.read_text())
+    assert [row["name"] for row in result["sets"]] == ["min-dispersion-10", "random-10-draw0", "random-10-draw1"]
+    expected = run_benchmark([MD10], episodes=3).results[0]
+    assert (result["sets"][0]["success_rate"], result["sets"][0]["avg_samples"]) == (
+        expected["success_rate"], expected["avg_samples"])
+    shipped = mindisp.read_path_set(mindisp.shipped_path(10)).dispersion
+    assert result["sets"][0]["dispersion_m"] == pytest.approx(shipped)
+    assert all(row["dispersion_m"] > shipped for row in result["sets"][1:])  # these two draws cover worse
+    assert [(c["a"], c["b"]) for c in result["comparisons"]] == [
+        ("min-dispersion-10", "random-10-draw0"), ("min-dispersion-10", "random-10-draw1")]
+    assert "random sets: success" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        random_paths.main(["--n", "7"])
+    assert "--n must be a shipped min-dispersion size [10, 50, 100], got 7" in capsys.readouterr().err

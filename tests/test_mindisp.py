@@ -318,3 +318,19 @@ def test_loaded_sets_replay_the_stored_controls_in_insertion_order():
     ten, fifty = mindisp.load_min_dispersion(10), mindisp.load_min_dispersion(50)
     assert np.all(ten.controls[0] == 0.0)
     np.testing.assert_array_equal(fifty.controls[:10], ten.controls)
+
+
+def test_random_select_keeps_the_first_path_and_draws_distinct_others_by_seed(candidates):
+    _, features = candidates
+    n_candidates = len(features)
+    draw = mindisp.random_select(n_candidates, 10, seed=3)
+    assert draw[0] == 0 and len(set(draw.tolist())) == 10 and 0 < draw[1:].min() and draw.max() < n_candidates
+    np.testing.assert_array_equal(draw, mindisp.random_select(n_candidates, 10, seed=3))
+    assert not np.array_equal(draw, mindisp.random_select(n_candidates, 10, seed=4))
+    assert mindisp.random_select(n_candidates, 2, seed=0, first=7)[0] == 7
+    assert sorted(mindisp.random_select(5, 5, seed=0).tolist()) == [0, 1, 2, 3, 4]  # all of them: a permutation
+    for kwargs, message in [({"n": 0}, "n must be an integer in"), ({"n": 6}, r"n must be an integer in \[1, 5\]"),
+                            ({"n": 2.0}, "n must be an integer"), ({"first": 5}, r"first must be a candidate index"),
+                            ({"seed": -1}, "random_select seed must be >= 0")]:
+        with pytest.raises(ValueError, match=message):
+            mindisp.random_select(5, **{"n": 2, "seed": 0, **kwargs})

@@ -1,0 +1,76 @@
+"""Does the dispersion matter? Min-dispersion n = 10 against random subsets of the same candidates.
+
+Green & Kelly choose the n paths that cover the candidates best (lowest dispersion);
+the classical alternative is to sample n of them at random. Each random set here holds
+the greedy's first path (straight at constant speed) and ``n - 1`` candidates drawn
+uniformly (``baselines.mindisp.random_select``, draw k with seed k); all sets replay
+open loop and meet the same benchmark scenarios as Table 1.
+
+    python -m evaluation.random_paths --draws 10 --episodes 1000 --workers 2 --json docs/bench/random_paths.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from baselines import mindisp
+from evaluation.primitive_sets import PrimitiveSpec
+from evaluation.runner import BenchmarkResult, run_benchmark
+from planner.fields import positive_int
+from planner.primitives import OpenLoopPrimitives
+
+
+def random_path_sets(n: int, draws: int) -> tuple[list[OpenLoopPrimitives], dict[str, float]]:
+    """``draws`` random ``n``-path sets of the default candidates, and the dispersion (m) of each set by
+    name, min-dispersion's own included."""
+    controls = mindisp.candidate_controls(mindisp.CandidateConfig(), mindisp.DEFAULT_SEED)
+    features = mindisp.path_features(mindisp.reference_paths(controls))
+    greedy, _ = mindisp.greedy_select(features, n)
+    dispersions = {f"min-dispersion-{n}": mindisp.dispersion(features, greedy)}
+    sets = []
+    for k in range(draws):
+        chosen = mindisp.random_select(len(controls), n, seed=k)
+        sets.append(OpenLoopPrimitives(f"random-{n}-draw{k}", controls[chosen]))
+        dispersions[sets[-1].name] = mindisp.dispersion(features, chosen)
+    return sets, dispersions
+
+
+def summary(report: BenchmarkResult, dispersions: dict[str, float]) -> dict:
+    """Per set: dispersion, success and samples; and min-dispersion's paired comparison with each draw."""
+    rows = [{"name": r["name"], "dispersion_m": dispersions[r["name"]], "success_rate": r["success_rate"],
+             "success_ci95": r["success_ci95"], "avg_samples": r["avg_samples"]} for r in report.results]
+    reference = report.results[0]["name"]
+    return {"config": report.config, "sets": rows,
+            "comparisons": [c for c in report.comparisons if c["a"] == reference]}
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=positive_int, default=10, help="paths per set (a shipped min-dispersion size)")
+    parser.add_argument("--draws", type=positive_int, default=10, help="random sets, drawn with seeds 0, 1, ...")
+    parser.add_argument("--episodes", type=positive_int, default=1000)
+    parser.add_argument("--workers", type=positive_int, default=1)
+    parser.add_argument("--json", type=Path, help="write the summary here")
+    args = parser.parse_args(argv)
+    if args.n not in mindisp.SHIPPED_N:
+        parser.error(f"--n must be a shipped min-dispersion size {list(mindisp.SHIPPED_N)}, got {args.n}")
+    sets, dispersions = random_path_sets(args.n, args.draws)
+    report = run_benchmark([PrimitiveSpec("min-dispersion", str(args.n)), *sets], episodes=args.episodes,
+                           workers=args.workers, progress=False)
+    result = summary(report, dispersions)
+    print(f"{'set':>22}  {'dispersion':>10}  {'success':>8}  {'samples':>8}")
+    for row in result["sets"]:
+        samples = "-" if row["avg_samples"] is None else f"{row['avg_samples']:8.1f}"
+        print(f"{row['name']:>22}  {row['dispersion_m']:8.2f} m  {100 * row['success_rate']:7.1f}%  {samples:>8}")
+    rates = [row["success_rate"] for row in result["sets"][1:]]
+    print(f"random sets: success {100 * min(rates):.1f}-{100 * max(rates):.1f} % (median {100 * np.median(rates):.1f})")
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
