@@ -4,9 +4,12 @@ Green & Kelly choose the n paths that cover the candidates best (lowest dispersi
 the classical alternative is to sample n of them at random. Each random set here holds
 the greedy's first path (straight at constant speed) and ``n - 1`` candidates drawn
 uniformly (``baselines.mindisp.random_select``, draw k with seed k); all sets replay
-open loop and meet the same benchmark scenarios as Table 1.
+open loop and meet the same benchmark scenarios as Table 1. ``--within-lanes L`` adds the
+greedy's own choice from only the candidates whose path stays within L lane widths of the
+start lane's centre, which leaves out the extreme paths the greedy picks first.
 
-    python -m evaluation.random_paths --draws 10 --episodes 1000 --workers 2 --json docs/bench/random_paths.json
+    python -m evaluation.random_paths --draws 10 --within-lanes 2 --episodes 1000 --workers 2 \
+        --json docs/bench/random_paths.json
 """
 
 from __future__ import annotations
@@ -22,20 +25,30 @@ from evaluation.primitive_sets import PrimitiveSpec
 from evaluation.runner import BenchmarkResult, run_benchmark
 from planner.fields import positive_int
 from planner.primitives import OpenLoopPrimitives
+from planner.road import ROAD
 
 
-def random_path_sets(n: int, draws: int) -> tuple[list[OpenLoopPrimitives], dict[str, float]]:
-    """``draws`` random ``n``-path sets of the default candidates, and the dispersion (m) of each set by
-    name, min-dispersion's own included."""
+def random_path_sets(
+    n: int, draws: int, within_lanes: float | None = None,
+) -> tuple[list[OpenLoopPrimitives], dict[str, float]]:
+    """``draws`` random ``n``-path sets of the default candidates (and, with ``within_lanes``, the greedy
+    set of the candidates that stay that close to the start lane's centre), and the dispersion (m) over
+    all candidates of each set by name, min-dispersion's own included."""
     controls = mindisp.candidate_controls(mindisp.CandidateConfig(), mindisp.DEFAULT_SEED)
-    features = mindisp.path_features(mindisp.reference_paths(controls))
+    paths = mindisp.reference_paths(controls)
+    features = mindisp.path_features(paths)
     greedy, _ = mindisp.greedy_select(features, n)
     dispersions = {f"min-dispersion-{n}": mindisp.dispersion(features, greedy)}
+    chosen_sets = {f"random-{n}-draw{k}": mindisp.random_select(len(controls), n, seed=k) for k in range(draws)}
+    if within_lanes is not None:
+        offset = np.abs(paths[:, :, 1] - mindisp.REFERENCE_STATE[1]).max(axis=1) / ROAD.lane_width
+        near = np.flatnonzero(offset <= within_lanes)  # straight (candidate 0) first, as the greedy starts
+        name = f"min-dispersion-{n}-within-{within_lanes:g}-lanes"
+        chosen_sets[name] = near[mindisp.greedy_select(features[near], n)[0]]
     sets = []
-    for k in range(draws):
-        chosen = mindisp.random_select(len(controls), n, seed=k)
-        sets.append(OpenLoopPrimitives(f"random-{n}-draw{k}", controls[chosen]))
-        dispersions[sets[-1].name] = mindisp.dispersion(features, chosen)
+    for name, chosen in chosen_sets.items():
+        sets.append(OpenLoopPrimitives(name, controls[chosen]))
+        dispersions[name] = mindisp.dispersion(features, chosen)
     return sets, dispersions
 
 
@@ -52,13 +65,17 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=positive_int, default=10, help="paths per set (a shipped min-dispersion size)")
     parser.add_argument("--draws", type=positive_int, default=10, help="random sets, drawn with seeds 0, 1, ...")
+    parser.add_argument("--within-lanes", type=float, metavar="L",
+                        help="add the greedy set of the candidates within L lane widths of the start lane's centre")
     parser.add_argument("--episodes", type=positive_int, default=1000)
     parser.add_argument("--workers", type=positive_int, default=1)
     parser.add_argument("--json", type=Path, help="write the summary here")
     args = parser.parse_args(argv)
     if args.n not in mindisp.SHIPPED_N:
         parser.error(f"--n must be a shipped min-dispersion size {list(mindisp.SHIPPED_N)}, got {args.n}")
-    sets, dispersions = random_path_sets(args.n, args.draws)
+    if args.within_lanes is not None and not args.within_lanes > 0:
+        parser.error(f"--within-lanes must be > 0, got {args.within_lanes}")
+    sets, dispersions = random_path_sets(args.n, args.draws, args.within_lanes)
     report = run_benchmark([PrimitiveSpec("min-dispersion", str(args.n)), *sets], episodes=args.episodes,
                            workers=args.workers, progress=False)
     result = summary(report, dispersions)
@@ -66,7 +83,7 @@ def main(argv: list[str] | None = None) -> None:
     for row in result["sets"]:
         samples = "-" if row["avg_samples"] is None else f"{row['avg_samples']:8.1f}"
         print(f"{row['name']:>22}  {row['dispersion_m']:8.2f} m  {100 * row['success_rate']:7.1f}%  {samples:>8}")
-    rates = [row["success_rate"] for row in result["sets"][1:]]
+    rates = [row["success_rate"] for row in result["sets"] if row["name"].startswith("random-")]
     print(f"random sets: success {100 * min(rates):.1f}-{100 * max(rates):.1f} % (median {100 * np.median(rates):.1f})")
     if args.json:
         args.json.write_text(json.dumps(result, indent=1) + "\n")

@@ -20,6 +20,7 @@ from evaluation.scenarios import episode_seed, make_scenario, plan_episode
 from evaluation.schema import RESULT_SCHEMA
 from evaluation.stats import mean_interval, paired_comparison, wilson_interval
 from evaluation.tables import PAPER_ROWS, format_comparison_table, format_table, format_tables, paper_row
+from planner.road import ROAD
 from planner.search import PlanConfig, plan
 
 MD10 = PrimitiveSpec("min-dispersion", "10")
@@ -595,18 +596,26 @@ def test_random_path_study_compares_min_dispersion_with_seeded_random_subsets(tm
     from evaluation import random_paths
 
     out = tmp_path / "random.json"
-    random_paths.main(["--draws", "2", "--episodes", "3", "--json", str(out)])
+    random_paths.main(["--draws", "2", "--within-lanes", "2", "--episodes", "3", "--json", str(out)])
     result = json.loads(out.read_text())
-    assert [row["name"] for row in result["sets"]] == ["min-dispersion-10", "random-10-draw0", "random-10-draw1"]
+    assert [row["name"] for row in result["sets"]] == [
+        "min-dispersion-10", "random-10-draw0", "random-10-draw1", "min-dispersion-10-within-2-lanes"]
     expected = run_benchmark([MD10], episodes=3).results[0]
     assert (result["sets"][0]["success_rate"], result["sets"][0]["avg_samples"]) == (
         expected["success_rate"], expected["avg_samples"])
     shipped = mindisp.read_path_set(mindisp.shipped_path(10)).dispersion
     assert result["sets"][0]["dispersion_m"] == pytest.approx(shipped)
     assert all(row["dispersion_m"] > shipped for row in result["sets"][1:])  # these two draws cover worse
-    assert [(c["a"], c["b"]) for c in result["comparisons"]] == [
-        ("min-dispersion-10", "random-10-draw0"), ("min-dispersion-10", "random-10-draw1")]
+    assert [c["b"] for c in result["comparisons"] if c["a"] == "min-dispersion-10"] == [
+        row["name"] for row in result["sets"][1:]]
     assert "random sets: success" in capsys.readouterr().out
-    with pytest.raises(SystemExit):
-        random_paths.main(["--n", "7"])
-    assert "--n must be a shipped min-dispersion size [10, 50, 100], got 7" in capsys.readouterr().err
+    # Within 2 lanes: the greedy's choice among the candidates whose paths stay that close to the start lane.
+    sets, _ = random_paths.random_path_sets(10, 0, within_lanes=2.0)
+    paths = mindisp.reference_paths(sets[0].controls)
+    offsets = np.abs(paths[:, :, 1] - mindisp.REFERENCE_STATE[1]).max(axis=1) / ROAD.lane_width
+    assert np.all(paths[0, :, 1] == mindisp.REFERENCE_STATE[1]) and offsets.max() <= 2.0 and offsets.max() > 1.5
+    for argv, message in [(["--n", "7"], "--n must be a shipped min-dispersion size [10, 50, 100], got 7"),
+                          (["--within-lanes", "0"], "--within-lanes must be > 0, got 0.0")]:
+        with pytest.raises(SystemExit):
+            random_paths.main(argv)
+        assert message in capsys.readouterr().err
