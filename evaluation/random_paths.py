@@ -43,6 +43,9 @@ def random_path_sets(
     if within_lanes is not None:
         offset = np.abs(paths[:, :, 1] - mindisp.REFERENCE_STATE[1]).max(axis=1) / ROAD.lane_width
         near = np.flatnonzero(offset <= within_lanes)  # straight (candidate 0) first, as the greedy starts
+        if len(near) < n:
+            raise ValueError(f"only {len(near)} candidates stay within {within_lanes:g} lanes of the start lane's "
+                             f"centre, fewer than the {n} paths of a set")
         name = f"min-dispersion-{n}-within-{within_lanes:g}-lanes"
         chosen_sets[name] = near[mindisp.greedy_select(features[near], n)[0]]
     sets = []
@@ -75,7 +78,10 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(f"--n must be a shipped min-dispersion size {list(mindisp.SHIPPED_N)}, got {args.n}")
     if args.within_lanes is not None and not args.within_lanes > 0:
         parser.error(f"--within-lanes must be > 0, got {args.within_lanes}")
-    sets, dispersions = random_path_sets(args.n, args.draws, args.within_lanes)
+    try:
+        sets, dispersions = random_path_sets(args.n, args.draws, args.within_lanes)
+    except ValueError as error:
+        parser.error(f"--within-lanes {args.within_lanes:g}: {error}")
     report = run_benchmark([PrimitiveSpec("min-dispersion", str(args.n)), *sets], episodes=args.episodes,
                            workers=args.workers, progress=False)
     result = summary(report, dispersions)

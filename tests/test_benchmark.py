@@ -600,6 +600,8 @@ def test_random_path_study_compares_min_dispersion_with_seeded_random_subsets(tm
     result = json.loads(out.read_text())
     assert [row["name"] for row in result["sets"]] == [
         "min-dispersion-10", "random-10-draw0", "random-10-draw1", "min-dispersion-10-within-2-lanes"]
+    table1 = json.loads((Path(__file__).parents[1] / "docs/bench/table1.json").read_text())["config"]
+    assert result["config"] == {**table1, "episodes": 3}  # Table 1's planner settings and scenario seed
     expected = run_benchmark([MD10], episodes=3).results[0]
     assert (result["sets"][0]["success_rate"], result["sets"][0]["avg_samples"]) == (
         expected["success_rate"], expected["avg_samples"])
@@ -610,12 +612,16 @@ def test_random_path_study_compares_min_dispersion_with_seeded_random_subsets(tm
         row["name"] for row in result["sets"][1:]]
     assert "random sets: success" in capsys.readouterr().out
     # Within 2 lanes: the greedy's choice among the candidates whose paths stay that close to the start lane.
+    controls = mindisp.candidate_controls(mindisp.CandidateConfig(), mindisp.DEFAULT_SEED)
+    for k, drawn in enumerate(random_paths.random_path_sets(10, 2)[0]):  # draw k: seed k, the same candidates
+        np.testing.assert_array_equal(drawn.controls, controls[mindisp.random_select(len(controls), 10, seed=k)])
     sets, _ = random_paths.random_path_sets(10, 0, within_lanes=2.0)
     paths = mindisp.reference_paths(sets[0].controls)
     offsets = np.abs(paths[:, :, 1] - mindisp.REFERENCE_STATE[1]).max(axis=1) / ROAD.lane_width
     assert np.all(paths[0, :, 1] == mindisp.REFERENCE_STATE[1]) and offsets.max() <= 2.0 and offsets.max() > 1.5
     for argv, message in [(["--n", "7"], "--n must be a shipped min-dispersion size [10, 50, 100], got 7"),
-                          (["--within-lanes", "0"], "--within-lanes must be > 0, got 0.0")]:
+                          (["--within-lanes", "0"], "--within-lanes must be > 0, got 0.0"),
+                          (["--within-lanes", "0.01"], "--within-lanes 0.01: only 5 candidates stay within 0.01 lanes")]:
         with pytest.raises(SystemExit):
             random_paths.main(argv)
         assert message in capsys.readouterr().err

@@ -329,6 +329,13 @@ def test_random_select_keeps_the_first_path_and_draws_distinct_others_by_seed(ca
     assert not np.array_equal(draw, mindisp.random_select(n_candidates, 10, seed=4))
     assert mindisp.random_select(n_candidates, 2, seed=0, first=7)[0] == 7
     assert sorted(mindisp.random_select(5, 5, seed=0).tolist()) == [0, 1, 2, 3, 4]  # all of them: a permutation
+    # The first never again, every other candidate as likely (3 of the 5 others): uniform, without replacement.
+    counts = np.zeros(6, dtype=int)
+    for seed in range(2000):
+        small = mindisp.random_select(6, 4, seed=seed, first=2)
+        assert small[0] == 2 and len(set(small.tolist())) == 4
+        np.add.at(counts, small, 1)
+    assert counts[2] == 2000 and np.all(np.abs(np.delete(counts, 2) / 2000 - 3 / 5) < 0.05)
     for kwargs, message in [({"n": 0}, "n must be an integer in"), ({"n": 6}, r"n must be an integer in \[1, 5\]"),
                             ({"n": 2.0}, "n must be an integer"), ({"first": 5}, r"first must be a candidate index"),
                             ({"seed": -1}, "random_select seed must be >= 0")]:
