@@ -85,10 +85,11 @@ def main(argv: list[str] | None = None) -> None:
     report = run_benchmark([PrimitiveSpec("min-dispersion", str(args.n)), *sets], episodes=args.episodes,
                            workers=args.workers, progress=False)
     result = summary(report, dispersions)
-    print(f"{'set':>22}  {'dispersion':>10}  {'success':>8}  {'samples':>8}")
+    width = max(len(row["name"]) for row in result["sets"])
+    print(f"{'set':>{width}}  {'dispersion':>10}  {'success':>8}  {'samples':>8}")
     for row in result["sets"]:
         samples = "-" if row["avg_samples"] is None else f"{row['avg_samples']:8.1f}"
-        print(f"{row['name']:>22}  {row['dispersion_m']:8.2f} m  {100 * row['success_rate']:7.1f}%  {samples:>8}")
+        print(f"{row['name']:>{width}}  {row['dispersion_m']:8.2f} m  {100 * row['success_rate']:7.1f}%  {samples:>8}")
     rates = [row["success_rate"] for row in result["sets"] if row["name"].startswith("random-")]
     print(f"random sets: success {100 * min(rates):.1f}-{100 * max(rates):.1f} % (median {100 * np.median(rates):.1f})")
     if args.json:
