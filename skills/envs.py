@@ -205,6 +205,14 @@ def _check_setting_names(env_id: str, kwargs: dict) -> None:
                          f"(the settings of {config_type.__name__} are {', '.join(known)})")
 
 
+def check_settings_take_effect(env_id: str, kwargs: dict) -> None:
+    """Refuse a setting that ``env_id`` would ignore: ``traffic_config`` where there is no traffic.
+    (Skill files are not checked: one that stored such a setting still loads and plans.)"""
+    if "traffic_config" in kwargs and _FIXED_SETTINGS[env_id].get("traffic") is False:
+        raise ValueError(f"traffic_config has no effect in {env_id!r}, which has no traffic: use "
+                         f"skillplan/HighwayTraffic-v0 for traffic")
+
+
 #: the settings dataclass of each environment id (what its keyword arguments build)
 ENV_CONFIGS = {
     "skillplan/Gridworld-v0": GridworldConfig,
@@ -224,9 +232,7 @@ def _factories(env_id: str, core_cls: type) -> tuple[Callable, Callable]:
 
     def config(kwargs: dict) -> Any:
         _check_setting_names(env_id, kwargs)
-        if "traffic_config" in kwargs and _FIXED_SETTINGS[env_id].get("traffic") is False:  # it would be ignored
-            raise ValueError(f"traffic_config has no effect in {env_id!r}, which has no traffic: use "
-                             f"skillplan/HighwayTraffic-v0 for traffic")
+        check_settings_take_effect(env_id, kwargs)
         return config_cls(**_FIXED_SETTINGS[env_id], **kwargs)
 
     def make_single(render_mode: str | None = None, **kwargs: Any) -> SingleEnv:

@@ -20,7 +20,9 @@ from dataclasses import dataclass, field, fields, is_dataclass, replace
 
 from planner.fields import check_fields, coerce_text, field_type
 from skills.diayn import DIAYNConfig
-from skills.envs import ENV_IDS, BatchVectorEnv, check_env_kwargs, env_config_type, plain_env_kwargs
+from skills.envs import (
+    ENV_IDS, BatchVectorEnv, check_env_kwargs, check_settings_take_effect, env_config_type, plain_env_kwargs,
+)
 from skills.sac import SACConfig
 
 GRIDWORLD, HIGHWAY, TRAFFIC = "skillplan/Gridworld-v0", "skillplan/Highway-v0", "skillplan/HighwayTraffic-v0"
@@ -47,6 +49,7 @@ class Preset:
         if self.steps < 1:
             raise ValueError(f"steps must be >= 1, got {self.steps}")
         object.__setattr__(self, "env_kwargs", plain_env_kwargs(self.env_id, self.env_kwargs))
+        check_settings_take_effect(self.env_id, self.env_kwargs)  # refused now, not when training starts
 
     def settings(self) -> dict:
         """What a run of this preset trains with, as plain values: the environment, its settings and

@@ -1,5 +1,7 @@
 """The Gymnasium environments: registration, check_env, episodes, vector == single, bad input."""
 
+from dataclasses import replace
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -308,6 +310,9 @@ def test_traffic_config_without_traffic_is_refused_not_ignored():
         with pytest.raises(ValueError, match=r"traffic_config has no effect in 'skillplan/Highway-v0', which has no "
                                              r"traffic: use skillplan/HighwayTraffic-v0"):
             make(traffic_config=dense)
+    preset = get_preset("highway_speed_lane")  # a traffic-free preset: refused when built, not when training starts
+    with pytest.raises(ValueError, match="traffic_config has no effect in 'skillplan/Highway-v0'"):
+        replace(preset, env_kwargs={**preset.env_kwargs, "traffic_config": {"p_occupied": 1.0}})
 
 
 @pytest.mark.parametrize("num_envs", [0, -1, 2.0, True, "2"])
