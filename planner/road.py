@@ -7,7 +7,6 @@ leaves ``[0, width]``.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numba
@@ -24,8 +23,12 @@ from planner.fields import check_fields, is_int
 
 @numba.njit(cache=True)
 def lane_at(y: float, lane_width: float, n_lanes: int) -> int:
-    """The lane containing finite ``y``, lanes numbered from the right; off the road, the edge lane."""
-    return min(max(int(math.floor(y / lane_width)), 0), n_lanes - 1)
+    """The lane containing ``y``, lanes numbered from the right; off the road (however far, +-inf
+    included), the edge lane; NaN, lane 0."""
+    lane = np.floor(y / lane_width)  # clamped as a float: int() of one beyond int64 (1e20, inf) is undefined
+    if not lane > 0.0:  # NaN too
+        return 0
+    return n_lanes - 1 if lane >= n_lanes - 1 else int(lane)
 
 
 @numba.njit(cache=True)

@@ -86,3 +86,9 @@ def test_scalars_give_numpy_float64_scalars():
     assert type(ROAD.lane_center(2)) is np.float64 and ROAD.lane_center(2) == pytest.approx(9.25)
     assert ROAD.lane_offset(np.float32(5.1)) == float(np.float32(5.1)) - (1 + 0.5) * 3.7
     assert type(ROAD.lane_index(3.0)) is np.int64
+
+
+def test_lane_index_of_positions_far_off_the_road_is_the_edge_lane():
+    # Beyond int64 once divided by the lane width, a position still maps to the lane of its side.
+    np.testing.assert_array_equal(ROAD.lane_index(np.array([1e20, np.inf, -1e20, -np.inf, 1e300])), [4, 4, 0, 0, 4])
+    assert ROAD.lane_offset(1e20) == pytest.approx(1e20)
