@@ -22,7 +22,8 @@ field's type (``"false"`` -> ``False``, ``"1e4"`` -> ``10000`` for an ``int``),
 so that command lines and configs share these rules; ``positive_int`` and its
 kin are the ``argparse`` types of every command's counts. ``check_shape`` and
 ``check_finite`` are the array checks every public function of the package uses,
-so that a bad array is refused with the same message everywhere; ``check_widths``
+so that a bad array is refused with the same message everywhere, and ``check_instance``
+its check of an argument that must be one of its objects (a ``Road``); ``check_widths``
 checks the hidden layer sizes of every network config.
 """
 
@@ -202,6 +203,15 @@ def check_widths(name: str, widths: tuple[int, ...]) -> None:
     """Raise ``ValueError`` unless ``widths`` (a network's hidden layer sizes) is non-empty and all >= 1."""
     if not widths or min(widths) < 1:
         raise ValueError(f"{name} must be a non-empty tuple of positive widths, got {widths}")
+
+
+def check_instance(name: str, value: object, expected: type) -> None:
+    """Raise ``ValueError`` naming ``name`` unless ``value`` is an ``expected`` (a dict of a config's
+    fields, a number or an array in its place fails later with an ``AttributeError`` that names neither)."""
+    if not isinstance(value, expected):
+        hint = f" (build one with {expected.__name__}(**settings))" if isinstance(value, dict) else ""
+        raise ValueError(f"{name} must be a {expected.__module__}.{expected.__name__}, "
+                         f"got a {type(value).__name__}{hint}")
 
 
 def check_finite(name: str, array: np.ndarray) -> None:

@@ -16,7 +16,7 @@ import numbers
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_finite
+from planner.fields import check_finite, check_instance
 from planner.road import ROAD, Road
 
 #: lookahead distance = LOOKAHEAD_TIME * speed (REFERENCE: "proportional to speed"; 1 s brings the ego
@@ -36,6 +36,7 @@ def pure_pursuit_steer(
     ``(1,)`` target, a ``(B, 1)`` target beside ``(B, T)`` states) only to the shape of one of them: a
     ``(B, 1)`` target beside ``(B,)`` states would silently give ``(B, B)`` steerings, and is refused.
     """
+    check_instance("pure pursuit road", road, Road)
     for name, value in (("lookahead_time", lookahead_time), ("min_lookahead", min_lookahead)):
         if not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0):
             raise ValueError(f"pure pursuit {name} must be finite and > 0, got {value!r}")

@@ -29,7 +29,7 @@ import numba
 import numpy as np
 
 from planner import collision, vehicle
-from planner.fields import check_fields, check_finite, check_shape
+from planner.fields import check_fields, check_finite, check_instance, check_shape
 from planner.road import CRUISE_SPEED, ROAD, Road
 from planner.traffic import TrafficConfig, TrafficScene, generate_traffic
 
@@ -74,6 +74,8 @@ class Scenario:
 
     def __post_init__(self) -> None:
         check_fields(self)
+        check_instance("Scenario.traffic", self.traffic, TrafficScene)
+        check_instance("Scenario.road", self.road, Road)
         start = np.array(self.start, dtype=float)  # a copy: the caller's array stays theirs
         check_shape("scenario start", start, (vehicle.STATE_DIM,))
         check_finite("scenario start", start)
@@ -120,6 +122,8 @@ class Scenario:
         0, at ``speed``; the goal lane is uniform over the other lanes; traffic is
         drawn around the ego as in REFERENCE section 5.
         """
+        check_instance("Scenario.from_seed traffic_config", traffic_config, TrafficConfig)
+        check_instance("Scenario.from_seed road", road, Road)
         if road.n_lanes < 2:
             raise ValueError("a lane-change scenario needs a road of at least 2 lanes")
         try:

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_fields, check_finite, check_shape
+from planner.fields import check_fields, check_finite, check_instance, check_shape
 from planner.road import CRUISE_SPEED, ROAD, Road
 
 
@@ -73,6 +73,7 @@ class TrafficScene:
 
     def __post_init__(self) -> None:
         check_fields(self)
+        check_instance("TrafficScene.road", self.road, Road)
         if not self.dt > 0:
             raise ValueError(f"dt must be > 0 s, got {self.dt}")
         initial = np.array(self.initial, dtype=float)  # a copy, so validation cannot be bypassed
@@ -115,6 +116,8 @@ def generate_traffic(
     road: Road = ROAD,
 ) -> TrafficScene:
     """Draw a traffic scene around an ego at ``(ego_x, centre of ego_lane)``."""
+    check_instance("generate_traffic config", config, TrafficConfig)
+    check_instance("generate_traffic road", road, Road)
     if np.ndim(ego_lane) or np.asarray(ego_lane).dtype.kind not in "iu" or not 0 <= ego_lane < road.n_lanes:
         raise ValueError(f"ego_lane must be an integer lane in [0, {road.n_lanes - 1}], got {ego_lane!r}")
     rng = np.random.default_rng(rng)

@@ -77,3 +77,8 @@ def test_inputs_of_different_shapes_are_refused_by_name():
     scalar_target = pure_pursuit_steer(y, np.zeros(3), np.full(3, 21.0), target_y=ROAD.lane_center(3))
     np.testing.assert_array_equal(scalar_target, pure_pursuit_steer(y, np.zeros(3), np.full(3, 21.0),
                                                                      target_y=np.full(3, ROAD.lane_center(3))))
+
+
+def test_a_road_that_is_not_a_road_is_refused_by_name():
+    with pytest.raises(ValueError, match="pure pursuit road must be a planner.road.Road, got a int"):
+        pure_pursuit_steer(1.0, 0.0, 21.0, road=5)

@@ -152,3 +152,16 @@ def test_from_seed_starts_at_the_given_speed():
     scenario = Scenario.from_seed(0, speed=15.0)
     assert scenario.start[3] == 15.0
     assert Scenario.from_seed(0).start[3] == 21.0
+
+
+@pytest.mark.parametrize("build, message", [
+    (lambda: Scenario(np.zeros((0, 4)), np.array([0.0, 1.85, 0.0, 21.0]), 1), "Scenario.traffic must be a planner.traffic.TrafficScene, got a ndarray"),
+    (lambda: Scenario.from_vehicles(np.zeros((0, 4)), [0.0, 1.85, 0.0, 21.0], 1, road=5), "TrafficScene.road must be a planner.road.Road, got a int"),
+    (lambda: Scenario(TrafficScene.empty(), np.array([0.0, 1.85, 0.0, 21.0]), 1, road="wide"), "Scenario.road must be a planner.road.Road"),
+    (lambda: Scenario.from_seed(0, {"p_occupied": 0.1}), r"traffic_config must be a planner.traffic.TrafficConfig, got a dict \(build one with TrafficConfig\(\*\*settings\)\)"),
+    (lambda: Scenario.from_seed(0, road=(3, 3.5)), "from_seed road must be a planner.road.Road, got a tuple"),
+])
+def test_objects_of_the_wrong_type_are_refused_by_name(build, message):
+    # Not an AttributeError from deep inside the validation ('int' object has no attribute 'off_road').
+    with pytest.raises(ValueError, match=message):
+        build()

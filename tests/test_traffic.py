@@ -171,3 +171,10 @@ def test_traffic_drives_at_the_configured_speed():
 def test_negative_headings_are_refused_too():
     with pytest.raises(ValueError, match="heading 0"):
         TrafficScene(np.array([[0.0, 1.85, -0.1, 21.0]]))
+
+
+def test_a_road_or_config_of_the_wrong_type_is_refused_by_name():
+    with pytest.raises(ValueError, match="generate_traffic config must be a planner.traffic.TrafficConfig, got a dict"):
+        generate_traffic(0, 1, config={"p_occupied": 0.1})
+    with pytest.raises(ValueError, match="generate_traffic road must be a planner.road.Road, got a int"):
+        generate_traffic(0, 1, road=3)
