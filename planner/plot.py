@@ -8,6 +8,8 @@ vehicles are when the ego passes them without the snapshots piling up.
 
 from __future__ import annotations
 
+import math
+import numbers
 from pathlib import Path
 
 import matplotlib
@@ -19,7 +21,7 @@ from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
 from planner import vehicle  # noqa: E402
-from planner.fields import file_in_the_way  # noqa: E402
+from planner.fields import check_instance, file_in_the_way, is_bool, is_int  # noqa: E402
 from planner.road import ROAD, Road  # noqa: E402
 from planner.scenario import Scenario  # noqa: E402
 from planner.search import PlanResult  # noqa: E402
@@ -64,9 +66,21 @@ def plot_plan(
 ) -> Axes:
     """Draw lane lines, traffic and ego at ``n_snapshots`` times, and the path coloured by primitive.
 
-    Traffic is drawn within ``window`` m of the ego at each snapshot, and the x axis spans the path plus
-    ``window`` m either side. The title gives the lanes, the outcome and the samples, after ``label``.
+    ``result`` must be ``plan(scenario, ...)``'s: the traffic drawn is the scenario's. A result whose path
+    does not start at ``scenario.start`` was planned on another scenario and is refused (``ValueError``).
+    Traffic is drawn within ``window`` m (finite, > 0) of the ego at each of ``n_snapshots`` (>= 0) times,
+    and the x axis spans the path plus ``window`` m either side. The title gives the lanes, the outcome
+    and the samples, after ``label``.
     """
+    check_instance("plot_plan scenario", scenario, Scenario)
+    check_instance("plot_plan result", result, PlanResult)
+    if not np.array_equal(result.path[0], scenario.start):
+        raise ValueError(f"plot_plan: the result's path starts at {result.path[0].tolist()}, not at the scenario's "
+                         f"start {scenario.start.tolist()}: it was planned on another scenario")
+    if not (is_int(n_snapshots) and n_snapshots >= 0):
+        raise ValueError(f"plot_plan n_snapshots must be an integer >= 0, got {n_snapshots!r}")
+    if not (isinstance(window, numbers.Real) and not is_bool(window) and math.isfinite(window) and window > 0):
+        raise ValueError(f"plot_plan window must be a finite number of metres > 0, got {window!r}")
     if ax is None:
         _, ax = plt.subplots(figsize=(12, 3.2), layout="constrained")
     road = scenario.road

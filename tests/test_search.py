@@ -528,3 +528,20 @@ def test_a_failed_search_may_end_at_the_start():
     assert result.n_nodes == 3  # lanes 1 and 0; the next change leaves the road
     assert result.path.shape == (1, 4) and len(result.primitives) == 0
     np.testing.assert_array_equal(result.path[0], scenario.start)
+
+
+def test_plot_refuses_a_result_of_another_scenario_and_bad_settings():
+    scenario = Scenario.from_seed(3)
+    result = plan(scenario, keep_left_right())
+    other = Scenario.from_vehicles(np.zeros((0, 4)), start_state(1), 3)  # another start: another scenario's plan
+    with pytest.raises(ValueError, match="starts at .* not at the scenario's start .*planned on another scenario"):
+        plot_plan(other, result)
+    with pytest.raises(ValueError, match="plot_plan result must be a planner.search.PlanResult, got a NoneType"):
+        plot_plan(scenario, None)
+    for bad in (-1, 2.0):
+        with pytest.raises(ValueError, match="n_snapshots must be an integer >= 0"):
+            plot_plan(scenario, result, n_snapshots=bad)
+    for bad in (-5.0, 0.0, float("nan"), float("inf")):  # -5 drew an inverted x axis and no traffic
+        with pytest.raises(ValueError, match="window must be a finite number of metres > 0"):
+            plot_plan(scenario, result, window=bad)
+    assert plot_plan(scenario, result, n_snapshots=0).get_title()  # the path alone
