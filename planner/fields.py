@@ -21,7 +21,8 @@ silently:
 field's type (``"false"`` -> ``False``, ``"1e4"`` -> ``10000`` for an ``int``),
 so that command lines and configs share these rules; ``positive_int`` and its
 kin are the ``argparse`` types of every command's counts. ``check_shape`` and
-``check_finite`` are the array checks every public function of the package uses,
+``check_finite`` are the array checks every public function of the package uses
+(after ``float_array`` where an array is built once),
 so that a bad array is refused with the same message everywhere, and ``check_instance``
 its check of an argument that must be one of its objects (a ``Road``); ``check_widths``
 checks the hidden layer sizes of every network config.
@@ -212,6 +213,22 @@ def check_instance(name: str, value: object, expected: type) -> None:
         hint = f" (build one with {expected.__name__}(**settings))" if isinstance(value, dict) else ""
         raise ValueError(f"{name} must be a {expected.__module__}.{expected.__name__}, "
                          f"got a {type(value).__name__}{hint}")
+
+
+def float_array(name: str, value: object) -> np.ndarray:
+    """``value`` as a new float64 array, or a ``ValueError`` naming ``name`` unless it holds real numbers
+    (numbers as text, as a CSV file gives them, included): not words, complex numbers (numpy drops their
+    imaginary part with only a warning) or a ragged list. For arrays a caller builds once (traffic, a start
+    state, controls), not per step."""
+    try:
+        array = np.asarray(value)
+        if array.dtype.kind in "OUS":  # numbers of mixed Python / numpy types, text, or something else
+            array = array.astype(float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be an array of real numbers ({exc})") from None
+    if array.dtype.kind not in "iuf":
+        raise ValueError(f"{name} must be an array of real numbers, got dtype {array.dtype}")
+    return np.array(array, dtype=float)
 
 
 def check_finite(name: str, array: np.ndarray) -> None:

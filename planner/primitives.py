@@ -20,7 +20,7 @@ import numba
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_finite, check_shape, is_bool
+from planner.fields import check_finite, check_shape, float_array, is_bool
 
 
 @runtime_checkable
@@ -175,7 +175,7 @@ class OpenLoopPrimitives:
 
     def __init__(self, name: str, controls: np.ndarray) -> None:
         check_name(name)
-        controls = np.asarray(controls, dtype=float)
+        controls = float_array(f"controls of {name!r}", controls)
         check_shape(f"controls of {name!r}", controls, ("P", "T", vehicle.ACTION_DIM))
         check_finite(f"controls of {name!r}", controls)
         if len(controls) == 0 or controls.shape[1] == 0:

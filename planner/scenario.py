@@ -29,7 +29,7 @@ import numba
 import numpy as np
 
 from planner import collision, vehicle
-from planner.fields import check_fields, check_finite, check_instance, check_shape
+from planner.fields import check_fields, check_finite, check_instance, check_shape, float_array
 from planner.road import CRUISE_SPEED, ROAD, Road
 from planner.traffic import TrafficConfig, TrafficScene, generate_traffic
 
@@ -76,7 +76,7 @@ class Scenario:
         check_fields(self)
         check_instance("Scenario.traffic", self.traffic, TrafficScene)
         check_instance("Scenario.road", self.road, Road)
-        start = np.array(self.start, dtype=float)  # a copy: the caller's array stays theirs
+        start = float_array("scenario start", self.start)  # a copy: the caller's array stays theirs
         check_shape("scenario start", start, (vehicle.STATE_DIM,))
         check_finite("scenario start", start)
         if self.traffic.road != self.road:
@@ -155,8 +155,7 @@ class Scenario:
         road: Road = ROAD,
     ) -> "Scenario":
         """A scenario from explicit traffic states ``(N, 4)`` (heading 0) and an ego ``start`` ``(4,)``."""
-        return cls(TrafficScene(np.asarray(vehicles, dtype=float), road=road), np.asarray(start, dtype=float),
-                   goal_lane, road)
+        return cls(TrafficScene(vehicles, road=road), start, goal_lane, road)
 
     @property
     def start_lane(self) -> int:

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_fields, check_finite, check_instance, check_shape
+from planner.fields import check_fields, check_finite, check_instance, check_shape, float_array
 from planner.road import CRUISE_SPEED, ROAD, Road
 
 
@@ -76,7 +76,7 @@ class TrafficScene:
         check_instance("TrafficScene.road", self.road, Road)
         if not self.dt > 0:
             raise ValueError(f"dt must be > 0 s, got {self.dt}")
-        initial = np.array(self.initial, dtype=float)  # a copy, so validation cannot be bypassed
+        initial = float_array("traffic vehicle states", self.initial)  # a copy, so validation cannot be bypassed
         if initial.size == 0:  # no vehicle, in any empty shape
             initial = initial.reshape(0, vehicle.STATE_DIM)
         check_shape("traffic vehicle states", initial, (None, vehicle.STATE_DIM))

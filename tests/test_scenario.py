@@ -165,3 +165,13 @@ def test_objects_of_the_wrong_type_are_refused_by_name(build, message):
     # Not an AttributeError from deep inside the validation ('int' object has no attribute 'off_road').
     with pytest.raises(ValueError, match=message):
         build()
+
+
+def test_a_start_or_vehicles_that_are_not_real_numbers_are_refused_by_name():
+    with pytest.raises(ValueError, match="scenario start must be an array of real numbers, got dtype complex128"):
+        Scenario.from_vehicles(np.zeros((0, 4)), np.array([0.0, 1.85, 0.0, 21.0 + 2.0j]), 1)
+    with pytest.raises(ValueError, match="scenario start must be an array of real numbers.*'fast'"):
+        Scenario.from_vehicles(np.zeros((0, 4)), [0.0, 1.85, 0.0, "fast"], 1)
+    with pytest.raises(ValueError, match="traffic vehicle states must be an array of real numbers"):
+        Scenario.from_vehicles([[10.0, "lane 0", 0.0, 21.0]], [0.0, 1.85, 0.0, 21.0], 1)
+    assert Scenario.from_vehicles([[30, 1.85, 0, 21]], [0, 1.85, 0, 21], 1).traffic.initial.dtype == np.float64

@@ -401,6 +401,8 @@ def test_badly_typed_declarations_are_refused(attr, value):
         ("", np.zeros((1, 10, 2)), "name must be a non-empty string"),
         ("x", np.zeros((0, 10, 2)), "at least one primitive of at least one step"),
         ("x", np.full((1, 10, 2), 1.5), r"normalised to \[-1, 1\]"),
+        ("x", np.full((1, 10, 2), 0.5 + 0.5j), "controls of 'x' must be an array of real numbers, got dtype complex"),
+        ("x", [[["left", 0.0]]], "controls of 'x' must be an array of real numbers"),
     ],
 )
 def test_bad_open_loop_primitives_are_refused(name, controls, message):

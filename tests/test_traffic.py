@@ -178,3 +178,14 @@ def test_a_road_or_config_of_the_wrong_type_is_refused_by_name():
         generate_traffic(0, 1, config={"p_occupied": 0.1})
     with pytest.raises(ValueError, match="generate_traffic road must be a planner.road.Road, got a int"):
         generate_traffic(0, 1, road=3)
+
+
+@pytest.mark.parametrize("initial, message", [
+    ([["a", 1.85, 0.0, 21.0]], "could not convert string to float"),
+    (np.array([[0.0, 1.85, 0.0, 21.0 + 1.0j]]), "got dtype complex128"),  # the imaginary part was dropped, silently
+    ([[0.0, 1.85, 0.0, 21.0], [5.0, 1.85]], "inhomogeneous"),
+])
+def test_vehicle_states_that_are_not_real_numbers_are_refused_by_name(initial, message):
+    with pytest.raises(ValueError, match=f"traffic vehicle states must be an array of real numbers.*{message}"):
+        TrafficScene(initial)
+    assert TrafficScene([["10", "1.85", "0", "21"]]).initial[0, 3] == 21.0  # numbers as text, as a CSV gives them
