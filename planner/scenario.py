@@ -154,7 +154,12 @@ class Scenario:
         goal_lane: int,
         road: Road = ROAD,
     ) -> "Scenario":
-        """A scenario from explicit traffic states ``(N, 4)`` (heading 0) and an ego ``start`` ``(4,)``."""
+        """A scenario from explicit traffic states ``(N, 4)`` and an ego ``start`` ``(4,)``, both ``(x, y, theta, v)``
+        at time step 0 (``TrafficScene`` says what vehicles may be; lists and any real dtype are fine).
+
+        The ego must not overlap a vehicle at step 0 (``StartCollisionError``); ``goal_lane`` may be its
+        start lane, which a start within the goal tolerance solves with no sample.
+        """
         return cls(TrafficScene(vehicles, road=road), start, goal_lane, road)
 
     @property

@@ -65,7 +65,12 @@ def drive_straight(initial: np.ndarray, t: np.ndarray | float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class TrafficScene:
-    """Vehicles driving straight at constant speed; ``initial`` is ``(N, 4)`` at step 0."""
+    """Vehicles driving straight at constant speed; ``initial`` is ``(N, 4)`` at step 0.
+
+    Each row is ``(x, y, theta, v)`` as the ego's: ``x`` m along the road, ``y`` m from its right edge
+    (on the road, ``[0, road.width]``), heading ``theta`` 0, speed ``v`` in ``[MIN_SPEED, MAX_SPEED]``
+    m/s (forward only). Vehicles are not checked against each other: two may overlap.
+    """
 
     initial: np.ndarray
     dt: float = vehicle.DT
@@ -81,8 +86,10 @@ class TrafficScene:
             initial = initial.reshape(0, vehicle.STATE_DIM)
         check_shape("traffic vehicle states", initial, (None, vehicle.STATE_DIM))
         check_finite("traffic vehicle states", initial)
-        if np.any(np.abs(initial[:, 2]) > 0.0):
-            raise ValueError("traffic vehicles must drive straight (heading 0)")
+        turned = np.flatnonzero(initial[:, 2] != 0.0)
+        if len(turned):  # a speed here is the likeliest cause: columns in another order
+            raise ValueError(f"traffic vehicles must drive straight (heading 0): vehicle {turned[0]} has heading "
+                             f"{initial[turned[0], 2]} (column 2 of its state (x, y, theta, v))")
         off = np.flatnonzero(self.road.off_road(initial[:, 1]))
         if len(off):
             raise ValueError(f"traffic vehicle {off[0]} is off the road: y={initial[off[0], 1]} outside [0, {self.road.width}]")

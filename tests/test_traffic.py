@@ -117,6 +117,8 @@ def test_bad_states_raise_value_error():
         TrafficScene(np.array([[np.inf, 1.85, 0.0, 21.0]]))
     with pytest.raises(ValueError, match="heading 0"):
         TrafficScene(np.array([[0.0, 1.85, 0.1, 21.0]]))
+    with pytest.raises(ValueError, match=r"vehicle 1 has heading 21.0 \(column 2 of its state \(x, y, theta, v\)\)"):
+        TrafficScene(np.array([[0.0, 1.85, 0.0, 21.0], [30.0, 1.85, 21.0, 0.0]]))  # speed and heading swapped
     with pytest.raises(ValueError, match=r"vehicle 1 is off the road: y=-30.0 outside \[0, 18.5\]"):
         TrafficScene(np.array([[0.0, 1.85, 0.0, 21.0], [50.0, -30.0, 0.0, 20.0]]))
     with pytest.raises(ValueError, match="vehicle 0 has speed -20.0"):
