@@ -127,7 +127,11 @@ def generate_traffic(
     check_instance("generate_traffic road", road, Road)
     if np.ndim(ego_lane) or np.asarray(ego_lane).dtype.kind not in "iu" or not 0 <= ego_lane < road.n_lanes:
         raise ValueError(f"ego_lane must be an integer lane in [0, {road.n_lanes - 1}], got {ego_lane!r}")
-    rng = np.random.default_rng(rng)
+    try:
+        rng = np.random.default_rng(rng)
+    except (TypeError, ValueError) as exc:  # numpy's message does not say which argument
+        raise ValueError(f"generate_traffic: rng must be a numpy Generator or integer seeds >= 0, got {rng!r} "
+                         f"({exc})") from None
     slots = config.slots()
     vehicles = []
     for lane in range(road.n_lanes):

@@ -191,3 +191,9 @@ def test_vehicle_states_that_are_not_real_numbers_are_refused_by_name(initial, m
     with pytest.raises(ValueError, match=f"traffic vehicle states must be an array of real numbers.*{message}"):
         TrafficScene(initial)
     assert TrafficScene([["10", "1.85", "0", "21"]]).initial[0, 3] == 21.0  # numbers as text, as a CSV gives them
+
+
+@pytest.mark.parametrize("rng", ["x", -1, 2.5])
+def test_a_bad_rng_is_refused_by_name(rng):
+    with pytest.raises(ValueError, match="generate_traffic: rng must be a numpy Generator or integer seeds >= 0"):
+        generate_traffic(rng, 1)
