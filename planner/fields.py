@@ -232,8 +232,12 @@ def float_array(name: str, value: object) -> np.ndarray:
 
 
 def check_finite(name: str, array: np.ndarray) -> None:
-    """Raise ``ValueError`` naming ``name`` if ``array`` holds NaN or infinite values."""
-    if not np.isfinite(array).all():
+    """Raise ``ValueError`` naming ``name`` if ``array`` holds NaN or infinite values, or is not numbers."""
+    try:
+        finite = np.isfinite(array)
+    except TypeError:  # numpy's message ("ufunc 'isfinite' not supported for the input types") names nothing
+        raise ValueError(f"{name} must be numbers, got dtype {np.asarray(array).dtype}") from None
+    if not finite.all():
         bad = np.argwhere(~np.isfinite(np.asarray(array)))[0].tolist()
         raise ValueError(f"{name} contains NaN or infinite values (first at index {bad})")
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from baselines.mindisp import load_min_dispersion
-from planner.fields import check_fields, coerce_text, file_in_the_way, random_generator
+from planner.fields import check_fields, check_finite, coerce_text, file_in_the_way, random_generator
 from planner.primitives import OpenLoopPrimitives
 from planner.road import ROAD, Road
 from planner.scenario import Scenario
@@ -206,3 +206,12 @@ def test_file_in_the_way_names_the_file_where_a_folder_should_be(tmp_path):
     assert file_in_the_way(tmp_path / "f" / "a" / "b") == tmp_path / "f"
     assert file_in_the_way(tmp_path / "f") == tmp_path / "f"
     assert file_in_the_way(tmp_path / "new" / "folder") is None and file_in_the_way(tmp_path) is None
+
+
+def test_check_finite_names_an_array_that_is_not_numbers():
+    from planner.pursuit import pure_pursuit_steer
+
+    with pytest.raises(ValueError, match="lane y must be numbers, got dtype <U3"):
+        check_finite("lane y", np.array(["1.0"]))
+    with pytest.raises(ValueError, match="pure pursuit y must be numbers, got dtype <U1"):
+        pure_pursuit_steer("1", 0.0, 21.0)  # was numpy's TypeError about ufunc 'isfinite'
