@@ -37,7 +37,7 @@ def test_pure_pursuit_lookahead_has_a_floor_at_low_speed():
 
 
 @pytest.mark.parametrize("name", ["lookahead_time", "min_lookahead"])
-@pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), float("inf")])
+@pytest.mark.parametrize("value", [0.0, -1.0, float("nan"), float("inf"), True])  # True ran as 1 s or 1 m
 def test_a_lookahead_that_is_not_positive_and_finite_is_refused(name, value):
     """A zero lookahead at rest gave a NaN steering, a negative one steered by a point behind the car."""
     with pytest.raises(ValueError, match=f"pure pursuit {name} must be finite and > 0"):
