@@ -111,8 +111,16 @@ class TrafficScene:
         return len(self.initial)
 
     def states_at(self, steps: np.ndarray | int) -> np.ndarray:
-        """Vehicle states at integer time step(s): shape ``(*steps.shape, N, 4)``."""
-        return drive_straight(self.initial, np.asarray(steps, dtype=float) * self.dt)
+        """Vehicle states at integer time step(s) of ``dt``: shape ``(*steps.shape, N, 4)``.
+
+        Steps of another dtype are refused, as ``collision.path_collides`` refuses them: ``2.0`` meant as
+        seconds would silently read step 2 (``drive_straight`` takes seconds).
+        """
+        steps = np.asarray(steps)
+        if steps.dtype.kind not in "iu":
+            raise ValueError(f"states_at needs integer time steps (of dt = {self.dt} s), got dtype {steps.dtype}; "
+                             "for times in seconds use traffic.drive_straight(scene.initial, t)")
+        return drive_straight(self.initial, steps * self.dt)
 
 
 def generate_traffic(

@@ -197,3 +197,9 @@ def test_vehicle_states_that_are_not_real_numbers_are_refused_by_name(initial, m
 def test_a_bad_rng_is_refused_by_name(rng):
     with pytest.raises(ValueError, match="generate_traffic: rng must be a numpy Generator or integer seeds >= 0"):
         generate_traffic(rng, 1)
+
+
+@pytest.mark.parametrize("steps", [2.0, 0.5, np.array([0.0, 1.0]), True, np.nan])
+def test_states_at_refuses_steps_that_are_not_integers(steps):
+    with pytest.raises(ValueError, match=r"states_at needs integer time steps \(of dt = 0.2 s\), got dtype"):
+        TrafficScene(np.array([[0.0, 1.85, 0.0, 21.0]])).states_at(steps)
