@@ -251,5 +251,5 @@ def check_shape(name: str, array: np.ndarray, shape: tuple[int | str | None, ...
         not isinstance(want, (int, np.integer)) or got == want for got, want in zip(array.shape, shape)
     )
     if not ok:
-        want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
+        want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ("," if len(shape) == 1 else "") + ")"
         raise ValueError(f"{name} must have shape {want}, got {tuple(array.shape)}")

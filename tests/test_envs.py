@@ -235,7 +235,7 @@ def test_bad_actions_raise_value_error_naming_them(env_id):
     env, envs = gym.make(env_id), gym.make_vec(env_id, num_envs=3)
     env.reset(seed=0)
     envs.reset(seed=0)
-    with pytest.raises(ValueError, match=r"action must have shape \(2\), got \(3,\)"):
+    with pytest.raises(ValueError, match=r"action must have shape \(2,\), got \(3,\)"):
         env.step(np.zeros(3))
     with pytest.raises(ValueError, match=r"action must have shape \(3, 2\), got \(2, 2\)"):
         envs.step(np.zeros((2, 2)))

@@ -175,3 +175,8 @@ def test_a_start_or_vehicles_that_are_not_real_numbers_are_refused_by_name():
     with pytest.raises(ValueError, match="traffic vehicle states must be an array of real numbers"):
         Scenario.from_vehicles([[10.0, "lane 0", 0.0, 21.0]], [0.0, 1.85, 0.0, 21.0], 1)
     assert Scenario.from_vehicles([[30, 1.85, 0, 21]], [0, 1.85, 0, 21], 1).traffic.initial.dtype == np.float64
+
+
+def test_a_batch_of_one_start_is_refused_with_the_shape_written_as_python_writes_it():
+    with pytest.raises(ValueError, match=r"scenario start must have shape \(4,\), got \(1, 4\)"):
+        Scenario.from_vehicles(np.zeros((0, 4)), [[0.0, 1.85, 0.0, 21.0]], 1)
