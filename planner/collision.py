@@ -9,6 +9,11 @@ time steps x vehicles. Shapely is the ground truth this is tested against.
 share one specialisation of it (two of the four separating axes are the road's),
 compiled with numba: for the planner's batches of about ten short paths the fixed
 cost of dozens of small numpy calls was most of its time (``python -m planner.bench``).
+
+Paths are tested at their time steps (``vehicle.DT`` apart), not between them: along the road two
+vehicles close at most ``MAX_SPEED * DT`` = 8 m a step, less than the 8.8 m over which aligned
+footprints overlap, so none passes through another unseen; a steep, fast lane change could cross a
+footprint's 2.2 m width between two steps.
 """
 
 from __future__ import annotations
