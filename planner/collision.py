@@ -12,8 +12,8 @@ cost of dozens of small numpy calls was most of its time (``python -m planner.be
 
 Paths are tested at their time steps (``vehicle.DT`` apart), not between them: along the road two
 vehicles close at most ``MAX_SPEED * DT`` = 8 m a step, less than the 8.8 m over which aligned
-footprints overlap, so none passes through another unseen; a steep, fast lane change could cross a
-footprint's 2.2 m width between two steps.
+footprints overlap, so none passes through another unseen that way. Sideways no such bound is
+enforced: a steep lane change at high speed moves several metres a step.
 """
 
 from __future__ import annotations
