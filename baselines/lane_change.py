@@ -16,12 +16,10 @@ same primitive closes on a lane centre from wherever the previous one ended.
 
 from __future__ import annotations
 
-import numbers
-
 import numpy as np
 
 from planner import vehicle
-from planner.fields import is_bool, is_int
+from planner.fields import check_instance, is_finite_real, is_int
 from planner.primitives import check_name, check_rollout_inputs
 from planner.pursuit import LOOKAHEAD_TIME, MIN_LOOKAHEAD, steer_unchecked
 from planner.road import ROAD, Road, center_of
@@ -41,16 +39,14 @@ class LaneChangePrimitives:
         self, shifts: tuple[int, ...] = (-2, -1, 0, 1, 2), accelerations: tuple[float, ...] = (-0.5, 0.5),
         n_steps: int = 10, road: Road = ROAD, name: str | None = None,
     ) -> None:
-        if not isinstance(road, Road):
-            raise ValueError(f"road must be a planner.road.Road, got {type(road).__name__}")
+        check_instance("road", road, Road)
         shifts, accelerations = _as_tuple("shifts", shifts), _as_tuple("accelerations", accelerations)
         if not shifts or not all(is_int(s) for s in shifts) or len(set(shifts)) < len(shifts):
             raise ValueError(f"shifts must be distinct whole numbers of lanes, got {shifts!r}")
         far = [int(s) for s in shifts if abs(s) >= road.n_lanes]
         if far:  # off the road from every start lane: a primitive that could never be kept
             raise ValueError(f"shifts {far} reach no lane of a {road.n_lanes}-lane road from any lane")
-        normalised = all(isinstance(a, numbers.Real) and not is_bool(a) and -1.0 <= a <= 1.0
-                         for a in accelerations)
+        normalised = all(is_finite_real(a) and -1.0 <= a <= 1.0 for a in accelerations)
         if not accelerations or not normalised or len(set(accelerations)) < len(accelerations):
             raise ValueError(f"accelerations must be distinct normalised values in [-1, 1], got {accelerations!r}")
         if not is_int(n_steps) or n_steps < 1:

@@ -90,6 +90,11 @@ def is_bool(value: object) -> bool:
     return isinstance(value, (bool, np.bool_))
 
 
+def is_finite_real(value: object) -> bool:
+    """True for a finite real number (Python or numpy), False for bools, NaN, infinities and the rest."""
+    return isinstance(value, numbers.Real) and not is_bool(value) and math.isfinite(value)
+
+
 def random_generator(rng: object, what: str = "rng") -> np.random.Generator | np.random.RandomState:
     """``rng`` ready to draw from: a Generator or legacy RandomState as it is, an integer seed >= 0 or
     None (fresh entropy) as a new Generator. Anything else raises ``TypeError`` naming ``what``, rather
@@ -101,6 +106,16 @@ def random_generator(rng: object, what: str = "rng") -> np.random.Generator | np
     if rng is None or is_int(rng):
         return np.random.default_rng(rng)
     raise TypeError(f"{what} must be a numpy Generator or RandomState, an integer seed or None, got {rng!r}")
+
+
+def seeded_generator(seed: object, what: str) -> np.random.Generator:
+    """``np.random.default_rng(seed)``: a Generator as it is, a new one from integer seeds >= 0, a
+    ``SeedSequence`` or None; anything else a ``ValueError`` that names ``what`` (numpy's does not)."""
+    try:
+        return np.random.default_rng(seed)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{what} must be a numpy Generator, integer seeds >= 0 or a SeedSequence, got {seed!r} "
+                         f"({exc})") from None
 
 
 def file_in_the_way(folder: Path) -> Path | None:
@@ -181,8 +196,7 @@ def _problem(value: object, annotation: object) -> str | None:
     if annotation is int:
         return None if is_int(value) else "an integer"
     if annotation is float:
-        ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
-        return None if ok else "a finite number"
+        return None if is_finite_real(value) else "a finite number"
     if annotation is str:
         return None if isinstance(value, str) else "a string"
     if typing.get_origin(annotation) is tuple:

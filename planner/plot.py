@@ -8,8 +8,6 @@ vehicles are when the ego passes them without the snapshots piling up.
 
 from __future__ import annotations
 
-import math
-import numbers
 from pathlib import Path
 
 import matplotlib
@@ -21,7 +19,7 @@ from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
 from planner import vehicle  # noqa: E402
-from planner.fields import check_instance, file_in_the_way, is_bool, is_int  # noqa: E402
+from planner.fields import check_instance, file_in_the_way, is_finite_real, is_int  # noqa: E402
 from planner.road import ROAD, Road  # noqa: E402
 from planner.scenario import Scenario  # noqa: E402
 from planner.search import PlanResult  # noqa: E402
@@ -79,7 +77,7 @@ def plot_plan(
                          f"start {scenario.start.tolist()}: it was planned on another scenario")
     if not (is_int(n_snapshots) and n_snapshots >= 0):
         raise ValueError(f"plot_plan n_snapshots must be an integer >= 0, got {n_snapshots!r}")
-    if not (isinstance(window, numbers.Real) and not is_bool(window) and math.isfinite(window) and window > 0):
+    if not (is_finite_real(window) and window > 0):
         raise ValueError(f"plot_plan window must be a finite number of metres > 0, got {window!r}")
     if ax is None:
         _, ax = plt.subplots(figsize=(12, 3.2), layout="constrained")

@@ -10,13 +10,10 @@ of the arc through it is ``atan(2 L sin(alpha) / l_d)``, normalised by
 
 from __future__ import annotations
 
-import math
-import numbers
-
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_finite, check_instance, is_bool
+from planner.fields import check_finite, check_instance, is_finite_real
 from planner.road import ROAD, Road
 
 #: lookahead distance = LOOKAHEAD_TIME * speed (REFERENCE: "proportional to speed"; 1 s brings the ego
@@ -38,7 +35,7 @@ def pure_pursuit_steer(
     """
     check_instance("pure pursuit road", road, Road)
     for name, value in (("lookahead_time", lookahead_time), ("min_lookahead", min_lookahead)):
-        if not (isinstance(value, numbers.Real) and not is_bool(value) and math.isfinite(value) and value > 0):
+        if not (is_finite_real(value) and value > 0):
             raise ValueError(f"pure pursuit {name} must be finite and > 0, got {value!r}")
     arrays = {name: np.asarray(value) for name, value in
               (("y", y), ("heading", heading), ("speed", speed), ("target_y", target_y)) if value is not None}

@@ -29,7 +29,7 @@ import numba
 import numpy as np
 
 from planner import collision, vehicle
-from planner.fields import check_fields, check_finite, check_instance, check_shape, float_array
+from planner.fields import check_fields, check_finite, check_instance, check_shape, float_array, seeded_generator
 from planner.road import CRUISE_SPEED, ROAD, Road
 from planner.traffic import TrafficConfig, TrafficScene, generate_traffic
 
@@ -126,11 +126,7 @@ class Scenario:
         check_instance("Scenario.from_seed road", road, Road)
         if road.n_lanes < 2:
             raise ValueError("a lane-change scenario needs a road of at least 2 lanes")
-        try:
-            rng = np.random.default_rng(seed)
-        except (TypeError, ValueError) as exc:  # numpy's message does not say which argument
-            raise ValueError(f"Scenario.from_seed: seed must be integers >= 0 or a SeedSequence, got {seed!r} "
-                             f"({exc})") from None
+        rng = seeded_generator(seed, "Scenario.from_seed: seed")
         start_lane = int(rng.integers(road.n_lanes))
         goal_lane = int(rng.choice([lane for lane in range(road.n_lanes) if lane != start_lane]))
         traffic = generate_traffic(rng, start_lane, ego_x=0.0, config=traffic_config, road=road)

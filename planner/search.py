@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner import collision, vehicle
-from planner.fields import check_fields, is_bool, is_int
+from planner.fields import check_fields, check_instance, is_bool, is_int
 from planner.primitives import PRIMITIVE_SET_MEMBERS, PrimitiveSet, check_name, check_paths
 from planner.road import Road
 from planner.scenario import Scenario
@@ -148,9 +148,7 @@ def check_primitive_set(primitives: PrimitiveSet) -> None:
 
 def check_plan_config(config: PlanConfig) -> None:
     """Refuse a search config that is not a ``PlanConfig`` (a dict of its fields would fail later, obscurely)."""
-    if not isinstance(config, PlanConfig):
-        hint = " (build one with PlanConfig(**settings))" if isinstance(config, dict) else ""
-        raise ValueError(f"config must be a planner.search.PlanConfig, got a {type(config).__name__}{hint}")
+    check_instance("config", config, PlanConfig)
 
 
 def check_horizon(config: PlanConfig, primitives: PrimitiveSet) -> None:

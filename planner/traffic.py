@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_fields, check_finite, check_instance, check_shape, float_array
+from planner.fields import check_fields, check_finite, check_instance, check_shape, float_array, seeded_generator
 from planner.road import CRUISE_SPEED, ROAD, Road
 
 
@@ -135,11 +135,7 @@ def generate_traffic(
     check_instance("generate_traffic road", road, Road)
     if np.ndim(ego_lane) or np.asarray(ego_lane).dtype.kind not in "iu" or not 0 <= ego_lane < road.n_lanes:
         raise ValueError(f"ego_lane must be an integer lane in [0, {road.n_lanes - 1}], got {ego_lane!r}")
-    try:
-        rng = np.random.default_rng(rng)
-    except (TypeError, ValueError) as exc:  # numpy's message does not say which argument
-        raise ValueError(f"generate_traffic: rng must be a numpy Generator or integer seeds >= 0, got {rng!r} "
-                         f"({exc})") from None
+    rng = seeded_generator(rng, "generate_traffic: rng")
     slots = config.slots()
     vehicles = []
     for lane in range(road.n_lanes):

@@ -112,7 +112,7 @@ def test_from_seed_accepts_a_seed_sequence_like_tuple():
 
 @pytest.mark.parametrize("seed", [-1, 1.5, "3", (7, -3)])
 def test_from_seed_names_a_bad_seed(seed):
-    with pytest.raises(ValueError, match=r"Scenario.from_seed: seed must be integers >= 0 or a SeedSequence, got"):
+    with pytest.raises(ValueError, match=r"Scenario.from_seed: seed must be a numpy Generator, integer seeds >= 0 or a SeedSequence, got"):
         Scenario.from_seed(seed)
 
 

@@ -195,7 +195,7 @@ def test_vehicle_states_that_are_not_real_numbers_are_refused_by_name(initial, m
 
 @pytest.mark.parametrize("rng", ["x", -1, 2.5])
 def test_a_bad_rng_is_refused_by_name(rng):
-    with pytest.raises(ValueError, match="generate_traffic: rng must be a numpy Generator or integer seeds >= 0"):
+    with pytest.raises(ValueError, match="generate_traffic: rng must be a numpy Generator, integer seeds >= 0 or a SeedSequence"):
         generate_traffic(rng, 1)
 
 
