@@ -91,24 +91,30 @@ def check_outputs(args: argparse.Namespace) -> None:
     create are removed again, so a run that fails before writing leaves nothing behind."""
     for option, path in (("--json", args.json), ("--csv", args.csv), ("--markdown", args.markdown)):
         if path is not None:
-            if path.is_dir():
-                raise ValueError(f"{option} {path} is a directory; give a file path")
-            created = _make_folder(option, path.parent)
-            try:
-                target = path.resolve()  # where a symbolic link points: the file that will be written
-                existed = target.exists()
-                try:  # open it for appending, as writing it will, without changing what it holds
-                    target.open("a").close()
-                except OSError as error:
-                    raise ValueError(f"{option} {path} cannot be written: {error.strerror or error}") from None
-                if not existed:
-                    target.unlink()
-            finally:
-                _remove_folders(created)
+            check_output_file(option, path)
     if args.plots is not None:
         if args.plots.exists() and not args.plots.is_dir():
             raise ValueError(f"--plots {args.plots} is a file; give a directory")
         _remove_folders(_make_folder("--plots", args.plots))
+
+
+def check_output_file(option: str, path: Path) -> None:
+    """Refuse file ``path`` of command-line ``option`` (``ValueError``) unless it can be written, leaving it
+    and its folders as they were (a missing folder is created when the file is written)."""
+    if path.is_dir():
+        raise ValueError(f"{option} {path} is a directory; give a file path")
+    created = _make_folder(option, path.parent)
+    try:
+        target = path.resolve()  # where a symbolic link points: the file that will be written
+        existed = target.exists()
+        try:  # open it for appending, as writing it will, without changing what it holds
+            target.open("a").close()
+        except OSError as error:
+            raise ValueError(f"{option} {path} cannot be written: {error.strerror or error}") from None
+        if not existed:
+            target.unlink()
+    finally:
+        _remove_folders(created)
 
 
 def _make_folder(option: str, folder: Path) -> list[Path]:

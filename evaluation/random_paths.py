@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from baselines import mindisp
+from evaluation.cli import check_output_file
 from evaluation.primitive_sets import PrimitiveSpec
 from evaluation.runner import BenchmarkResult, run_benchmark
 from planner.fields import positive_int
@@ -78,6 +79,11 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(f"--n must be a shipped min-dispersion size {list(mindisp.SHIPPED_N)}, got {args.n}")
     if args.within_lanes is not None and not args.within_lanes > 0:
         parser.error(f"--within-lanes must be > 0, got {args.within_lanes}")
+    if args.json is not None:
+        try:  # before the run, not after it
+            check_output_file("--json", args.json)
+        except ValueError as error:
+            parser.error(str(error))
     try:
         sets, dispersions = random_path_sets(args.n, args.draws, args.within_lanes)
     except ValueError as error:
@@ -93,6 +99,7 @@ def main(argv: list[str] | None = None) -> None:
     rates = [row["success_rate"] for row in result["sets"] if row["name"].startswith("random-")]
     print(f"random sets: success {100 * min(rates):.1f}-{100 * max(rates):.1f} % (median {100 * np.median(rates):.1f})")
     if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)  # checked before the run, created only now
         args.json.write_text(json.dumps(result, indent=1) + "\n")
 
 

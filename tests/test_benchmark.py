@@ -538,6 +538,21 @@ def test_the_writability_check_leaves_a_symbolic_link_and_its_target_alone(tmp_p
     check_outputs(args)
     assert link.is_symlink() and not (tmp_path / "target.json").exists()
 
+def test_random_path_study_refuses_an_unwritable_json_path_before_its_run(tmp_path, capsys):
+    from evaluation import random_paths
+
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    for target, message in [(blocker / "r.json", "is a file, not a folder"), (tmp_path, "is a directory")]:
+        with pytest.raises(SystemExit):
+            random_paths.main(["--draws", "1", "--episodes", "1", "--json", str(target)])
+        captured = capsys.readouterr()
+        assert message in captured.err and "Traceback" not in captured.err and "random sets" not in captured.out
+    out = tmp_path / "new" / "r.json"  # a missing folder is made when the summary is written
+    random_paths.main(["--draws", "1", "--episodes", "1", "--json", str(out)])
+    assert json.loads(out.read_text())["sets"]
+
+
 def _summary(name: str, kind: str, n: int, shipped_name: str | None = None) -> dict:
     """A result record as ``summarise`` writes it, with round, hand-picked figures."""
     return {"name": name, "kind": kind, "n_primitives": n, "episodes": 200, "successes": 187,
