@@ -22,7 +22,7 @@ field's type (``"false"`` -> ``False``, ``"1e4"`` -> ``10000`` for an ``int``),
 so that command lines and configs share these rules; ``positive_int`` and its
 kin are the ``argparse`` types of every command's counts. ``check_shape`` and
 ``check_finite`` are the array checks every public function of the package uses
-(after ``float_array`` where an array is built once),
+(after ``float_array`` where an array is built once, ``real_array`` for the inputs of every step),
 so that a bad array is refused with the same message everywhere, and ``check_instance``
 its check of an argument that must be one of its objects (a ``Road``); ``check_widths``
 checks the hidden layer sizes of every network config.
@@ -243,6 +243,16 @@ def float_array(name: str, value: object) -> np.ndarray:
     if array.dtype.kind not in "iuf":
         raise ValueError(f"{name} must be an array of real numbers, got dtype {array.dtype}")
     return np.array(array, dtype=float)
+
+
+def real_array(name: str, value: object, dtype: type = np.float64) -> np.ndarray:
+    """``value`` as an array of ``dtype``, refused as ``float_array`` refuses it (text that is not numbers,
+    complex numbers, objects) rather than with numpy's message or a dropped imaginary part. An array of
+    real numbers is not copied when it already has ``dtype``: for inputs of every step (observations, actions)."""
+    array = np.asarray(value)
+    if array.dtype.kind not in "iuf":
+        array = float_array(name, array)
+    return array.astype(dtype, copy=False)
 
 
 def check_finite(name: str, array: np.ndarray) -> None:

@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import torch
 
-from planner.fields import check_finite, is_bool, is_int, random_generator
+from planner.fields import check_finite, is_bool, is_int, random_generator, real_array
 from planner.vehicle import ACTION_DIM
 from skills.envs import ENV_IDS, BatchVectorEnv, plain_env_kwargs
 from skills.features import FeatureLayout
@@ -290,7 +290,7 @@ class SkillSet:
         if not is_bool(deterministic):  # the string "false" is truthy: it would act deterministically
             raise TypeError(f"deterministic must be True or False, got {deterministic!r}")
         generator = None if deterministic else random_generator(rng)
-        obs = np.asarray(obs, dtype=np.float32)
+        obs = real_array("observations", obs, np.float32)
         if obs.ndim not in (1, 2) or obs.shape[-1] != self.layout.dim:
             raise ValueError(f"observations must have shape ({self.layout.dim},) or (B, {self.layout.dim}) "
                              f"({self.layout}), got {obs.shape}")
@@ -304,9 +304,9 @@ class SkillSet:
         if skills.ndim > 1 or (skills.ndim == 1 and skills.shape != (len(obs),)):
             raise ValueError(f"skill indices must be one integer or one per observation ({len(obs)}), "
                              f"got shape {skills.shape}")
-        skills = np.broadcast_to(skills.astype(np.int64), (len(obs),))
-        if np.any((skills < 0) | (skills >= self.n_skills)):
+        if np.any((skills < 0) | (skills >= self.n_skills)):  # before the cast, which wraps a large uint64
             raise ValueError(f"skill indices must be in [0, {self.n_skills - 1}], got {np.unique(skills).tolist()}")
+        skills = np.broadcast_to(skills.astype(np.int64), (len(obs),))
         flip = None
         if self.mirror:
             skills, flip = split_skills(skills, self.n_policy_skills)

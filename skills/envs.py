@@ -29,7 +29,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from planner import vehicle
-from planner.fields import check_finite, check_shape, is_int, plain_dict
+from planner.fields import check_finite, check_shape, is_int, plain_dict, real_array
 from skills.gridworld import GridworldConfig, GridworldCore
 from skills.highway import HighwayConfig, HighwayCore
 
@@ -43,7 +43,7 @@ def _spaces(core: Core) -> tuple[gym.spaces.Box, gym.spaces.Box]:
 
 
 def _check_actions(actions: Any, num_envs: int | None) -> np.ndarray:
-    actions = np.asarray(actions, dtype=float)
+    actions = real_array("action", actions)
     shape = (vehicle.ACTION_DIM,) if num_envs is None else (num_envs, vehicle.ACTION_DIM)
     check_shape("action", actions, shape)
     check_finite("action", actions)

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_fields, check_finite, check_shape, random_generator
+from planner.fields import check_fields, check_finite, check_shape, random_generator, real_array
 from planner.pursuit import LOOKAHEAD_TIME, MIN_LOOKAHEAD, steer_unchecked
 from planner.road import ROAD
 from skills.features import FeatureLayout
@@ -63,7 +63,7 @@ class GaussianPrior:
         One fast test per call (a few microseconds for a training batch); only when it
         fails is it worked out which promise ``mean_std`` broke, for the message.
         """
-        obs = np.asarray(obs, dtype=float)
+        obs = real_array(f"observation for prior {self.name!r}", obs)
         check_shape(f"observation for prior {self.name!r}", obs, (None, self.layout.dim))
         check_finite(f"observation for prior {self.name!r}", obs)
         mean, std = (np.asarray(v, dtype=float) for v in self.mean_std(obs))
@@ -85,7 +85,7 @@ class GaussianPrior:
     def log_prob(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
         """``log pi_prior(action | obs)`` for ``(B, obs_dim)``, ``(B, 2)``: shape ``(B,)``."""
         mean, std = self._checked_mean_std(obs)
-        action = np.asarray(action, dtype=float)
+        action = real_array(f"action for prior {self.name!r}", action)
         check_shape(f"action for prior {self.name!r}", action, (len(mean), vehicle.ACTION_DIM))
         check_finite(f"action for prior {self.name!r}", action)
         z = (action - mean) / std

@@ -330,8 +330,11 @@ def test_presets_refuse_bad_env_settings_when_built(kwargs, words):
     (lambda o: o, True, "skill indices must be integers"),
     (lambda o: o, 10, "skill indices must be in [0, 9]"),
     (lambda o: o, -1, "skill indices must be in [0, 9]"),
+    (lambda o: o, np.uint64(2**63 + 5), f"skill indices must be in [0, 9], got [{2**63 + 5}]"),  # not cast first
+    (lambda o: o + 1j, 0, "observations must be an array of real numbers, got dtype complex"),  # not dropped
+    (lambda o: o.astype(str).astype(object) + "m", 0, "observations must be an array of real numbers"),
 ], ids=["obs-nan", "obs-inf", "obs-3d", "obs-short", "skill-float", "skill-str", "skills-float", "skill-bool",
-        "skill-too-big", "skill-negative"])
+        "skill-too-big", "skill-negative", "skill-huge-uint64", "obs-complex", "obs-words"])
 def test_act_refuses_bad_observations_and_skills(trained, obs, skill, words):
     diayn, path = trained
     skills = load_skills(path)

@@ -246,6 +246,11 @@ def test_bad_actions_raise_value_error_naming_them(env_id):
             env.step(np.array([0.0, bad]))
         with pytest.raises(ValueError, match="action contains NaN or infinite values"):
             envs.step(np.array([[0.0, 0.0], [bad, 0.0], [0.0, 0.0]]))
+    # Complex actions lost their imaginary part with only a warning; words failed in numpy, naming nothing.
+    with pytest.raises(ValueError, match="action must be an array of real numbers, got dtype complex128"):
+        env.step(np.array([0.5j, 0.0]))
+    with pytest.raises(ValueError, match="action must be an array of real numbers"):
+        envs.step([["left", "up"]] * 3)
 
 
 def test_bad_settings_raise_value_error_naming_them():

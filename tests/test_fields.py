@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from baselines.mindisp import load_min_dispersion
-from planner.fields import check_fields, check_finite, coerce_text, file_in_the_way, random_generator
+from planner.fields import check_fields, check_finite, coerce_text, file_in_the_way, random_generator, real_array
 from planner.primitives import OpenLoopPrimitives
 from planner.road import ROAD, Road
 from planner.scenario import Scenario
@@ -215,3 +215,13 @@ def test_check_finite_names_an_array_that_is_not_numbers():
         check_finite("lane y", np.array(["1.0"]))
     with pytest.raises(ValueError, match="pure pursuit y must be numbers, got dtype <U1"):
         pure_pursuit_steer("1", 0.0, 21.0)  # was numpy's TypeError about ufunc 'isfinite'
+
+
+def test_real_array_copies_no_array_of_real_numbers_and_refuses_what_float_array_refuses():
+    obs = np.zeros((3, 2), dtype=np.float32)
+    assert real_array("obs", obs, np.float32) is obs  # a per-step input is not copied
+    assert real_array("obs", [[1, 2]]).dtype == np.float64
+    with pytest.raises(ValueError, match="obs must be an array of real numbers, got dtype complex128"):
+        real_array("obs", [1j, 0.0])
+    with pytest.raises(ValueError, match="obs must be an array of real numbers"):
+        real_array("obs", ["left"])

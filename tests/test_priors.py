@@ -182,6 +182,10 @@ def test_bad_input_raises_value_error_naming_it():
     assert prior.sample(obs, None).shape == prior.sample(obs, np.random.RandomState(0)).shape == (3, 2)
     with pytest.raises(ValueError, match="action for prior 'diagonal'.*NaN"):
         prior.log_prob(obs, np.array([[0.0, 0.0], [np.nan, 0.0], [0.0, 0.0]]))
+    with pytest.raises(ValueError, match="action for prior 'diagonal' must be an array of real numbers, got dtype complex"):
+        prior.log_prob(obs, action + 1j)
+    with pytest.raises(ValueError, match="observation for prior 'diagonal' must be an array of real numbers"):
+        prior.log_prob([["x", "y"]] * 3, action)
     with pytest.raises(ValueError, match=r"action for prior 'diagonal' must have shape \(3, 2\)"):
         prior.log_prob(obs, np.zeros((3, 3)))
     with pytest.raises(ValueError, match="prior 'lane_keeping' needs observation feature.*heading, speed"):
