@@ -20,7 +20,7 @@ from evaluation.primitive_sets import Entry, PrimitiveSpec, load_entry, provenan
 from evaluation.scenarios import episode_seed, plan_episode
 from evaluation.stats import mean_interval, paired_comparison, wilson_interval
 from planner import vehicle
-from planner.fields import is_int
+from planner.fields import is_bool, is_int
 from planner.primitives import PRIMITIVE_SET_MEMBERS, PrimitiveSet
 from planner.search import PlanConfig, check_plan_config, check_primitive_set
 
@@ -221,6 +221,8 @@ def run_benchmark(
     """
     check_run_settings(episodes, seed, workers)
     check_plan_config(config)
+    if not is_bool(progress):  # the string "no" is truthy: it would draw the bars
+        raise ValueError(f"progress must be True or False, got {progress!r}")
     # One entry: list() would fail on it, or split a name into letters.
     if isinstance(primitive_sets, (str, PrimitiveSpec, PrimitiveSet)):
         raise ValueError(f"run_benchmark takes a list of primitive sets, got one: {primitive_sets!r}; "

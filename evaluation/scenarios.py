@@ -13,7 +13,7 @@ import numpy as np
 from planner.fields import is_int
 from planner.primitives import PrimitiveSet
 from planner.scenario import Scenario
-from planner.search import PlanConfig, PlanResult, plan
+from planner.search import PlanConfig, PlanResult, check_plan_config, plan
 
 
 def episode_seed(run_seed: int, episode: int) -> int:
@@ -31,5 +31,6 @@ def make_scenario(run_seed: int, episode: int) -> Scenario:
 
 def plan_episode(primitives: PrimitiveSet, run_seed: int, episode: int, config: PlanConfig) -> tuple[Scenario, PlanResult]:
     """The scenario of ``episode`` and its plan; the search's own randomness is seeded from the episode too."""
+    check_plan_config(config)  # before replace(), whose TypeError names neither the argument nor its type
     scenario = make_scenario(run_seed, episode)
     return scenario, plan(scenario, primitives, replace(config, seed=episode_seed(run_seed, episode) % 2**31))

@@ -15,7 +15,7 @@ import scipy.stats
 from baselines import mindisp
 from evaluation.cli import build_parser, check_outputs, main
 from evaluation.primitive_sets import PrimitiveSpec
-from evaluation.runner import TIMING_FIELDS, run_benchmark
+from evaluation.runner import TIMING_FIELDS, run_benchmark, run_episode
 from evaluation.scenarios import episode_seed, make_scenario, plan_episode
 from evaluation.schema import RESULT_SCHEMA
 from evaluation.stats import mean_interval, paired_comparison, wilson_interval
@@ -51,6 +51,15 @@ def test_episode_seeds_refuse_bad_run_seeds_and_episodes_by_name(run_seed, episo
     for function in (episode_seed, make_scenario):
         with pytest.raises(ValueError, match=message):
             function(run_seed, episode)
+
+
+def test_episode_planning_refuses_a_config_that_is_not_a_plan_config():
+    for config in ({"budget": 100}, None):  # replace() failed with "should be called on dataclass instances"
+        for function in (plan_episode, run_episode):
+            with pytest.raises(ValueError, match="config must be a planner.search.PlanConfig"):
+                function(MD10.load(), 0, 0, config)
+    with pytest.raises(ValueError, match="progress must be True or False, got 'no'"):
+        run_benchmark([MD10], episodes=1, progress="no")
 
 
 def test_the_run_seed_changes_the_scenarios_and_each_episode_seeds_its_own_search():
