@@ -29,7 +29,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from planner.fields import check_fields, check_widths, plain_dict
+from planner.fields import check_fields, check_instance, check_widths, is_int, plain_dict
 from skills.envs import BatchVectorEnv
 from skills.features import parse_names
 from skills.mirror import MirroredActor
@@ -140,6 +140,10 @@ class DIAYN:
                 f"{type(env).__name__}: make one with gymnasium.make_vec('skillplan/Highway-v0', num_envs=N) "
                 f"(no vectorization_mode, or 'vector_entry_point'), skills.envs.make_highway_vec(N) or a "
                 f"preset's make_env()")
+        check_instance("config", config, DIAYNConfig)  # a dict failed later, "'dict' object has no attribute ..."
+        check_instance("sac_config", sac_config, SACConfig)
+        if not is_int(seed) or seed < 0:  # numpy says "expected non-negative integer", naming no argument
+            raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
         if env.num_envs != config.num_envs:
             raise ValueError(f"env has {env.num_envs} environments but config.num_envs is {config.num_envs}")
         self.env, self.config, self.seed = env, config, seed

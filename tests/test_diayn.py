@@ -2,6 +2,7 @@
 
 import copy
 import math
+import re
 
 import gymnasium as gym
 import numpy as np
@@ -283,3 +284,15 @@ def test_each_update_steps_the_discriminator_on_its_own_batch_gradient():
         torch.testing.assert_close(param.grad, grad)
     assert any(not torch.equal(a, b) for a, b in zip(diayn.discriminator.parameters(), before.parameters()))
 
+
+
+@pytest.mark.parametrize("config, sac_config, seed, message", [
+    ({"n_skills": 4}, SACConfig(), 0, "config must be a skills.diayn.DIAYNConfig, got a dict"),
+    (DIAYNConfig(), None, 0, "sac_config must be a skills.sac.SACConfig, got a NoneType"),
+    (DIAYNConfig(), SACConfig(), -1, "seed must be an integer >= 0, got -1"),
+    (DIAYNConfig(), SACConfig(), 1.5, "seed must be an integer >= 0, got 1.5"),
+], ids=["config-dict", "sac-none", "seed-negative", "seed-float"])
+def test_diayn_refuses_bad_configs_and_seeds_by_name(config, sac_config, seed, message):
+    """Before: AttributeErrors ("'dict' object has no attribute 'num_envs'") and numpy's seed messages."""
+    with pytest.raises(ValueError, match=re.escape(message)):
+        DIAYN(make_highway_vec(10), config, sac_config, seed=seed)
