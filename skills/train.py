@@ -279,6 +279,9 @@ def run(
         raise KeyboardInterrupt(f"training interrupted after step {diayn.total_steps} of {steps}; "
                                 f"{_how_to_go_on(out, saved_steps)} (checkpoints every {checkpoint_every} "
                                 f"iterations, {ckpt_path})") from None
+    except OSError as err:  # a full disk or a folder made read-only: what was saved is kept, say how to go on
+        raise OSError(f"{err}; training stopped at step {diayn.total_steps} of {steps}: "
+                      f"{_how_to_go_on(out, saved_steps)}") from None
     finally:
         bar.close()  # before any message, which then gets a line of its own
     return skills

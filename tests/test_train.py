@@ -627,6 +627,22 @@ def test_a_failed_checkpoint_write_keeps_the_last_one_and_says_so(tmp_path, monk
     assert stop.value.code == 1 and capsys.readouterr().err.splitlines()[-1].startswith("skill-train: cannot write ")
 
 
+def test_a_failed_final_export_says_that_resume_finishes_it(tmp_path, monkeypatch, capsys):
+    """The checkpoint of the last step is written before skills.pt: a run whose export fails loses nothing."""
+    def disk_full(skills, path):
+        raise OSError(f"cannot write {path} (0 MiB left on its disk) [OSError: No space left]; nothing was written")
+
+    monkeypatch.setattr(skills.train, "save_skills", disk_full)
+    with pytest.raises(SystemExit) as stop:
+        main(["gridworld", "--steps", "400", "--out", str(tmp_path)])
+    assert stop.value.code == 1
+    assert capsys.readouterr().err.splitlines()[-1].endswith(
+        "nothing was written; training stopped at step 400 of 400: continue from its checkpoint at step 400 with --resume")
+    monkeypatch.undo()
+    main(["gridworld", "--steps", "400", "--out", str(tmp_path), "--resume"])  # no step trained again: only the export
+    assert load_skills(tmp_path / "skills.pt").steps == 400
+
+
 def test_the_progress_bar_shows_the_iteration_it_counts(tmp_path, monkeypatch):
     shown = []
     real_update = skills.train.tqdm.update
