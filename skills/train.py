@@ -217,6 +217,11 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
     if export_every < 0 or export_every % per_iteration or export_every > steps:
         raise ValueError(f"export_every must be 0 (off) or a positive multiple of {per_iteration} (the steps per "
                          f"iteration of {preset.name}) up to the run's {steps} steps, got {export_every}")
+    cfg = preset.diayn
+    if steps < cfg.learning_starts or not cfg.updates_per_iteration:  # a smoke test, or a mistake: say which it gives
+        print(f"skill-train: note: {preset.name} makes no gradient update in {steps} steps (learning_starts "
+              f"{cfg.learning_starts}, updates_per_iteration {cfg.updates_per_iteration}): its skills.pt holds "
+              f"the untrained policy", file=sys.stderr)
     out.mkdir(parents=True, exist_ok=True)
     _write_rows(csv_path, rows, "w")
     return diayn, export_every

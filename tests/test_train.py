@@ -643,6 +643,17 @@ def test_a_failed_final_export_says_that_resume_finishes_it(tmp_path, monkeypatc
     assert load_skills(tmp_path / "skills.pt").steps == 400
 
 
+def test_a_run_too_short_to_learn_says_that_its_skills_are_untrained(tmp_path, capsys):
+    main(["gridworld", "--steps", "400", "--out", str(tmp_path / "short")])  # learning starts at 2000 steps
+    assert ("gridworld makes no gradient update in 400 steps (learning_starts 2000, updates_per_iteration 200): its "
+            "skills.pt holds the untrained policy") in capsys.readouterr().err
+    assert load_skills(tmp_path / "short" / "skills.pt").steps == 400  # written all the same: a smoke test is fine
+    main(["gridworld", "--steps", "400", "--out", str(tmp_path / "none"), "--set", "diayn.updates_per_iteration=0"])
+    assert "no gradient update" in capsys.readouterr().err
+    train(_tiny(), tmp_path / "learns", steps=200, progress=False)  # learning starts after 100 steps
+    assert "no gradient update" not in capsys.readouterr().err
+
+
 def test_the_progress_bar_shows_the_iteration_it_counts(tmp_path, monkeypatch):
     shown = []
     real_update = skills.train.tqdm.update
