@@ -12,12 +12,18 @@ import math
 import numpy as np
 from scipy import stats
 
+from planner.fields import is_finite_real, is_int
+
 #: resamples of every bootstrap interval; its seed is fixed so that tables are reproducible
 BOOTSTRAP_RESAMPLES = 4999
 
 
 def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[float, float]:
     """95 % Wilson score interval of a success rate (well behaved near 0 % and 100 %)."""
+    if not (is_int(successes) and is_int(trials)):  # 1.5 successes gave an interval, a NaN z gave [0, 1]
+        raise ValueError(f"successes and trials must be integers, got {successes!r}, {trials!r}")
+    if not (is_finite_real(z) and z > 0):
+        raise ValueError(f"z must be a finite number > 0, got {z!r}")
     if trials <= 0:
         raise ValueError(f"trials must be > 0, got {trials}")
     if not 0 <= successes <= trials:

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import re
 import subprocess
 import sys
 import time
@@ -171,6 +172,18 @@ def test_wilson_interval_known_values():
     assert low == pytest.approx(0.7786, abs=1e-4) and high == pytest.approx(0.9147, abs=1e-4)
     assert wilson_interval(0, 10)[0] == pytest.approx(0.0) and wilson_interval(10, 10)[1] == pytest.approx(1.0)
     assert wilson_interval(10, 10)[0] == pytest.approx(0.7225, abs=1e-4)  # n / (n + z^2)
+
+
+@pytest.mark.parametrize("args, message", [
+    ((1.5, 3), "successes and trials must be integers, got 1.5, 3"),  # an interval of 1.5 successes before
+    ((1, 3.0), "successes and trials must be integers, got 1, 3.0"),
+    ((1, 3, float("nan")), "z must be a finite number > 0, got nan"),  # [0.0, 1.0] before, without a word
+    ((1, 3, -1.96), "z must be a finite number > 0, got -1.96"),
+])
+def test_wilson_interval_refuses_counts_that_are_not_integers_and_a_bad_z(args, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        wilson_interval(*args)
+    assert wilson_interval(np.int64(1), np.int64(3)) == wilson_interval(1, 3)
 
 
 def test_mean_interval_covers_the_mean_and_refuses_bad_values():
