@@ -290,6 +290,8 @@ class SkillSet:
         if not is_bool(deterministic):  # the string "false" is truthy: it would act deterministically
             raise TypeError(f"deterministic must be True or False, got {deterministic!r}")
         generator = None if deterministic else random_generator(rng)
+        if isinstance(obs, torch.Tensor):  # a tensor that requires grad cannot become an array by itself
+            obs = obs.detach().cpu()
         obs = real_array("observations", obs, np.float32)
         if obs.ndim not in (1, 2) or obs.shape[-1] != self.layout.dim:
             raise ValueError(f"observations must have shape ({self.layout.dim},) or (B, {self.layout.dim}) "
@@ -298,6 +300,8 @@ class SkillSet:
         single = obs.ndim == 1
         obs = np.atleast_2d(obs)
         skills = np.asarray(skill)
+        if is_int(skill) and skills.dtype == object:  # beyond 64 bits: an integer, but no skill index
+            raise ValueError(f"skill indices must be in [0, {self.n_skills - 1}], got {skill}")
         if not np.issubdtype(skills.dtype, np.integer):
             got = repr(skill) if skills.ndim == 0 else f"an array of {skills.dtype}"
             raise ValueError(f"skill indices must be integers, got {got}")

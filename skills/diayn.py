@@ -226,6 +226,8 @@ class DIAYN:
     def collect(self, n_steps: int) -> dict[str, float]:
         """Step the vector env for ``n_steps`` environment steps in all; store the transitions."""
         n_envs, cfg = self.env.num_envs, self.config
+        if not is_int(n_steps) or n_steps < 0 or n_steps % n_envs:  # 5 steps of 10 envs collected nothing
+            raise ValueError(f"n_steps must be a multiple of num_envs ({n_envs}) >= 0, got {n_steps!r}")
         finished_returns, finished_lengths = [], []
         for _ in range(n_steps // n_envs):
             x = self.policy_input(self.obs, self.skills)

@@ -319,6 +319,13 @@ def test_presets_refuse_bad_env_settings_when_built(kwargs, words):
         replace(get_preset("traffic_prior"), env_kwargs=kwargs)
 
 
+def test_act_takes_a_tensor_that_requires_grad(trained):
+    diayn, path = trained
+    skills = load_skills(path)
+    obs = diayn.env.reset(seed=0)[0]
+    np.testing.assert_array_equal(skills.act(torch.tensor(obs, requires_grad=True), 1), skills.act(obs, 1))
+
+
 @pytest.mark.parametrize("obs, skill, words", [
     (lambda o: np.where(np.arange(len(o)) == 1, np.nan, o), 0, "observations contains NaN or infinite"),
     (lambda o: np.full_like(o, np.inf), 0, "observations contains NaN or infinite"),
@@ -331,10 +338,11 @@ def test_presets_refuse_bad_env_settings_when_built(kwargs, words):
     (lambda o: o, 10, "skill indices must be in [0, 9]"),
     (lambda o: o, -1, "skill indices must be in [0, 9]"),
     (lambda o: o, np.uint64(2**63 + 5), f"skill indices must be in [0, 9], got [{2**63 + 5}]"),  # not cast first
+    (lambda o: o, 2**70, f"skill indices must be in [0, 9], got {2**70}"),  # an integer, if not a 64-bit one
     (lambda o: o + 1j, 0, "observations must be an array of real numbers, got dtype complex"),  # not dropped
     (lambda o: o.astype(str).astype(object) + "m", 0, "observations must be an array of real numbers"),
 ], ids=["obs-nan", "obs-inf", "obs-3d", "obs-short", "skill-float", "skill-str", "skills-float", "skill-bool",
-        "skill-too-big", "skill-negative", "skill-huge-uint64", "obs-complex", "obs-words"])
+        "skill-too-big", "skill-negative", "skill-huge-uint64", "skill-beyond-64-bits", "obs-complex", "obs-words"])
 def test_act_refuses_bad_observations_and_skills(trained, obs, skill, words):
     diayn, path = trained
     skills = load_skills(path)

@@ -153,6 +153,14 @@ def test_beta_warmup_ramps_the_prior_weight_into_the_reward():
         DIAYNConfig(beta_warmup_steps=-1)
 
 
+@pytest.mark.parametrize("n_steps", [2, 5, -4, 4.0])
+def test_collect_refuses_steps_that_are_not_whole_rounds_of_the_envs(n_steps):
+    diayn = _small(make_highway_vec(4))
+    with pytest.raises(ValueError, match=r"n_steps must be a multiple of num_envs \(4\)"):
+        diayn.collect(n_steps)  # 2 or 5 steps of 4 envs silently collected nothing, or 4 steps
+    assert diayn.total_steps == 0
+
+
 def test_relative_features_are_seen_as_the_change_since_the_episode_start():
     env = make_highway_vec(4, start_lane="random")
     diayn = _small(env, features="speed,y", relative_features="y")
