@@ -399,7 +399,7 @@ def load_skills(path: str | os.PathLike) -> SkillSet:
     for name, kind in _SKILL_FIELDS.items():
         if name not in data:
             raise CheckpointError(f"{path}: missing field {name!r}")
-        if not isinstance(data[name], kind) or (kind is float and isinstance(data[name], bool)):
+        if not isinstance(data[name], kind) or (kind in (int, float) and isinstance(data[name], bool)):
             raise CheckpointError(f"{path}: field {name!r} has type {type(data[name]).__name__}")
     try:
         layers = [(w, b) for w, b in data["policy"]]
@@ -411,6 +411,9 @@ def load_skills(path: str | os.PathLike) -> SkillSet:
             if not isinstance(meta[name], kind):
                 raise CheckpointError(f"{path}: field {name!r} has type {type(meta[name]).__name__}")
         meta["policy"] = layers
+        relative = (meta["training"] or {}).get("diayn", {}).get("relative_features", "")
+        if not isinstance(relative, str):
+            raise CheckpointError(f"{path}: field 'training' holds relative_features of type {type(relative).__name__}")
         return SkillSet(meta, source=str(path))
     except CheckpointError:
         raise

@@ -265,12 +265,14 @@ def test_flipped_tensor_bytes_fail_the_crc_check(tmp_path):
     (lambda d: {"env_id": "skillplan/Gridworld-v0", "env_kwargs": {}}, ("observation layout", "Gridworld")),
     (lambda d: {"features": "speed,wings"}, ("features 'speed,wings'", "unknown observation feature 'wings'")),
     (lambda d: {"prior": 3}, ("field 'prior' has type int",)),
+    (lambda d: {"seed": True}, ("field 'seed' has type bool",)),
+    (lambda d: {"training": {"diayn": {"relative_features": 3}}}, ("'training'", "relative_features of type int")),
     (lambda d: {"beta": float("nan")}, ("beta, steps and seed must be finite and >= 0",)),
     (lambda d: {"steps": -5}, ("beta, steps and seed must be finite and >= 0",)),
     (lambda d: {"n_skills": 1}, ("n_skills must be >= 2, got 1",)),
 ], ids=["scale-0", "scale-negative", "scale-inf", "offset-nan", "log-std-nan", "log-std-inverted", "weights-nan",
         "unknown-setting", "bad-setting-value", "fixed-setting", "other-env", "gridworld-env", "unknown-feature",
-        "prior-not-a-name", "beta-nan", "steps-negative", "one-skill"])
+        "prior-not-a-name", "seed-bool", "relative-features-int", "beta-nan", "steps-negative", "one-skill"])
 def test_metadata_values_are_checked(trained, tmp_path, change, words):
     _, path = trained
     data = torch.load(path, weights_only=True)
