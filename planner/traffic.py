@@ -17,10 +17,15 @@ from planner import vehicle
 from planner.fields import check_fields, check_finite, check_instance, check_shape, float_array, seeded_generator
 from planner.road import CRUISE_SPEED, ROAD, Road
 
+#: Most candidate slots per lane. Every collision test scans every vehicle of a scene, and the vector
+#: environments pad each episode's traffic to ``n_lanes x`` slots rows: 10 000 (250 km of road at the
+#: default 25 m, 625 times the default's 16 slots) keeps 64 episodes of 5 lanes at 100 MB.
+MAX_SLOTS = 10_000
+
 
 @dataclass(frozen=True)
 class TrafficConfig:
-    """How traffic is populated (defaults: the paper's appendix B.3)."""
+    """How traffic is populated (defaults: the paper's appendix B.3), at most ``MAX_SLOTS`` slots per lane."""
 
     slot_spacing: float = 25.0
     window: tuple[float, float] = (-200.0, 200.0)
@@ -38,6 +43,10 @@ class TrafficConfig:
             raise ValueError(f"window must be (low, high) with low < high, got {self.window}")
         if not 0.0 <= self.p_occupied <= 1.0:
             raise ValueError(f"p_occupied must be in [0, 1], got {self.p_occupied}")
+        n_slots = (self.window[1] - self.window[0]) / self.slot_spacing  # np.arange's count, before its ceil
+        if not n_slots <= MAX_SLOTS:  # inf too: a window wider than a float can hold
+            raise ValueError(f"slot_spacing={self.slot_spacing!r} over window={self.window!r} gives {n_slots:.3g} slots "
+                             f"per lane, more than MAX_SLOTS = {MAX_SLOTS}: widen slot_spacing or narrow the window")
         if not self.offset_range[0] <= self.offset_range[1]:
             raise ValueError(f"offset_range must be (low, high), got {self.offset_range}")
         if not vehicle.MIN_SPEED <= self.speed <= vehicle.MAX_SPEED:

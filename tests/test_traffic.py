@@ -1,11 +1,13 @@
 """Traffic scenes of appendix B.3: statistics over many seeds, and their motion."""
 
+import re
+
 import numpy as np
 import pytest
 
 from planner import collision
 from planner.road import ROAD
-from planner.traffic import TrafficConfig, TrafficScene, generate_traffic
+from planner.traffic import MAX_SLOTS, TrafficConfig, TrafficScene, generate_traffic
 
 N_SCENES = 1000
 SLOTS = np.arange(-200.0, 200.0, 25.0)  # 16 candidate slots per lane
@@ -142,6 +144,19 @@ def test_bad_states_raise_value_error():
 def test_bad_traffic_config_names_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):
         TrafficConfig(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs, count", [({"slot_spacing": 1e-9}, "4e+11"), ({"window": (-1e12, 1e12)}, "8e+10"),
+                                           ({"window": (-1e308, 1e308)}, "inf")])
+def test_too_many_slots_are_refused_at_construction_naming_the_bound(kwargs, count):
+    """Was a MemoryError (or numpy's "Maximum allowed size exceeded") at the first scene drawn."""
+    with pytest.raises(ValueError, match=rf"slot_spacing=.* over window=.* gives {re.escape(count)} slots per lane, "
+                                         rf"more than MAX_SLOTS = {MAX_SLOTS}"):
+        TrafficConfig(**kwargs)
+    widest = TrafficConfig(slot_spacing=1.0, window=(0.0, float(MAX_SLOTS)))  # the bound itself is allowed
+    assert widest.max_vehicles() == ROAD.n_lanes * MAX_SLOTS
+    assert len(TrafficConfig(slot_spacing=1e300).slots()) == 1  # a huge spacing is one slot, not an error
+
 
 def _lane_dx(scene, lane):
     return np.sort(scene.initial[ROAD.lane_index(scene.initial[:, 1]) == lane, 0])
