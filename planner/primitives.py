@@ -63,9 +63,10 @@ def checked_rollout(primitives: PrimitiveSet, states: np.ndarray, indices: np.nd
 
 
 def check_paths(primitives: PrimitiveSet, states: np.ndarray, paths: np.ndarray) -> np.ndarray:
-    """``paths`` returned by ``primitives`` from ``states`` as float64, refused unless real numbers of shape
-    ``(B, n_steps + 1, 4)``, finite and starting at ``states``: within 1e-9, or within the rounding of a
-    narrower float type (float32 paths, as a torch model returns them, round the float64 start)."""
+    """``paths`` returned by ``primitives`` from ``states`` as float64, refused unless floats (float32 or wider;
+    real numbers held as objects are cast) of shape ``(B, n_steps + 1, 4)``, finite, with speeds in
+    ``[MIN_SPEED, MAX_SPEED]`` and starting at ``states``: within 1e-9, or within the rounding of float32
+    (paths from a torch model round the float64 start). The message names the set and the problem."""
     try:
         paths = np.asarray(paths)
         if paths.dtype.kind == "O":  # numbers of mixed Python / numpy types (not None, strings or bools)
@@ -75,8 +76,14 @@ def check_paths(primitives: PrimitiveSet, states: np.ndarray, paths: np.ndarray)
     except (TypeError, ValueError, RuntimeError) as exc:  # ragged lists, non-numbers, a torch tensor needing grad
         raise ValueError(f"primitive set {primitives.name!r} returned paths that are not an array of numbers "
                          f"({exc})") from None
-    if paths.dtype.kind not in "fiu":
-        raise ValueError(f"primitive set {primitives.name!r} returned paths of dtype {paths.dtype}, expected real numbers")
+    dtype = paths.dtype
+    if dtype.kind not in "fiu":
+        raise ValueError(f"primitive set {primitives.name!r} returned paths of dtype {dtype}, expected real numbers")
+    if dtype.kind != "f" or dtype.itemsize < 4:  # integers, float16: states too coarse to plan with
+        coarse = ("holds only whole metres, radians and m/s" if dtype.kind != "f"
+                  else f"resolves x = 200 m only to {float(np.spacing(dtype.type(200.0))):g} m")
+        raise ValueError(f"primitive set {primitives.name!r} returned paths of dtype {dtype}, expected float32 or "
+                         f"float64 ({dtype} {coarse})")
     expected = (len(states), primitives.n_steps + 1, vehicle.STATE_DIM)
     if paths.shape != expected:
         rows = (f": one path per (state, index) pair it was given, {len(states)} here, not one per primitive"
@@ -85,18 +92,22 @@ def check_paths(primitives: PrimitiveSet, states: np.ndarray, paths: np.ndarray)
             f"primitive set {primitives.name!r} returned paths of shape {paths.shape}, "
             f"expected {expected} (B, n_steps + 1, 4) for its declared n_steps={primitives.n_steps}{rows}"
         )
-    dtype = paths.dtype
-    narrow = dtype.kind == "f" and dtype.itemsize < 8
+    narrow = dtype.itemsize < 8
     relative = 4.0 * float(np.finfo(dtype).eps) if narrow else 0.0  # a few units of the type's rounding
     paths, states = np.ascontiguousarray(paths, dtype=float), np.ascontiguousarray(states, dtype=float)
     problem = _path_problem(paths, states, 1e-9, relative)
     if problem == _NOT_FINITE:
         raise ValueError(f"primitive set {primitives.name!r} returned NaN or infinite states")
     if problem == _OTHER_START:
-        worst = float(np.abs(paths[:, 0] - states).max())
+        worst = float(np.nanmax(np.abs(paths[:, 0] - states)))  # NaN may start a later path
         allowed = "1e-09" + (f" + {relative:.3g} x |state|, for {dtype.name} rounding" if narrow else "")
         raise ValueError(f"primitive set {primitives.name!r} returned paths that do not start at the given states "
                          f"(row 0 is up to {worst:.3g} off; allowed: {allowed})")
+    if problem == _BAD_SPEED:
+        speeds = paths[..., 3]
+        raise ValueError(f"primitive set {primitives.name!r} returned speeds (column 3 of (x, y, theta, v)) outside "
+                         f"[{vehicle.MIN_SPEED}, {vehicle.MAX_SPEED}] m/s, which the vehicle model never leaves: "
+                         f"{speeds.min():g}..{speeds.max():g}")
     return paths
 
 
@@ -114,16 +125,23 @@ def _all_finite(values: np.ndarray) -> bool:
 
 @numba.njit(cache=True)
 def _path_problem(paths: np.ndarray, states: np.ndarray, absolute: float, relative: float) -> int:
-    """0 for finite paths that start at ``states`` (within ``absolute + relative x |state|``), else
-    ``_NOT_FINITE`` or ``_OTHER_START``: one compiled pass, as this runs on every expansion (numpy's
-    version cost 8 us per call of ten paths)."""
-    if not _all_finite(paths):
+    """0 for finite paths that start at ``states`` (within ``absolute + relative x |state|``) with speeds in
+    ``[MIN_SPEED, MAX_SPEED]``, else ``_NOT_FINITE``, ``_OTHER_START`` or ``_BAD_SPEED``, in that order: one
+    compiled, branch-free pass over the states, as this runs on every expansion (numpy's version of the
+    first two tests cost 8 us per call of ten paths)."""
+    rows = paths.reshape(-1, paths.shape[2])
+    plausible = True  # every entry finite (z - z is NaN for NaN and +-inf), every speed in range
+    for i in range(len(rows)):
+        x, y, theta, v = rows[i, 0], rows[i, 1], rows[i, 2], rows[i, 3]
+        plausible &= ((x - x == 0.0) & (y - y == 0.0) & (theta - theta == 0.0)
+                      & (v >= vehicle.MIN_SPEED) & (v <= vehicle.MAX_SPEED))
+    if not plausible and not _all_finite(paths):
         return _NOT_FINITE
     for b in range(paths.shape[0]):
         for d in range(paths.shape[2]):
             if not abs(paths[b, 0, d] - states[b, d]) <= absolute + relative * abs(states[b, d]):
                 return _OTHER_START
-    return 0
+    return 0 if plausible else _BAD_SPEED
 
 
 def check_rollout_inputs(primitives: PrimitiveSet, states: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

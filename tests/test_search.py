@@ -371,6 +371,45 @@ def test_float32_paths_are_accepted_within_their_rounding_and_planned_in_float64
 
 
 
+class Unchecked:
+    """A user's set that checks nothing: its paths reach the goal lane in one primitive, ``edit``-ed."""
+
+    name, n_primitives, n_steps, adaptive = "unchecked", 1, 10, False
+
+    def __init__(self, edit):
+        self.edit = edit
+
+    def rollout(self, states, indices):
+        return self.edit(vehicle.rollout(states, keep_left_right().controls[[1]].repeat(len(states), axis=0)))
+
+
+def _with_speeds(speeds):
+    def edit(paths):
+        paths[:, 1:, 3] = speeds
+        return paths
+    return edit
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda p: p.astype(np.float16), r"paths of dtype float16, expected float32 or float64 \(float16 resolves x = 200 m only to 0.125 m\)"),
+    (lambda p: p.astype(np.int32), r"paths of dtype int32, expected float32 or float64 \(int32 holds only whole metres"),
+    (lambda p: np.round(p).astype(np.int64), "paths of dtype int64, expected float32 or float64"),  # was "do not start at"
+    (_with_speeds(-1.0), r"speeds \(column 3 of \(x, y, theta, v\)\) outside \[0.0, 40.0\] m/s, .*: -1\.\.21"),
+    (_with_speeds(40.5), r"speeds .* outside \[0.0, 40.0\] m/s, .*: 21\.\.40\.5"),
+])
+def test_paths_of_a_coarse_dtype_or_impossible_speeds_are_refused_by_name(edit, message):
+    """float16 and integer paths were planned with (the first reaching the goal lane), and so were speeds
+    the vehicle model never reaches: a plan with a negative speed, or a later "start speeds" error that
+    blamed the planner's call rather than the set's output."""
+    scenario = Scenario.from_vehicles(np.zeros((0, 4)), start_state(0), goal_lane=1)
+    assert plan(scenario, Unchecked(lambda p: p)).success
+    with pytest.raises(ValueError, match=f"^primitive set 'unchecked' returned {message}"):
+        plan(scenario, Unchecked(edit))
+    # The check is the planner's; checked_rollout (for callers outside it) shares it.
+    with pytest.raises(ValueError, match=message):
+        checked_rollout(Unchecked(edit), np.array([start_state(0)]), np.zeros(1, int))
+    assert plan(scenario, Unchecked(lambda p: p.astype(np.longdouble))).success  # wider floats are fine
+
 def test_torch_paths_are_planned_and_ones_that_need_grad_are_refused_by_name():
     """A torch model's output converts as numpy's arrays do; one still tracking gradients cannot, and the
     planner's message names the set, not only torch's."""
