@@ -104,7 +104,8 @@ def path_collides(paths: np.ndarray, start_step: int | np.ndarray, scene: Traffi
     """True for each ``(C, T + 1, 4)`` path whose any state overlaps traffic at its time.
 
     State ``j`` of path ``c`` is at time step ``start_step[c] + j`` (or ``start_step + j``).
-    This is the planner's innermost loop: compiled, it stops at a path's first hit.
+    This is the planner's innermost loop: compiled, it stops at a path's first hit. ``scene`` is not
+    checked here: ``Scenario`` and ``plan`` check theirs once (a ``TypeError`` naming it).
     """
     paths = np.ascontiguousarray(paths, dtype=float)
     if paths.ndim != 3 or paths.shape[2] != vehicle.STATE_DIM:  # not check_shape: this runs per expansion

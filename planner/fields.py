@@ -24,7 +24,8 @@ kin are the ``argparse`` types of every command's counts. ``check_shape`` and
 ``check_finite`` are the array checks every public function of the package uses
 (after ``float_array`` where an array is built once, ``real_array`` for the inputs of every step),
 so that a bad array is refused with the same message everywhere, and ``check_instance``
-its check of an argument that must be one of its objects (a ``Road``); ``check_widths``
+its check of an argument that must be one of its objects (a ``Road``; ``WrongTypeError``, a
+``TypeError`` that is also a ``ValueError``); ``check_widths``
 checks the hidden layer sizes of every network config.
 """
 
@@ -220,13 +221,18 @@ def check_widths(name: str, widths: tuple[int, ...]) -> None:
         raise ValueError(f"{name} must be a non-empty tuple of positive widths, got {widths}")
 
 
+class WrongTypeError(TypeError, ValueError):
+    """An argument that is not of the type it must be: a ``TypeError``, and a ``ValueError`` as well, so that
+    the commands and callers that turn a bad setting (a ``ValueError``) into one line keep doing so."""
+
+
 def check_instance(name: str, value: object, expected: type) -> None:
-    """Raise ``ValueError`` naming ``name`` unless ``value`` is an ``expected`` (a dict of a config's
+    """Raise ``WrongTypeError`` naming ``name`` unless ``value`` is an ``expected`` (a dict of a config's
     fields, a number or an array in its place fails later with an ``AttributeError`` that names neither)."""
     if not isinstance(value, expected):
         hint = f" (build one with {expected.__name__}(**settings))" if isinstance(value, dict) else ""
-        raise ValueError(f"{name} must be a {expected.__module__}.{expected.__name__}, "
-                         f"got a {type(value).__name__}{hint}")
+        raise WrongTypeError(f"{name} must be a {expected.__module__}.{expected.__name__}, "
+                             f"got a {type(value).__name__}{hint}")
 
 
 def float_array(name: str, value: object) -> np.ndarray:

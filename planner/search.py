@@ -292,8 +292,7 @@ class _Tree:
 
 def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = PlanConfig()) -> PlanResult:
     """Search a collision-free path of primitives from ``scenario.start`` to its goal lane."""
-    if not isinstance(scenario, Scenario):
-        raise ValueError(f"plan(scenario, primitives, config): scenario must be a Scenario, got a {type(scenario).__name__}")
+    check_instance("plan scenario", scenario, Scenario)  # once: collision.path_collides reads its traffic unchecked
     check_plan_config(config)
     check_primitive_set(primitives)
     check_horizon(config, primitives)

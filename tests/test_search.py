@@ -182,9 +182,8 @@ def test_objects_without_the_interface_and_short_horizons_are_refused():
                                          "n_steps, adaptive, rollout$"):
         plan(scenario, object())
     # Arguments swapped: one line naming the types, not the objects' reprs.
-    with pytest.raises(ValueError, match="scenario must be a Scenario, got a OpenLoopPrimitives") as caught:
+    with pytest.raises(TypeError, match="^plan scenario must be a planner.scenario.Scenario, got a OpenLoopPrimitives$"):
         plan(keep_left_right(), scenario)
-    assert "\n" not in str(caught.value)
     with pytest.raises(ValueError, match="^a Scenario lacks the PrimitiveSet interface"):
         plan(scenario, scenario)
     with pytest.raises(ValueError, match="horizon=5 .*keep-left-right"):
@@ -431,6 +430,22 @@ def test_badly_typed_declarations_are_refused(attr, value):
     with pytest.raises(ValueError, match=f"declares {attr}="):
         plan(Scenario.from_vehicles(np.zeros((0, 4)), start_state(0), goal_lane=2), primitives)
 
+
+def test_a_scene_that_is_not_a_traffic_scene_is_refused_once_at_each_entry_as_a_type_error():
+    """collision.path_collides reads a scene unchecked (it is the innermost loop): given the traffic array
+    in its place it raised AttributeError ("'numpy.ndarray' object has no attribute 'dt'"). The entries
+    that take a scene check its type once, as a TypeError that is still the ValueError callers catch."""
+    vehicles = np.array([[50.0, 1.85, 0.0, 21.0]])
+    scenario = Scenario.from_vehicles(vehicles, start_state(0), goal_lane=2)
+    with pytest.raises(AttributeError):  # the hot function itself stays unchecked
+        collision.path_collides(np.zeros((1, 2, 4)), 0, vehicles)
+    for call, message in [
+        (lambda: plan(scenario.traffic, keep_left_right()), "plan scenario must be a planner.scenario.Scenario, got a TrafficScene"),
+        (lambda: Scenario(vehicles, start_state(0), 2), "Scenario.traffic must be a planner.traffic.TrafficScene, got a ndarray"),
+    ]:
+        with pytest.raises(TypeError, match=f"^{message}$") as caught:
+            call()
+        assert isinstance(caught.value, ValueError)
 
 @pytest.mark.parametrize(
     "name, controls, message",
