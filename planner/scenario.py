@@ -29,7 +29,8 @@ import numba
 import numpy as np
 
 from planner import collision, vehicle
-from planner.fields import check_fields, check_finite, check_instance, check_shape, float_array, seeded_generator
+from planner.fields import (check_fields, check_finite, check_instance, check_shape, float_array, is_finite_real,
+                            seeded_generator)
 from planner.road import CRUISE_SPEED, ROAD, Road
 from planner.traffic import TrafficConfig, TrafficScene, generate_traffic
 
@@ -124,6 +125,8 @@ class Scenario:
         """
         check_instance("Scenario.from_seed traffic_config", traffic_config, TrafficConfig)
         check_instance("Scenario.from_seed road", road, Road)
+        if not is_finite_real(speed):  # True would start at 1 m/s, "21" would pass as text
+            raise ValueError(f"Scenario.from_seed speed must be a finite number of m/s, got {speed!r}")
         if road.n_lanes < 2:
             raise ValueError("a lane-change scenario needs a road of at least 2 lanes")
         rng = seeded_generator(seed, "Scenario.from_seed: seed")

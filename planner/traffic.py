@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_fields, check_finite, check_instance, check_shape, float_array, seeded_generator
+from planner.fields import (check_fields, check_finite, check_instance, check_shape, float_array, is_finite_real,
+                            seeded_generator)
 from planner.road import CRUISE_SPEED, ROAD, Road
 
 #: Most candidate slots per lane. Every collision test scans every vehicle of a scene, and the vector
@@ -144,6 +145,8 @@ def generate_traffic(
     check_instance("generate_traffic road", road, Road)
     if np.ndim(ego_lane) or np.asarray(ego_lane).dtype.kind not in "iu" or not 0 <= ego_lane < road.n_lanes:
         raise ValueError(f"ego_lane must be an integer lane in [0, {road.n_lanes - 1}], got {ego_lane!r}")
+    if not is_finite_real(ego_x):  # True would be x = 1 m; NaN was refused as "traffic vehicle states"
+        raise ValueError(f"generate_traffic ego_x must be a finite number of metres, got {ego_x!r}")
     rng = seeded_generator(rng, "generate_traffic: rng")
     slots = config.slots()
     vehicles = []

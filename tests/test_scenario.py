@@ -152,6 +152,9 @@ def test_from_seed_starts_at_the_given_speed():
     scenario = Scenario.from_seed(0, speed=15.0)
     assert scenario.start[3] == 15.0
     assert Scenario.from_seed(0).start[3] == 21.0
+    for bad in (True, "21", float("nan")):  # True started at 1 m/s, "21" passed as text, NaN was "scenario start"
+        with pytest.raises(ValueError, match=f"^Scenario.from_seed speed must be a finite number of m/s, got {bad!r}$"):
+            Scenario.from_seed(0, speed=bad)
 
 
 @pytest.mark.parametrize("build, message", [

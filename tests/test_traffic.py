@@ -158,6 +158,14 @@ def test_too_many_slots_are_refused_at_construction_naming_the_bound(kwargs, cou
     assert len(TrafficConfig(slot_spacing=1e300).slots()) == 1  # a huge spacing is one slot, not an error
 
 
+@pytest.mark.parametrize("ego_x", [True, "5", np.nan, -np.inf])
+def test_an_ego_x_that_is_not_a_finite_number_is_refused_by_name(ego_x):
+    """True was x = 1 m; "5" a numpy UFuncTypeError; NaN and inf were refused as "traffic vehicle states"."""
+    with pytest.raises(ValueError, match=f"^generate_traffic ego_x must be a finite number of metres, got {re.escape(repr(ego_x))}$"):
+        generate_traffic(0, 2, ego_x=ego_x)
+    assert generate_traffic(0, 2, ego_x=np.float32(5.0)).n_vehicles == generate_traffic(0, 2, ego_x=5).n_vehicles
+
+
 def _lane_dx(scene, lane):
     return np.sort(scene.initial[ROAD.lane_index(scene.initial[:, 1]) == lane, 0])
 
