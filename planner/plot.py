@@ -45,6 +45,7 @@ def save_figure(fig: plt.Figure, out: str | Path, dpi: int = 110) -> Path:
 
 def draw_lane_lines(ax: Axes, road: Road = ROAD) -> None:
     """The road's edges (solid) and lane lines (dashed) across ``ax``."""
+    check_instance("draw_lane_lines road", road, Road)
     for line in range(road.n_lanes + 1):
         edge = line in (0, road.n_lanes)
         ax.axhline(line * road.lane_width, color="0.3", lw=1.2 if edge else 0.6, ls="-" if edge else "--")
@@ -79,8 +80,12 @@ def plot_plan(
         raise ValueError(f"plot_plan n_snapshots must be an integer >= 0, got {n_snapshots!r}")
     if not (is_finite_real(window) and window > 0):
         raise ValueError(f"plot_plan window must be a finite number of metres > 0, got {window!r}")
+    if not isinstance(label, str):
+        raise ValueError(f"plot_plan label must be a string (the title's prefix), got {label!r}")
     if ax is None:
         _, ax = plt.subplots(figsize=(12, 3.2), layout="constrained")
+    else:
+        check_instance("plot_plan ax", ax, Axes)
     road = scenario.road
     path = result.path
     x_low, x_high = path[:, 0].min() - window, path[:, 0].max() + window

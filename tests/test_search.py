@@ -1,5 +1,6 @@
 """The heuristic RRT: reaches goals, fails with a reason, never returns a colliding path."""
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 from shapely import affinity
@@ -7,7 +8,7 @@ from shapely.geometry import box
 
 from planner import collision, search, vehicle
 from planner.bench import LANE_CHANGE_STEER, lane_change_primitives
-from planner.plot import plot_plan
+from planner.plot import draw_lane_lines, plot_plan
 from planner.primitives import OpenLoopPrimitives, checked_rollout
 from planner.road import ROAD
 from planner.scenario import Scenario
@@ -600,4 +601,11 @@ def test_plot_refuses_a_result_of_another_scenario_and_bad_settings():
     for bad in (-5.0, 0.0, float("nan"), float("inf")):  # -5 drew an inverted x axis and no traffic
         with pytest.raises(ValueError, match="window must be a finite number of metres > 0"):
             plot_plan(scenario, result, window=bad)
+    # Not an AttributeError ('str' object has no attribute 'axhline'), nor a title "5lane 0 -> 1".
+    with pytest.raises(TypeError, match="plot_plan ax must be a matplotlib.axes._axes.Axes, got a str"):
+        plot_plan(scenario, result, ax="x")
+    with pytest.raises(TypeError, match="draw_lane_lines road must be a planner.road.Road, got a int"):
+        draw_lane_lines(plt.gca(), 5)
+    with pytest.raises(ValueError, match="plot_plan label must be a string"):
+        plot_plan(scenario, result, label=5)
     assert plot_plan(scenario, result, n_snapshots=0).get_title()  # the path alone
