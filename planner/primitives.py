@@ -145,10 +145,13 @@ def _path_problem(paths: np.ndarray, states: np.ndarray, absolute: float, relati
 
 
 def check_rollout_inputs(primitives: PrimitiveSet, states: np.ndarray, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``rollout``'s arguments as float ``(B, 4)`` finite states with speeds in ``[MIN_SPEED, MAX_SPEED]``
-    and integer ``(B,)`` indices in ``[0, n_primitives)``; a ``ValueError`` naming the set otherwise (a
-    negative index would otherwise silently run the last primitive)."""
-    states = np.asarray(states, dtype=float)
+    """``rollout``'s arguments as float64 ``(B, 4)`` finite states (real numbers: not bools or complex numbers)
+    with speeds in ``[MIN_SPEED, MAX_SPEED]`` and integer ``(B,)`` indices in ``[0, n_primitives)``;
+    a ``ValueError`` naming the set otherwise (a negative index would otherwise silently run the last
+    primitive)."""
+    states = np.asarray(states)
+    if states.dtype != np.float64:  # the planner's own calls are float64: the rest are checked as a user's
+        states = float_array(f"start states given to {primitives.name!r}", states)
     indices = np.asarray(indices)
     if states.ndim != 2 or states.shape[1] != vehicle.STATE_DIM or indices.shape != (len(states),):
         raise ValueError(f"primitive set {primitives.name!r}: rollout needs states (B, 4) and indices (B,), "

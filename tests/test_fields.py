@@ -155,6 +155,9 @@ def primitive_sets():
         (np.array([[0.0, 5.55, 0.0, 50.0]]), np.array([0]), r"start speeds must be in \[0.0, 40.0\]"),
         (np.array([[0.0, 5.55, 0.0, 50.0], [0.0, np.nan, 0.0, 21.0]]), np.array([0, 0]),
          r"NaN or infinite values \(first at index \[1, 1\]\)"),  # a NaN is named whatever else is wrong
+        # Were run as numbers: True as 1 m/s, complex ones with only numpy's warning.
+        (np.array([[False, True, False, True]]), np.array([0]), "start states .* must be an array of real numbers, got dtype bool"),
+        (np.array([[0.0, 5.55, 0.0, 21.0 + 1j]]), np.array([0]), "must be an array of real numbers, got dtype complex128"),
     ],
 )
 def test_every_primitive_set_refuses_the_same_bad_rollout_calls(primitive_sets, states, indices, message):
