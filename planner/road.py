@@ -7,6 +7,7 @@ leaves ``[0, width]``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba
@@ -69,6 +70,8 @@ class Road:
             raise ValueError(f"n_lanes must be >= 1, got {self.n_lanes}")
         if not self.lane_width > 0:
             raise ValueError(f"lane_width must be > 0, got {self.lane_width}")
+        if not math.isfinite(self.width):  # off_road would then take +inf for a place on the road
+            raise ValueError(f"n_lanes x lane_width must be a finite width, got {self.n_lanes} x {self.lane_width}")
 
     @property
     def width(self) -> float:

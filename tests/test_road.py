@@ -68,7 +68,8 @@ def test_geometry_is_batched_over_any_shape():
     np.testing.assert_allclose(left + right, 3.7 - 2.0)  # the body fills the rest of the lane
 
 
-@pytest.mark.parametrize("kwargs, field", [({"n_lanes": 0}, "n_lanes"), ({"lane_width": -1.0}, "lane_width")])
+@pytest.mark.parametrize("kwargs, field", [({"n_lanes": 0}, "n_lanes"), ({"lane_width": -1.0}, "lane_width"),
+                                           ({"lane_width": 1e308}, r"n_lanes x lane_width must be a finite width, got 5 x 1e\+308")])
 def test_bad_road_settings_name_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):
         Road(**kwargs)
