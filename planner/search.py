@@ -129,7 +129,10 @@ class PlanResult:
 
 
 def check_primitive_set(primitives: PrimitiveSet) -> None:
-    """Refuse an object that does not declare the primitive interface, naming it."""
+    """Refuse an object that does not declare the primitive interface, naming it, and a set's class."""
+    if isinstance(primitives, type):  # class attributes pass the protocol test, and rollout lacks its self
+        raise ValueError(f"a primitive set must be an instance, got the class {primitives.__name__}: "
+                         f"pass {primitives.__name__}(...)")
     if not isinstance(primitives, PrimitiveSet):
         name = getattr(primitives, "name", None)
         what = f"primitive set {name!r}" if isinstance(name, str) else f"a {type(primitives).__name__}"

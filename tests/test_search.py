@@ -187,6 +187,18 @@ def test_objects_without_the_interface_and_short_horizons_are_refused():
         plan(keep_left_right(), scenario)
     with pytest.raises(ValueError, match="^a Scenario lacks the PrimitiveSet interface"):
         plan(scenario, scenario)
+    # The class of a set instead of an instance: one declaring its members on the class passes the protocol test,
+    # and its rollout then fails on its arguments; one setting them in __init__ seems to lack them.
+    class Mine:
+        name, n_primitives, n_steps, adaptive = "mine", 3, 10, False
+
+        def rollout(self, states: np.ndarray, indices: np.ndarray) -> np.ndarray:
+            return keep_left_right().rollout(states, indices)
+
+    for cls in (Mine, OpenLoopPrimitives):
+        with pytest.raises(ValueError, match=rf"^a primitive set must be an instance, got the class {cls.__name__}: "
+                                             rf"pass {cls.__name__}\(\.\.\.\)$"):
+            plan(scenario, cls)
     with pytest.raises(ValueError, match="horizon=5 .*keep-left-right"):
         plan(scenario, keep_left_right(), PlanConfig(horizon=5))
     with pytest.raises(ValueError, match=r"config must be a planner.search.PlanConfig, got a dict \(build one with PlanConfig"):
