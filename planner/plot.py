@@ -73,6 +73,8 @@ def plot_plan(
     """
     check_instance("plot_plan scenario", scenario, Scenario)
     check_instance("plot_plan result", result, PlanResult)
+    if ax is not None:
+        check_instance("plot_plan ax", ax, Axes)
     if not np.array_equal(result.path[0], scenario.start):
         raise ValueError(f"plot_plan: the result's path starts at {result.path[0].tolist()}, not at the scenario's "
                          f"start {scenario.start.tolist()}: it was planned on another scenario")

@@ -607,6 +607,8 @@ def test_plot_refuses_a_result_of_another_scenario_and_bad_settings():
         plot_plan(other, result)
     with pytest.raises(ValueError, match="plot_plan result must be a planner.search.PlanResult, got a NoneType"):
         plot_plan(scenario, None)
+    with pytest.raises(ValueError, match="plot_plan ax must be a matplotlib.axes._axes.Axes, got a str"):
+        plot_plan(scenario, result, "plan.png")  # a file name where the axes go
     for bad in (-1, 2.0):
         with pytest.raises(ValueError, match="n_snapshots must be an integer >= 0"):
             plot_plan(scenario, result, n_snapshots=bad)
