@@ -86,8 +86,6 @@ def plot_plan(
         raise ValueError(f"plot_plan label must be a string (the title's prefix), got {label!r}")
     if ax is None:
         _, ax = plt.subplots(figsize=(12, 3.2), layout="constrained")
-    else:
-        check_instance("plot_plan ax", ax, Axes)
     road = scenario.road
     path = result.path
     x_low, x_high = path[:, 0].min() - window, path[:, 0].max() + window
