@@ -403,7 +403,7 @@ def _build(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     """``build`` the shipped sets, ``plot`` them, or ``show`` one set's end poses."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="mindisp", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
     _add_build_arguments(commands.add_parser("build", help=BUILD_HELP))
     plot = commands.add_parser("plot", help="plot the shipped sets")
@@ -436,7 +436,7 @@ def main(argv: list[str] | None = None) -> None:
 
 def build_main(argv: list[str] | None = None) -> None:
     """Console-script entry ``mindisp-build``: the ``build`` command, under its own name."""
-    parser = argparse.ArgumentParser(description=BUILD_HELP)
+    parser = argparse.ArgumentParser(prog="mindisp-build", description=BUILD_HELP)
     _add_build_arguments(parser)
     _build(parser.parse_args(argv), parser)
 

@@ -77,7 +77,7 @@ def highway_env_steps_per_second(env_id: str, n_steps: int, seed: int) -> float:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="skillplan-bench-env", description=__doc__.splitlines()[0])
     parser.add_argument("--num-envs", type=positive_int, default=64, help="environments in our vector env")
     parser.add_argument("--steps", type=positive_int, default=500, help="vector steps per repeat (ours)")
     parser.add_argument("--peer-steps", type=positive_int, default=200, help="steps per repeat (highway-env)")

@@ -55,7 +55,7 @@ def parse_set(text: str) -> PrimitiveSpec:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="skillplan-bench-primitives", description=__doc__.splitlines()[0])
     parser.add_argument("--sets", default=",".join(DEFAULT_SETS), help="comma-separated KIND:VALUE list")
     parser.add_argument("--calls", type=positive_int, default=200, help="rollout calls per timing")
     parser.add_argument("--repeats", type=positive_int, default=7, help="timings per figure (median reported)")

@@ -165,7 +165,7 @@ def time_updates(run, n: int) -> float:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="skillplan-bench-sac", description=__doc__.splitlines()[0])
     parser.add_argument("--updates", type=positive_int, default=200, help="gradient updates per timed repeat")
     parser.add_argument("--repeats", type=positive_int, default=5)
     parser.add_argument("--threads", type=positive_int, default=1, help="torch threads for both learners")

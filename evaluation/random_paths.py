@@ -66,7 +66,7 @@ def summary(report: BenchmarkResult, dispersions: dict[str, float]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m evaluation.random_paths", description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=positive_int, default=10, help="paths per set (a shipped min-dispersion size)")
     parser.add_argument("--draws", type=positive_int, default=10, help="random sets, drawn with seeds 0, 1, ...")
     parser.add_argument("--within-lanes", type=float, metavar="L",

@@ -74,7 +74,7 @@ def run_once(primitives: OpenLoopPrimitives, config: PlanConfig, scenarios: list
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="skillplan-planner-bench", description=__doc__.splitlines()[0])
     parser.add_argument("--scenarios", type=positive_int, default=50, help="random scenarios per run")
     parser.add_argument("--repeats", type=positive_int, default=3, help="runs; figures are medians over them")
     parser.add_argument("--primitives", type=positive_ints, default="10,100",

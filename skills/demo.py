@@ -38,7 +38,7 @@ def prior_rollout(
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="skillplan-demo", description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="priors.png", help="image file to write (.png added when it has no extension)")
     parser.add_argument("--rollouts", type=positive_int, default=8, help="rollouts per prior")
     parser.add_argument("--seed", type=non_negative_int, default=0)

@@ -179,7 +179,7 @@ def draw_curves(run: str | Path, axes: tuple[plt.Axes, plt.Axes]) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="skill-plot", description=__doc__.splitlines()[0])
     parser.add_argument("checkpoint", nargs="?", help="skill file (.pt) to draw")
     parser.add_argument("--curves", metavar="RUN_DIR",
                         help="draw the return and accuracy curves of a run (its directory or metrics CSV) instead")

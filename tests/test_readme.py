@@ -68,3 +68,13 @@ def test_the_readme_names_exactly_the_console_scripts_and_each_points_at_a_funct
     for name, target in SCRIPTS.items():
         module, function = target.split(":")
         assert callable(getattr(importlib.import_module(module), function, None)), name
+
+
+@pytest.mark.parametrize("name", sorted(SCRIPTS))
+def test_each_command_calls_itself_by_its_name_under_python_m_too(name, capsys):
+    """``python -m planner.bench --help`` printed ``usage: bench.py``, a name no one can run."""
+    module, function = SCRIPTS[name].split(":")
+    with pytest.raises(SystemExit) as exit_info:
+        getattr(importlib.import_module(module), function)(["--help"])
+    assert exit_info.value.code == 0
+    assert capsys.readouterr().out.startswith(f"usage: {name} ")
