@@ -119,8 +119,8 @@ def _differences(saved: object, current: object, where: str = "") -> list[str]:
     return [] if saved == current else [f"{where}: {saved!r} in the checkpoint, {current!r} now"]
 
 
-def _resume(diayn: DIAYN, ckpt_path: Path, preset: Preset, seed: int) -> int:
-    """Load ``ckpt_path`` into ``diayn`` and return the run's export cadence (0: none).
+def _resume(diayn: DIAYN, ckpt_path: Path, preset: Preset, seed: int) -> tuple[int, int | None]:
+    """Load ``ckpt_path`` into ``diayn``; return the run's export cadence (0: none) and its length (None: not saved).
 
     ``CheckpointError`` names the file and what is wrong with it.
 
@@ -152,7 +152,10 @@ def _resume(diayn: DIAYN, ckpt_path: Path, preset: Preset, seed: int) -> int:
     except (KeyError, IndexError, TypeError, ValueError, RuntimeError) as exc:  # torch reports shapes as RuntimeError
         problem = " ".join(str(exc).split())
         raise CheckpointError(f"{ckpt_path}: does not fit this run ({type(exc).__name__}: {problem})") from None
-    return int(state.get("export_every", 0))  # absent from checkpoints written before exports existed
+    steps = state.get("steps")  # both absent from checkpoints written before they were saved
+    if steps is not None and not (is_int(steps) and steps >= 1):
+        raise CheckpointError(f"{ckpt_path}: entry 'steps' (the run's length) is {steps!r}, not a positive integer")
+    return int(state.get("export_every", 0)), steps
 
 
 def _exports(out: Path) -> list[str]:
@@ -160,17 +163,21 @@ def _exports(out: Path) -> list[str]:
     return sorted(p.name for p in out.glob("skills*.pt")) if out.is_dir() else []
 
 
-def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, resume: bool = False,
-           checkpoint_every: int = 10, export_every: int | None = None) -> tuple[DIAYN, int]:
-    """The DIAYN of a run into ``out``, fresh or resumed from ``out/checkpoint.pt``, and its export cadence.
+def set_up(preset: Preset, out: str | os.PathLike, steps: int | None = None, seed: int = 0, resume: bool = False,
+           checkpoint_every: int = 10, export_every: int | None = None) -> tuple[DIAYN, int, int]:
+    """The DIAYN of a run into ``out``, fresh or resumed from ``out/checkpoint.pt``, its length and export cadence.
 
-    ``export_every=None`` means the resumed checkpoint's cadence, or 0 (no exports) for a fresh run.
+    ``steps=None`` means the resumed run's length (a run started with ``--steps 2000`` goes on to 2000,
+    not to the preset's length), or the preset's for a fresh run; ``export_every=None`` means the
+    resumed checkpoint's cadence, or 0 (no exports) for a fresh run.
 
     Everything that can refuse the run (arguments, the preset, the checkpoint, the state of
     ``out``) is checked before ``out`` is created or any file in it is written, so a failed
     start leaves nothing behind.
     """
-    for name, value in (("steps", steps), ("seed", seed), ("checkpoint_every", checkpoint_every),
+    if steps is not None:  # now; a resumed run's own length is checked once read
+        _check_steps(steps, preset)
+    for name, value in (("seed", seed), ("checkpoint_every", checkpoint_every),
                         ("export_every", 0 if export_every is None else export_every)):
         if not is_int(value):  # 1.5 would fail deep in numpy (a seed) or checkpoint at odd iterations (a cadence)
             raise ValueError(f"{name} must be an integer, got {value!r}")
@@ -179,10 +186,6 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
     resume = bool(resume)
     if checkpoint_every < 1 or seed < 0:
         raise ValueError(f"checkpoint_every must be >= 1 and seed >= 0, got {checkpoint_every}, {seed}")
-    per_iteration = preset.diayn.steps_per_iteration  # a run stops only at the end of an iteration
-    if steps < 1 or steps % per_iteration:
-        raise ValueError(f"steps must be a positive multiple of {per_iteration} (the steps per iteration of "
-                         f"{preset.name}), got {steps}")
     out = Path(out)
     blocking = file_in_the_way(out)
     if blocking is not None:
@@ -200,11 +203,16 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
                               f"metrics; run without --resume to overwrite them, or choose another --out")
     diayn = DIAYN(preset.make_env(), preset.diayn, preset.sac, seed=seed)
     if resume and ckpt_path.exists():
-        saved_export_every = _resume(diayn, ckpt_path, preset, seed)
+        saved_export_every, saved_steps = _resume(diayn, ckpt_path, preset, seed)
         export_every = saved_export_every if export_every is None else export_every
+        if steps is None:
+            steps = _check_steps(preset.steps if saved_steps is None else saved_steps, preset)
         if diayn.total_steps > steps:
             raise ValueError(f"{ckpt_path} is already at {diayn.total_steps} steps, more than --steps {steps}: "
                              f"pass --steps {diayn.total_steps} or more to continue it")
+        if diayn.total_steps == steps:  # a finished run: say why it trains no further
+            print(f"skill-train: {ckpt_path} is already at its {steps} steps: exporting its skills again "
+                  f"(pass a larger --steps to train on)", file=sys.stderr)
         rows = _read_rows(csv_path, diayn.iteration)
         if len(rows) < diayn.iteration:  # the log was deleted or cut: say so, as the rewrite below keeps only these
             print(f"skill-train: {csv_path} holds {len(rows)} of the checkpoint's {diayn.iteration} iterations; "
@@ -213,7 +221,9 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
         if resume:
             print(f"skill-train: no checkpoint in {out}, starting a fresh run", file=sys.stderr)
         rows = []
+        steps = _check_steps(preset.steps, preset) if steps is None else steps
     export_every = export_every or 0
+    per_iteration = preset.diayn.steps_per_iteration
     if export_every < 0 or export_every % per_iteration or export_every > steps:
         raise ValueError(f"export_every must be 0 (off) or a positive multiple of {per_iteration} (the steps per "
                          f"iteration of {preset.name}) up to the run's {steps} steps, got {export_every}")
@@ -224,7 +234,19 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int, seed: int = 0, re
               f"the untrained policy", file=sys.stderr)
     out.mkdir(parents=True, exist_ok=True)
     _write_rows(csv_path, rows, "w")
-    return diayn, export_every
+    return diayn, steps, export_every
+
+
+def _check_steps(steps: object, preset: Preset) -> int:
+    """``steps`` unless it is not a positive multiple of ``preset``'s steps per iteration (a run stops only at the
+    end of an iteration): then a ``ValueError``."""
+    if not is_int(steps):  # 1.5 would end the run at an odd iteration
+        raise ValueError(f"steps must be an integer, got {steps!r}")
+    per_iteration = preset.diayn.steps_per_iteration
+    if steps < 1 or steps % per_iteration:
+        raise ValueError(f"steps must be a positive multiple of {per_iteration} (the steps per iteration of "
+                         f"{preset.name}), got {steps}")
+    return steps
 
 
 def _how_to_go_on(out: Path, saved_steps: int | None) -> str:
@@ -253,7 +275,8 @@ def run(
 
     def save_checkpoint() -> None:
         save_atomic({"format": TRAIN_FORMAT, "version": VERSION, "preset": preset.name, "seed": seed,
-                     "settings": preset.settings(), "export_every": export_every, "diayn": diayn.state_dict()},
+                     "settings": preset.settings(), "steps": steps, "export_every": export_every,
+                     "diayn": diayn.state_dict()},
                     ckpt_path)
 
     bar = tqdm(total=steps, initial=min(diayn.total_steps, steps), unit="step", disable=not progress,
@@ -298,7 +321,7 @@ def train(
     export_every: int | None = None,
 ) -> SkillSet:
     """Train ``preset`` (a ``Preset``, or a preset's name as ``skill-train`` takes it) for ``steps``
-    environment steps (default: the preset's) into ``out``.
+    environment steps into ``out`` (default: a resumed run's length, else the preset's).
 
     ``callback(metrics)`` runs after each iteration's CSV row and checkpoint (tests use it
     to interrupt a run). Returns the exported ``SkillSet``.
@@ -308,8 +331,7 @@ def train(
     elif not isinstance(preset, Preset):
         raise TypeError(f"preset must be a skills.presets.Preset or a preset name ({', '.join(PRESETS)}), "
                         f"got {type(preset).__name__}")
-    steps = preset.steps if steps is None else steps
-    diayn, export_every = set_up(preset, out, steps, seed, resume, checkpoint_every, export_every)
+    diayn, steps, export_every = set_up(preset, out, steps, seed, resume, checkpoint_every, export_every)
     return run(diayn, preset, out, steps, seed, checkpoint_every, progress, callback, export_every)
 
 
@@ -318,7 +340,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("preset", choices=sorted(PRESETS), help="training run to reproduce")
     parser.add_argument("--steps", type=int, default=None,
                         help="environment steps, a multiple of the preset's steps per iteration "
-                             "(default: the preset's)")
+                             "(default: a resumed run's, else the preset's)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default=None,
                         help="run directory (default: runs/NAME, NAME the preset and its --set overrides, "
@@ -344,9 +366,8 @@ def main(argv: list[str] | None = None) -> None:
             if found:
                 print(f"skill-train: resuming {found[0]} (a run named as earlier versions named it)", file=sys.stderr)
                 out = found[0]
-        steps = preset.steps if args.steps is None else args.steps
-        diayn, export_every = set_up(preset, out, steps, args.seed, args.resume, args.checkpoint_every,
-                                     args.export_every)
+        diayn, steps, export_every = set_up(preset, out, args.steps, args.seed, args.resume, args.checkpoint_every,
+                                            args.export_every)
     except (ValueError, TypeError, OSError) as err:  # CheckpointError is a ValueError
         parser.error(str(err))
     try:

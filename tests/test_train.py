@@ -382,9 +382,10 @@ def test_train_refuses_arguments_of_the_wrong_type_by_name(tmp_path, kwargs, mes
 
 def test_train_takes_numpy_integers_and_a_numpy_bool_resume(tmp_path):
     """Settings read from numpy arrays are as good as Python ones; resume=np.False_ was refused."""
-    diayn, export_every = set_up(get_preset("gridworld"), tmp_path / "run", np.int64(400), seed=np.int64(0),
-                                 resume=np.bool_(False), checkpoint_every=np.int64(10), export_every=np.int64(0))
-    assert diayn.total_steps == 0 and export_every == 0 and (tmp_path / "run" / "metrics.csv").is_file()
+    diayn, steps, export_every = set_up(get_preset("gridworld"), tmp_path / "run", np.int64(400), seed=np.int64(0),
+                                        resume=np.bool_(False), checkpoint_every=np.int64(10), export_every=np.int64(0))
+    assert diayn.total_steps == 0 and steps == 400 and export_every == 0
+    assert (tmp_path / "run" / "metrics.csv").is_file()
 
 
 def test_preset_steps_must_be_an_integer():
@@ -554,6 +555,20 @@ def test_resume_refuses_fewer_steps_than_the_checkpoint(tmp_path):
     train(preset, tmp_path, steps=200, seed=0, progress=False)
     with pytest.raises(ValueError, match="already at 200 steps"):
         train(preset, tmp_path, steps=100, seed=0, resume=True, progress=False)
+
+
+def test_resume_without_steps_goes_on_to_the_runs_own_length_not_the_presets(tmp_path, capsys):
+    preset = _tiny()
+    with pytest.raises(Interrupted):
+        train(preset, tmp_path, steps=400, seed=0, checkpoint_every=2, progress=False, callback=kill_at(3))
+    assert preset.steps > 400  # a resume to the preset's length would train on past the killed run's 400
+    assert train(preset, tmp_path, seed=0, resume=True, progress=False).steps == 400
+    assert "already at" not in capsys.readouterr().err
+    assert train(preset, tmp_path, seed=0, resume=True, progress=False).steps == 400  # finished: said so
+    assert "is already at its 400 steps: exporting its skills again" in capsys.readouterr().err
+    _break_checkpoint(tmp_path / "checkpoint.pt", lambda state: state.update(steps="400"))
+    with pytest.raises(CheckpointError, match="entry 'steps' .* is '400', not a positive integer"):
+        train(preset, tmp_path, seed=0, resume=True, progress=False)
 
 
 def test_resume_into_a_new_directory_starts_fresh_and_says_so(tmp_path, capsys):
