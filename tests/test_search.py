@@ -525,6 +525,29 @@ def test_lane_change_steer_moves_one_lane_and_ends_straight():
     assert abs(end[2]) < 1e-9
 
 
+class OffRoadAt(OpenLoopPrimitives):
+    """The one-lane change, with its state ``step`` moved off the road (none: left as it is)."""
+
+    def __init__(self, step: int | None):
+        super().__init__(f"off-road-at-{step}", lane_change_primitives([LANE_CHANGE_STEER]).controls)
+        self.step = step
+
+    def rollout(self, states, indices):
+        paths = super().rollout(states, indices)
+        if self.step is not None:
+            paths[:, self.step, 1] = -0.5
+        return paths
+
+
+def test_a_path_off_the_road_at_any_of_its_states_is_refused():
+    # Two lanes away, a child must take the one-lane change whole: each of its states is checked.
+    scenario = Scenario.from_vehicles(np.zeros((0, 4)), start_state(0), goal_lane=2)
+    assert plan(scenario, OffRoadAt(None)).success  # on the road, two lane changes solve it
+    for step in range(1, OffRoadAt(None).n_steps + 1):  # the first simulated state and the last included
+        result = plan(scenario, OffRoadAt(step))
+        assert (result.success, result.reason, result.n_nodes) == (False, "tree_exhausted", 1), step
+
+
 def test_a_path_that_collides_only_after_its_goal_state_still_solves():
     # One primitive: the 2 s lane change, then 0.8 s straight on into a parked car in the goal lane.
     controls = np.concatenate([lane_change_primitives([LANE_CHANGE_STEER]).controls, np.zeros((1, 4, 2))], axis=1)
