@@ -70,9 +70,9 @@ def test_refuses_traffic_and_gridworld_skills_and_bad_input(skills_of):
             SkillPrimitives(skills_of("highway_prior"), mirrored=flag)
     assert SkillPrimitives(skills_of("highway_prior"), mirrored=np.bool_(True)).mirrored is True  # stored as a bool
     prims = SkillPrimitives(skills_of("highway_prior"))
-    with pytest.raises(ValueError, match="indices"):
+    with pytest.raises(ValueError, match=r"indices must be in \[0, 9\], got 0\.\.10"):
         prims.rollout(_starts(2), np.array([0, 10]))
-    with pytest.raises(ValueError, match="states"):
+    with pytest.raises(ValueError, match=r"rollout needs states \(B, 4\) and indices \(B,\), got \(2, 3\)"):
         prims.rollout(np.zeros((2, 3)), np.array([0, 1]))
     np.testing.assert_array_equal(prims.actions(_starts(2), np.array([0, 9])), prims._actions(_starts(2), [0, 9]))
     for bad in ([-1, 0], [0, 10]):  # -1 would run skill 9, 10 fail deep in numpy

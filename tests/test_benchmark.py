@@ -268,14 +268,14 @@ def test_benchmark_compares_every_two_sets_on_paired_episodes():
         (["--skills", "gridworld"], "cannot be planner primitives"),  # a checkpoint for another environment
         (["--skills", "traffic_prior"], "cannot be planner primitives"),
         (["--episodes", "0"], "episodes must be >= 1"),
-        (["--budget", "-5", "--min-dispersion", "10"], "budget"),
-        (["--min-dispersion", "7"], "min-dispersion"),
+        (["--budget", "-5", "--min-dispersion", "10"], "budget must be an integer >= 1, got -5"),
+        (["--min-dispersion", "7"], "no shipped min-dispersion set with n=7"),
         (["--seed", "-1"], "seed must be >= 0"),
         (["--workers", "0"], "workers must be >= 1"),
         (["--epsilon", "2", "--min-dispersion", "10"], "epsilon must be in [0, 1]"),
         (["--lattice", "1,2,3", "--min-dispersion", "10"], "lattice must be () or 4 cell sizes"),
         (["--lattice", "0,1,1,1", "--min-dispersion", "10"], "lattice must be () or 4 cell sizes"),
-        (["--lattice", "nan,1,1,1", "--min-dispersion", "10"], "lattice"),
+        (["--lattice", "nan,1,1,1", "--min-dispersion", "10"], "lattice must be a tuple of items that are each a finite number"),
         (["--json", str(Path(__file__).parent)], "is a directory"),  # refused before the run, not after it
         (["--plots", __file__], "is a file; give a directory"),
     ],

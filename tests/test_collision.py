@@ -158,9 +158,9 @@ def test_egos_collide_moves_traffic_and_refuses_bad_counts():
     assert not collision.egos_collide(ego, [0.0], car, [1])[0]
     assert collision.egos_collide(ego, [2.0], car, [1])[0]
     assert not collision.egos_collide(ego, [2.0], car, [0])[0]  # not counted: padding
-    with pytest.raises(ValueError, match="counts"):
+    with pytest.raises(ValueError, match=r"vehicle counts must be in \[0, 1\], got \[2\]"):
         collision.egos_collide(ego, [2.0], car, [2])
-    with pytest.raises(ValueError, match="one time"):
+    with pytest.raises(ValueError, match="one time, traffic row and count per ego"):
         collision.egos_collide(ego, [2.0, 1.0], car, [1])
 
 

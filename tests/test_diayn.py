@@ -16,11 +16,11 @@ from skills.sac import SACConfig
 
 
 def test_config_names_the_bad_field():
-    with pytest.raises(ValueError, match="n_skills"):
+    with pytest.raises(ValueError, match="n_skills must be >= 2, got 1"):
         DIAYNConfig(n_skills=1)
-    with pytest.raises(ValueError, match="prior"):
+    with pytest.raises(ValueError, match="DIAYNConfig.prior: unknown prior 'wiggle'"):
         DIAYNConfig(prior="wiggle")
-    with pytest.raises(ValueError, match="beta"):
+    with pytest.raises(ValueError, match="beta must be >= 0, got -1.0"):
         DIAYNConfig(beta=-1.0)
     with pytest.raises(ValueError, match="multiple of num_envs"):
         DIAYNConfig(num_envs=3, steps_per_iteration=1000)

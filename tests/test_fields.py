@@ -116,7 +116,7 @@ def test_diagonal_prior_needs_a_positive_std():
 def test_traffic_scene_checks_its_time_step_and_shape():
     car = [[50.0, ROAD.lane_center(1), 0.0, 21.0]]
     for dt in (float("nan"), 0.0, -0.2):
-        with pytest.raises(ValueError, match="dt"):
+        with pytest.raises(ValueError, match="dt must be"):
             TrafficScene(np.array(car), dt=dt)
     with pytest.raises(ValueError, match=r"traffic vehicle states must have shape \(N, 4\)"):
         TrafficScene(np.array([[50.0, 5.55, 0.0]] * 4))  # (x, y, v) rows: not silently re-cut into 4-wide rows
@@ -127,11 +127,11 @@ def test_traffic_scene_checks_its_time_step_and_shape():
 
 def test_scenario_refuses_impossible_starts():
     y = ROAD.lane_center(1)
-    for start, message in (([0.0, y, 0.0, -21.0], "speed"), ([0.0, y, 0.0, 500.0], "speed"),
-                           ([0.0, y, 2 * np.pi, 21.0], "heading")):
+    for start, message in (([0.0, y, 0.0, -21.0], "start speed must be in"), ([0.0, y, 0.0, 500.0], "start speed must be in"),
+                           ([0.0, y, 2 * np.pi, 21.0], "start heading must be in")):
         with pytest.raises(ValueError, match=message):
             Scenario.from_vehicles([], start, 3)
-    with pytest.raises(ValueError, match="road"):
+    with pytest.raises(ValueError, match="the traffic's road .* is not the scenario's road Road\\(n_lanes=4"):
         Scenario(TrafficScene.empty(), np.array([0.0, y, 0.0, 21.0]), 1, Road(n_lanes=4))
     with pytest.raises(ValueError, match="goal_lane must be an integer"):
         Scenario(TrafficScene.empty(), np.array([0.0, y, 0.0, 21.0]), 2.5)

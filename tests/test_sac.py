@@ -10,11 +10,11 @@ from skills.sac import SAC, Actor, ReplayBuffer, SACConfig, mlp
 
 
 def test_config_names_the_bad_field():
-    with pytest.raises(ValueError, match="lr"):
+    with pytest.raises(ValueError, match=r"^lr must be > 0, got 0.0$"):
         SACConfig(lr=0.0)
-    with pytest.raises(ValueError, match="gamma"):
+    with pytest.raises(ValueError, match=r"^gamma must be in \[0, 1\), got 1.0$"):
         SACConfig(gamma=1.0)
-    with pytest.raises(ValueError, match="tau"):
+    with pytest.raises(ValueError, match=r"^tau must be in \(0, 1\], got 0.0$"):
         SACConfig(tau=0.0)
     with pytest.raises(ValueError, match="batch_size"):
         SACConfig(batch_size=512, buffer_size=100)
