@@ -2,9 +2,9 @@
 
 A fixed seed and the first EPISODES scenarios of it; the shipped skill sets and
 min-dispersion n = 10. Thresholds sit 2.5-5 points under the success rates and
-10-13 samples above the sample counts measured when the sets were shipped (see
-the README), so a change that makes planning or the shipped skills worse fails
-here. They are never loosened to make a run pass.
+at most 13 samples and about 20 % above the sample counts measured when the sets
+were shipped (see the README), so a change that makes planning or the shipped
+skills worse fails here. They are never loosened to make a run pass.
 """
 
 import pytest
@@ -21,11 +21,11 @@ EPISODES, SEED = 200, 0
 #: and the closed-loop controller baseline (plan-bench --lane-change --episodes 200): 100.0 % / 24.6
 THRESHOLDS = {
     "min-dispersion-10": (0.90, 85.0),
-    "diayn": (0.97, 45.0),
+    "diayn": (0.97, 42.0),  # 45 let 29 % more samples pass
     "diayn_prior": (0.68, 80.0),
     "diayn_prior_warmup+mirror": (0.95, 85.0),
     "diayn_prior_tied": (0.96, 85.0),
-    "lane-change-5x2": (0.975, 35.0),
+    "lane-change-5x2": (0.975, 30.0),  # 35 let 42 % more samples pass
 }
 
 
