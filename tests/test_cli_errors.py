@@ -9,9 +9,9 @@ from planner import bench as planner_bench
 from skills import demo
 
 
-def usage_error(main, argv, prog, capsys, monkeypatch) -> str:
-    """The one error line of ``main(argv)`` run as the console script ``prog``, which must exit with status 2."""
-    monkeypatch.setattr(sys, "argv", [f"/venv/bin/{prog}"])
+def usage_error(main, argv, prog, capsys) -> str:
+    """The one error line of ``main(argv)``, which must exit with status 2 and name itself ``prog`` however it
+    was started (pytest's argv here)."""
     with pytest.raises(SystemExit) as exit_info:
         main(argv)
     err = capsys.readouterr().err
@@ -27,15 +27,8 @@ def usage_error(main, argv, prog, capsys, monkeypatch) -> str:
     (["--sets", "lattice:3"], "unknown primitive kind 'lattice'"),
     (["--calls", "0"], "argument --calls: must be an integer >= 1, got '0'"),
 ])
-def test_bench_primitives_refuses_bad_input(argv, message, capsys, monkeypatch):
-    assert message in usage_error(bench_primitives.main, argv, "skillplan-bench-primitives", capsys, monkeypatch)
-
-
-def test_bench_primitives_usage_names_the_console_script(capsys, monkeypatch):
-    monkeypatch.setattr(sys, "argv", ["/venv/bin/skillplan-bench-primitives"])
-    with pytest.raises(SystemExit):
-        bench_primitives.main(["--help"])
-    assert capsys.readouterr().out.startswith("usage: skillplan-bench-primitives ")
+def test_bench_primitives_refuses_bad_input(argv, message, capsys):
+    assert message in usage_error(bench_primitives.main, argv, "skillplan-bench-primitives", capsys)
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -49,37 +42,40 @@ def test_bench_primitives_usage_names_the_console_script(capsys, monkeypatch):
     (["--horizon", "3"], "horizon=3 steps is shorter than one primitive"),
     (["--primitives", ""], "no primitive set to time"),
 ])
-def test_planner_bench_refuses_bad_input(argv, message, capsys, monkeypatch):
-    assert message in usage_error(planner_bench.main, argv, "skillplan-planner-bench", capsys, monkeypatch)
+def test_planner_bench_refuses_bad_input(argv, message, capsys):
+    assert message in usage_error(planner_bench.main, argv, "skillplan-planner-bench", capsys)
 
 
-@pytest.mark.parametrize("main, module, argv", [
-    (bench_env.main, "highway_env", ["--num-envs", "1", "--steps", "1", "--peer-steps", "1", "--repeats", "1"]),
-    (bench_sac.main, "stable_baselines3", ["--updates", "1", "--repeats", "1"]),
+@pytest.mark.parametrize("main, prog, module, argv", [
+    (bench_env.main, "skillplan-bench-env", "highway_env",
+     ["--num-envs", "1", "--steps", "1", "--peer-steps", "1", "--repeats", "1"]),
+    (bench_sac.main, "skillplan-bench-sac", "stable_baselines3", ["--updates", "1", "--repeats", "1"]),
 ], ids=["bench_env", "bench_sac"])
-def test_benchmarks_without_their_peer_give_the_install_hint(main, module, argv, capsys, monkeypatch):
+def test_benchmarks_without_their_peer_give_the_install_hint(main, prog, module, argv, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, module, None)  # import fails as if the bench extra were not installed
-    line = usage_error(main, argv, "bench", capsys, monkeypatch)
+    line = usage_error(main, argv, prog, capsys)
     assert f"needs {module}" in line and "pip install -e '.[bench]'" in line
 
 
-@pytest.mark.parametrize("main, argv", [
-    (bench_env.main, ["--repeats", "0"]), (bench_env.main, ["--num-envs", "0"]),
-    (bench_sac.main, ["--updates", "0"]), (bench_sac.main, ["--threads", "0"]),
+@pytest.mark.parametrize("main, prog, argv", [
+    (bench_env.main, "skillplan-bench-env", ["--repeats", "0"]),
+    (bench_env.main, "skillplan-bench-env", ["--num-envs", "0"]),
+    (bench_sac.main, "skillplan-bench-sac", ["--updates", "0"]),
+    (bench_sac.main, "skillplan-bench-sac", ["--threads", "0"]),
 ])
-def test_benchmarks_refuse_counts_below_one(main, argv, capsys, monkeypatch):
-    assert f"argument {argv[0]}: must be an integer >= 1" in usage_error(main, argv, "bench", capsys, monkeypatch)
+def test_benchmarks_refuse_counts_below_one(main, prog, argv, capsys):
+    assert f"argument {argv[0]}: must be an integer >= 1" in usage_error(main, argv, prog, capsys)
 
 
-def test_demo_refuses_a_negative_seed_by_name(tmp_path, capsys, monkeypatch):
-    line = usage_error(demo.main, ["--seed", "-1", "--out", str(tmp_path / "d.png")], "skillplan-demo", capsys, monkeypatch)
+def test_demo_refuses_a_negative_seed_by_name(tmp_path, capsys):
+    line = usage_error(demo.main, ["--seed", "-1", "--out", str(tmp_path / "d.png")], "skillplan-demo", capsys)
     assert "argument --seed: must be an integer >= 0" in line
 
 
 @pytest.mark.parametrize("rollouts", ["0", "-1"])
-def test_demo_refuses_fewer_than_one_rollout(rollouts, tmp_path, capsys, monkeypatch):
+def test_demo_refuses_fewer_than_one_rollout(rollouts, tmp_path, capsys):
     line = usage_error(demo.main, ["--rollouts", rollouts, "--out", str(tmp_path / "demo.png")], "skillplan-demo",
-                       capsys, monkeypatch)
+                       capsys)
     assert "argument --rollouts: must be an integer >= 1" in line and not list(tmp_path.iterdir())
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import re
-import sys
 
 import numpy as np
 import pytest
@@ -164,8 +163,7 @@ def test_show_reads_a_set_built_elsewhere(tmp_path, capsys):
     (mindisp.main, "mindisp", ["show", "7"], "mindisp show: error: no shipped min-dispersion set with n=7"),
     (mindisp.build_main, "mindisp-build", ["--n", "0"], "mindisp-build: error: argument --n: must be an integer >= 1"),
 ])
-def test_usage_and_errors_name_the_console_script(main, prog, bad_argv, error, monkeypatch, capsys):
-    monkeypatch.setattr(sys, "argv", [f"/venv/bin/{prog}"])
+def test_usage_and_errors_name_the_console_script(main, prog, bad_argv, error, capsys):
     with pytest.raises(SystemExit):
         main(["--help"])
     assert capsys.readouterr().out.startswith(f"usage: {prog} [-h]")
