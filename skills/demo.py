@@ -62,7 +62,8 @@ def main(argv: list[str] | None = None) -> None:
     try:
         out = save_figure(fig, args.out)
     except (ValueError, OSError) as err:
-        sys.exit(f"skillplan-demo: error: {err}")
+        print(f"skillplan-demo: error: {err}", file=sys.stderr)  # one line and status 2, as for bad arguments
+        sys.exit(2)
     print(f"wrote {out}")
 
 

@@ -202,8 +202,9 @@ def main(argv: list[str] | None = None) -> None:
             draw_repertoire(skills, ax, args.rollouts, args.seed)
         fig.tight_layout()
         out = save_figure(fig, args.out)
-    except (ValueError, OSError) as err:
-        sys.exit(f"skill-plot: error: {err}")
+    except (ValueError, OSError) as err:  # one line and status 2, as plan-bench and skill-train give
+        print(f"skill-plot: error: {err}", file=sys.stderr)
+        sys.exit(2)
     finally:
         if fig is not None:
             plt.close(fig)  # called as a function (tests, notebooks), figures would pile up otherwise

@@ -86,8 +86,8 @@ def test_demo_creates_the_folder_and_names_the_file_it_writes(tmp_path, capsys):
     assert capsys.readouterr().out.strip() == f"wrote {written}"
 
 
-def test_demo_refuses_an_unwritable_output_in_one_line(tmp_path):
-    (tmp_path / "file").write_text("")
-    with pytest.raises(SystemExit) as exit_info:
-        demo.main(["--rollouts", "1", "--out", str(tmp_path / "file" / "demo.png")])  # a file as the folder
-    assert str(exit_info.value).startswith("skillplan-demo: error: ")
+def test_demo_refuses_an_unwritable_output_in_one_line(tmp_path, capsys):
+    (tmp_path / "file").write_text("")  # a file where the output's folder goes
+    line = usage_error(demo.main, ["--rollouts", "1", "--out", str(tmp_path / "file" / "demo.png")],
+                       "skillplan-demo", capsys)
+    assert "is a file, not a folder" in line

@@ -62,29 +62,36 @@ def test_cli_writes_both_figures(small_skill_file, tmp_path):
     assert plt.get_fignums() == open_before  # each call closes its figure
 
 
+def cli_error(args, capsys) -> str:
+    """The one error line of ``skill-plot ARGS``, which must exit with status 2."""
+    with pytest.raises(SystemExit) as info:
+        main(args)
+    assert info.value.code == 2
+    errors = [line for line in capsys.readouterr().err.splitlines() if "error:" in line]
+    assert len(errors) == 1 and errors[0].startswith("skill-plot: error: "), errors
+    return errors[0]
+
+
 @pytest.mark.parametrize("args, message", [
     (["--curves", "/nonexistent/run"], "no such metrics file"),
     (["/nonexistent/skills.pt"], "no skill file"),
 ])
-def test_cli_errors_name_the_problem(args, message, tmp_path):
-    with pytest.raises(SystemExit) as info:
-        main([*args, "--out", str(tmp_path / "x.png")])
-    assert message in str(info.value) and not (tmp_path / "x.png").exists()
+def test_cli_errors_name_the_problem(args, message, tmp_path, capsys):
+    assert message in cli_error([*args, "--out", str(tmp_path / "x.png")], capsys)
+    assert not (tmp_path / "x.png").exists()
 
 
-def test_cli_refuses_an_output_that_is_a_folder_or_under_a_file(tmp_path):
+def test_cli_refuses_an_output_that_is_a_folder_or_under_a_file(tmp_path, capsys):
     """--out DIR wrote DIR.png beside the folder; --out FILE/x.png said only "[Errno 17] File exists"."""
     (tmp_path / "figs").mkdir()
     (tmp_path / "run").mkdir()
     (tmp_path / "run" / "metrics.csv").write_text("steps,episode_return,disc_accuracy\n1000,-3.0,0.12\n")
-    with pytest.raises(SystemExit) as info:
-        main(["--curves", str(tmp_path / "run"), "--out", str(tmp_path / "figs")])
-    assert f"{tmp_path / 'figs'} is a directory; give an image file path" in str(info.value)
+    error = cli_error(["--curves", str(tmp_path / "run"), "--out", str(tmp_path / "figs")], capsys)
+    assert f"{tmp_path / 'figs'} is a directory; give an image file path" in error
     assert not (tmp_path / "figs.png").exists()
     (tmp_path / "a_file").write_text("")
-    with pytest.raises(SystemExit) as info:
-        main(["--curves", str(tmp_path / "run"), "--out", str(tmp_path / "a_file" / "x.png")])
-    assert f"{tmp_path / 'a_file'} is a file, not a folder" in str(info.value)
+    error = cli_error(["--curves", str(tmp_path / "run"), "--out", str(tmp_path / "a_file" / "x.png")], capsys)
+    assert f"{tmp_path / 'a_file'} is a file, not a folder" in error
 
 
 def test_cli_refuses_a_negative_number_of_rollouts_naming_the_flag(tmp_path, capsys):
@@ -100,11 +107,10 @@ def test_cli_creates_the_output_directory(small_skill_file, tmp_path):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_cli_says_when_curves_are_given_a_file_not_a_run(small_skill_file, tmp_path):
+def test_cli_says_when_curves_are_given_a_file_not_a_run(small_skill_file, tmp_path, capsys):
     _, path = small_skill_file("gridworld")
-    with pytest.raises(SystemExit) as info:
-        main(["--curves", str(path), "--out", str(tmp_path / "x.png")])
-    assert str(info.value) == f"skill-plot: error: {path} is a file, not a run directory or a .csv metrics file"
+    error = cli_error(["--curves", str(path), "--out", str(tmp_path / "x.png")], capsys)
+    assert error == f"skill-plot: error: {path} is a file, not a run directory or a .csv metrics file"
 
 
 def test_cli_names_the_file_it_writes_with_its_extension(tmp_path, capsys):
@@ -122,12 +128,10 @@ def test_cli_names_the_file_it_writes_with_its_extension(tmp_path, capsys):
      ("line 3", "column 'episode_return' holds 'n/a', not a number")),
     ("steps,episode_return,disc_accuracy\n", ("no iterations logged yet",)),
 ], ids=["no-steps-column", "not-a-number", "no-rows"])
-def test_cli_names_the_metrics_file_and_its_problem(tmp_path, csv_text, words):
+def test_cli_names_the_metrics_file_and_its_problem(tmp_path, csv_text, words, capsys):
     (tmp_path / "run").mkdir()
     (tmp_path / "run" / "metrics.csv").write_text(csv_text)
-    with pytest.raises(SystemExit) as info:
-        main(["--curves", str(tmp_path / "run"), "--out", str(tmp_path / "x.png")])
-    message = str(info.value)
+    message = cli_error(["--curves", str(tmp_path / "run"), "--out", str(tmp_path / "x.png")], capsys)
     assert message.startswith(f"skill-plot: error: {tmp_path / 'run' / 'metrics.csv'}")
     assert all(word in message for word in words), message
     assert not (tmp_path / "x.png").exists()
@@ -183,12 +187,11 @@ def test_curve_title_names_the_run_folder_when_given_as_dot_or_a_bare_csv(tmp_pa
 
 @pytest.mark.parametrize("data", [b"\x00\x01\x02garbage\x00", b"hello world\n", b"", b"\x89PNG\r\n\x1a\n\x00"],
                          ids=["binary", "text", "empty", "png"])
-def test_cli_says_a_file_that_is_no_metrics_csv_is_not_one(tmp_path, data):
+def test_cli_says_a_file_that_is_no_metrics_csv_is_not_one(tmp_path, data, capsys):
     path = tmp_path / "metrics.csv"
     path.write_bytes(data)
-    with pytest.raises(SystemExit) as info:
-        main(["--curves", str(path), "--out", str(tmp_path / "x.png")])
-    assert str(info.value).startswith(f"skill-plot: error: {path}: not a metrics CSV file"), info.value
+    error = cli_error(["--curves", str(path), "--out", str(tmp_path / "x.png")], capsys)
+    assert error.startswith(f"skill-plot: error: {path}: not a metrics CSV file"), error
 
 
 def test_a_broken_skill_file_only_loses_the_chance_line(tmp_path, capsys):
