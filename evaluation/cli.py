@@ -139,7 +139,8 @@ def _remove_folders(folders: list[Path]) -> None:
 
 
 def write_outputs(result: BenchmarkResult, tables: str, args: argparse.Namespace,
-                  specs: list[PrimitiveSpec], config: PlanConfig) -> None:
+                  specs: list[PrimitiveSpec], config: PlanConfig) -> list[Path]:
+    """Write the ``--json``, ``--markdown``, ``--csv`` and ``--plots`` outputs; return the figures written."""
     for path in (args.json, args.markdown, args.csv):
         if path:
             path.parent.mkdir(parents=True, exist_ok=True)  # checked before the run, created only now
@@ -153,11 +154,11 @@ def write_outputs(result: BenchmarkResult, tables: str, args: argparse.Namespace
             writer = csv.DictWriter(f, fieldnames=list(rows[0]))
             writer.writeheader()
             writer.writerows(rows)
-    if args.plots:
-        from evaluation.figures import save_figures
+    if not args.plots:
+        return []
+    from evaluation.figures import save_figures
 
-        for path in save_figures(result, args.plots, specs, config):
-            print(f"wrote {path}")
+    return save_figures(result, args.plots, specs, config)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -173,8 +174,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"plan-bench: error: {err}", file=sys.stderr)
         return 2
     tables = format_tables(result.results, result.config, result.comparisons)
-    print(tables)
-    write_outputs(result, tables, args, specs, config)
+    figures = write_outputs(result, tables, args, specs, config)  # first: a closed stdout cannot lose them
+    try:
+        print(tables)
+        for path in figures:
+            print(f"wrote {path}")
+        sys.stdout.flush()
+    except BrokenPipeError:  # `plan-bench | head` stopped reading: no traceback, and a quiet flush at exit
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0
 
 

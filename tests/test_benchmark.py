@@ -290,6 +290,17 @@ def test_bad_input_exits_with_one_clear_line(args, message):
     assert "Traceback" not in proc.stderr
 
 
+def test_a_reader_that_stops_reading_costs_neither_a_traceback_nor_the_json(tmp_path):
+    """``plan-bench | head`` ended in a BrokenPipeError traceback, after or before writing ``--json``."""
+    out = tmp_path / "r.json"
+    proc = subprocess.Popen([sys.executable, "-m", "evaluation.cli", "--quiet", "--min-dispersion", "10",
+                             "--episodes", "2", "--json", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader is gone before the tables are printed (the imports alone take longer)
+    err = proc.communicate(timeout=120)[1].decode()
+    assert proc.returncode == 0 and "Traceback" not in err, err
+    assert json.loads(out.read_text())["results"][0]["episodes"] == 2
+
+
 def test_search_settings_reach_the_planner_and_the_report(tmp_path, capsys):
     out, csv_path, md = tmp_path / "r.json", tmp_path / "episodes.csv", tmp_path / "tables.md"
     assert main(["--min-dispersion", "10", "--episodes", "3", "--expand", "one", "--epsilon", "0.2", "--quiet",
