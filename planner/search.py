@@ -173,7 +173,7 @@ def check_road(scenario: Scenario, primitives: PrimitiveSet) -> None:
                          "trained on)")
 
 
-def _unseen(states: np.ndarray, step: int, cells: np.ndarray, seen: set) -> np.ndarray:
+def _claim_new_cells(states: np.ndarray, step: int, cells: np.ndarray, seen: set) -> np.ndarray:
     """True for each state whose ``(step, cell)`` is new; those cells are then marked as reached."""
     keys = np.floor(states / cells).astype(np.int64).tolist()
     fresh = np.zeros(len(states), dtype=bool)
@@ -213,7 +213,7 @@ class _Tree:
         self.heuristic = np.empty(capacity)
         self.segment = np.empty((capacity, n_steps + 1, vehicle.STATE_DIM))  # the path into each node
         self.order = np.empty((capacity, n_primitives), dtype=np.int64)  # random primitive order, drawn lazily
-        self.n_tried = np.zeros(capacity, dtype=np.int64)  # counted from 0, as is_open starts False
+        self.n_tried = np.zeros(capacity, dtype=np.int64)  # zero-filled (and in _grow): a new node has tried none
         self.is_open = np.zeros(capacity, dtype=bool)
         self.open_pos = np.empty(capacity, dtype=np.int64)
         self.all_indices = np.arange(n_primitives)
@@ -293,6 +293,25 @@ class _Tree:
         return np.concatenate(path), prims, bounds
 
 
+def _first_valid_goal(
+    paths: np.ndarray, goal: np.ndarray, invalid: np.ndarray, start_step: int, scenario: Scenario
+) -> tuple[int, np.ndarray] | None:
+    """The earliest goal-reaching path, cut at its first goal state, whose cut part is valid.
+
+    A path that collides only after reaching the goal still counts: its cut part
+    is checked on its own. Returns ``(row in paths, cut path)`` or None.
+    """
+    n_states = goal.shape[1]
+    first = np.where(goal.any(axis=1), goal.argmax(axis=1), n_states)
+    for row in np.argsort(first, kind="stable"):
+        if first[row] == n_states:
+            break
+        cut = paths[row : row + 1, : first[row] + 2]
+        if not invalid[row] or not _invalid(cut, start_step, scenario)[0]:
+            return int(row), cut[0]
+    return None
+
+
 def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = PlanConfig()) -> PlanResult:
     """Search a collision-free path of primitives from ``scenario.start`` to its goal lane."""
     check_instance("plan scenario", scenario, Scenario)  # once: collision.path_collides reads its traffic unchecked
@@ -313,7 +332,7 @@ def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = Plan
     seen: set[tuple[int, ...]] = set()  # (time step, cell) of every child kept, when a lattice is used
     n_samples = 0
     goal_node, goal_tail = 0, None  # the node the path ends at, and a cut last segment
-    reason: str | None = None if scenario.is_goal(scenario.start) else "budget"
+    reason: str | None = None if scenario.is_goal(scenario.start) else "budget"  # None once a goal is reached
 
     while reason is not None and n_samples < budget:
         if not tree.open_nodes:
@@ -346,7 +365,7 @@ def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = Plan
 
         valid = ~invalid
         if config.lattice:
-            valid[valid] = _unseen(paths[valid, -1], step + n_steps, cells, seen)
+            valid[valid] = _claim_new_cells(paths[valid, -1], step + n_steps, cells, seen)
         n_new = int(np.count_nonzero(valid))
         if n_new:
             children, child_primitives = (paths, indices) if n_new == k else (paths[valid], indices[valid])
@@ -370,22 +389,3 @@ def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = Plan
         t_collision=t_collision,
         t_search=t_total - t_primitives - t_collision,
     )
-
-
-def _first_valid_goal(
-    paths: np.ndarray, goal: np.ndarray, invalid: np.ndarray, start_step: int, scenario: Scenario
-) -> tuple[int, np.ndarray] | None:
-    """The earliest goal-reaching path, cut at its first goal state, whose cut part is valid.
-
-    A path that collides only after reaching the goal still counts: its cut part
-    is checked on its own. Returns ``(row in paths, cut path)`` or None.
-    """
-    n_states = goal.shape[1]
-    first = np.where(goal.any(axis=1), goal.argmax(axis=1), n_states)
-    for row in np.argsort(first, kind="stable"):
-        if first[row] == n_states:
-            break
-        cut = paths[row : row + 1, : first[row] + 2]
-        if not invalid[row] or not _invalid(cut, start_step, scenario)[0]:
-            return int(row), cut[0]
-    return None
