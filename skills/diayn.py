@@ -224,7 +224,8 @@ class DIAYN:
 
     @torch.no_grad()
     def collect(self, n_steps: int) -> dict[str, float]:
-        """Step the vector env for ``n_steps`` environment steps in all; store the transitions."""
+        """Step the vector env for ``n_steps`` environment steps in all and store the transitions; return the
+        number of episodes that ended and their mean pseudo-reward return and length."""
         n_envs, cfg = self.env.num_envs, self.config
         if not is_int(n_steps) or n_steps < 0 or n_steps % n_envs:  # 5 steps of 10 envs collected nothing
             raise ValueError(f"n_steps must be a multiple of num_envs ({n_envs}) >= 0, got {n_steps!r}")
@@ -238,14 +239,15 @@ class DIAYN:
             prior_lp = self.prior.log_prob(self.obs, actions) if self.prior else np.zeros(n_envs)
             next_obs, _, terminated, truncated, infos = self.env.step(actions)
             done = terminated | truncated
-            final_obs = np.where(done[:, None], infos["final_obs"], next_obs) if done.any() else next_obs
-            disc_input = self.disc_input(final_obs)
+            # What each step reached: where an episode ended, its last observation (next_obs is the next episode's).
+            reached_obs = np.where(done[:, None], infos["final_obs"], next_obs) if done.any() else next_obs
+            disc_input = self.disc_input(reached_obs)
             skills_t = torch.as_tensor(self.skills)
             self.buffer.add(
-                obs=x, action=torch.as_tensor(actions), next_obs=self.policy_input(final_obs, self.skills),
+                obs=x, action=torch.as_tensor(actions), next_obs=self.policy_input(reached_obs, self.skills),
                 disc=disc_input, done=torch.as_tensor(terminated), prior_log_prob=torch.as_tensor(prior_lp),
                 skill=skills_t,
-            )
+            )  # done is terminated alone: SAC bootstraps through a truncation (the time limit)
             # Episode return of the pseudo-reward, with the discriminator of this moment (for the curves).
             r_disc, r_prior = pseudo_reward(
                 self.disc_log_probs(disc_input), skills_t, torch.as_tensor(prior_lp, dtype=torch.float32),
@@ -308,7 +310,7 @@ class DIAYN:
         collected = time.perf_counter()
         if self.total_steps >= cfg.learning_starts and cfg.updates_per_iteration:
             metrics.update(self.update(cfg.updates_per_iteration))
-        done = time.perf_counter()
+        updated = time.perf_counter()
         self.iteration += 1
         metrics.update(
             iteration=self.iteration,
@@ -316,8 +318,8 @@ class DIAYN:
             steps=self.total_steps,
             updates=self.total_updates,
             env_steps_per_s=cfg.steps_per_iteration / max(collected - start, 1e-9),
-            updates_per_s=(self.total_updates - updates_before) / max(done - collected, 1e-9),
-            wall_s=done - start,
+            updates_per_s=(self.total_updates - updates_before) / max(updated - collected, 1e-9),
+            wall_s=updated - start,
         )
         return metrics
 
