@@ -179,6 +179,11 @@ def load_checked(path: str | os.PathLike, expected_format: str) -> dict:
     return data
 
 
+def _relative_features(training: dict | None) -> Any:
+    """``relative_features`` of the DIAYN settings in a skill file's ``training`` entry ("" if not recorded)."""
+    return (training or {}).get("diayn", {}).get("relative_features", "")
+
+
 class SkillSet:
     """A learned skill repertoire: a policy over (observation, skill) and its metadata.
 
@@ -205,7 +210,7 @@ class SkillSet:
         #: the training run's DIAYN and SAC settings (None in files written before they were recorded)
         self.training: dict | None = meta.get("training")
         #: features the discriminator saw relative to the episode's start ("" if none or not recorded)
-        self.relative_features: str = (self.training or {}).get("diayn", {}).get("relative_features", "")
+        self.relative_features: str = _relative_features(self.training)
         #: skills the policy network itself is conditioned on (half of n_skills for a mirrored set)
         self.n_policy_skills = self.n_skills // 2 if self.mirror else self.n_skills
         self.log_std_min, self.log_std_max = (float(v) for v in meta["log_std_bounds"])
@@ -216,6 +221,8 @@ class SkillSet:
         self._check()
 
     def _check(self) -> None:
+        """Refuse metadata that is inconsistent or out of range: a ``CheckpointError`` naming the file and the problem."""
+
         def bad(problem: str) -> CheckpointError:
             return CheckpointError(f"{self.source}: {problem}")
 
@@ -299,18 +306,7 @@ class SkillSet:
         check_finite("observations", obs)
         single = obs.ndim == 1
         obs = np.atleast_2d(obs)
-        skills = np.asarray(skill)
-        if is_int(skill) and skills.dtype == object:  # beyond 64 bits: an integer, but no skill index
-            raise ValueError(f"skill indices must be in [0, {self.n_skills - 1}], got {skill}")
-        if not np.issubdtype(skills.dtype, np.integer):
-            got = repr(skill) if skills.ndim == 0 else f"an array of {skills.dtype}"
-            raise ValueError(f"skill indices must be integers, got {got}")
-        if skills.ndim > 1 or (skills.ndim == 1 and skills.shape != (len(obs),)):
-            raise ValueError(f"skill indices must be one integer or one per observation ({len(obs)}), "
-                             f"got shape {skills.shape}")
-        if np.any((skills < 0) | (skills >= self.n_skills)):  # before the cast, which wraps a large uint64
-            raise ValueError(f"skill indices must be in [0, {self.n_skills - 1}], got {np.unique(skills).tolist()}")
-        skills = np.broadcast_to(skills.astype(np.int64), (len(obs),))
+        skills = self._skill_indices(skill, len(obs))
         flip = None
         if self.mirror:
             skills, flip = split_skills(skills, self.n_policy_skills)
@@ -322,6 +318,22 @@ class SkillSet:
             mean = mean + np.exp(log_std) * generator.standard_normal(mean.shape).astype(np.float32)
         actions = np.tanh(mean)
         return actions[0] if single else actions
+
+    def _skill_indices(self, skill: int | np.ndarray, n_rows: int) -> np.ndarray:
+        """``skill`` (one integer or ``n_rows`` of them) as ``(n_rows,)`` int64 indices; ``ValueError`` if it is
+        not integers in ``[0, n_skills)``."""
+        skills = np.asarray(skill)
+        if is_int(skill) and skills.dtype == object:  # beyond 64 bits: an integer, but no skill index
+            raise ValueError(f"skill indices must be in [0, {self.n_skills - 1}], got {skill}")
+        if not np.issubdtype(skills.dtype, np.integer):
+            got = repr(skill) if skills.ndim == 0 else f"an array of {skills.dtype}"
+            raise ValueError(f"skill indices must be integers, got {got}")
+        if skills.ndim > 1 or (skills.ndim == 1 and skills.shape != (n_rows,)):
+            raise ValueError(f"skill indices must be one integer or one per observation ({n_rows}), "
+                             f"got shape {skills.shape}")
+        if np.any((skills < 0) | (skills >= self.n_skills)):  # before the cast, which wraps a large uint64
+            raise ValueError(f"skill indices must be in [0, {self.n_skills - 1}], got {np.unique(skills).tolist()}")
+        return np.broadcast_to(skills.astype(np.int64), (n_rows,))
 
     # -- rolling out --------------------------------------------------------------------------------
     def make_env(self, num_envs: int) -> BatchVectorEnv:
@@ -411,7 +423,7 @@ def load_skills(path: str | os.PathLike) -> SkillSet:
             if not isinstance(meta[name], kind):
                 raise CheckpointError(f"{path}: field {name!r} has type {type(meta[name]).__name__}")
         meta["policy"] = layers
-        relative = (meta["training"] or {}).get("diayn", {}).get("relative_features", "")
+        relative = _relative_features(meta["training"])
         if not isinstance(relative, str):
             raise CheckpointError(f"{path}: field 'training' holds relative_features of type {type(relative).__name__}")
         return SkillSet(meta, source=str(path))
