@@ -342,6 +342,7 @@ def load_min_dispersion(n_or_path: int | str | Path) -> OpenLoopPrimitives:
 
 
 def _parse_ns(text: str) -> list[int]:
+    """``--n``'s comma-separated set sizes ("10,50,100"), at least one."""
     ns = positive_ints(text)
     if not ns:
         raise argparse.ArgumentTypeError(f"needs at least one size, got {text!r}")
@@ -401,6 +402,32 @@ def _build(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
               f"({path_set.n_candidates} candidates, seed {args.seed}) -> {outs[n]}")
 
 
+def _plot(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
+    """The ``plot`` command; its user errors are ``parser``'s usage errors."""
+    try:  # a missing or corrupt set is refused before any plotting
+        for n in args.n:
+            load_min_dispersion(n)
+    except ValueError as error:
+        parser.error(str(error))
+    try:
+        print(f"wrote {plot_path_sets(args.n, args.out)}")
+    except (ValueError, OSError) as error:  # an unknown image format, a folder that cannot be made
+        parser.error(str(error))
+
+
+def _show(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
+    """The ``show`` command: each path's end pose relative to the start lane; user errors as ``_plot``'s."""
+    try:
+        primitives = load_min_dispersion(args.set)
+    except ValueError as error:
+        parser.error(str(error))
+    paths = reference_paths(primitives.controls)
+    print(f"{'path':>4}  {'dy (m)':>7}  {'dy / lane':>9}  {'heading (rad)':>13}  {'v (m/s)':>7}")
+    for i, end in enumerate(paths[:, -1]):
+        dy = end[1] - REFERENCE_STATE[1]
+        print(f"{i:4d}  {dy:7.2f}  {dy / ROAD.lane_width:9.2f}  {end[2]:13.3f}  {end[3]:7.2f}")
+
+
 def main(argv: list[str] | None = None) -> None:
     """``build`` the shipped sets, ``plot`` them, or ``show`` one set's end poses."""
     parser = argparse.ArgumentParser(prog="mindisp", description=__doc__.splitlines()[0])
@@ -412,26 +439,8 @@ def main(argv: list[str] | None = None) -> None:
     show = commands.add_parser("show", help="print each path's end pose relative to the start lane")
     show.add_argument("set", metavar="N_OR_PATH", help="a shipped size or a .npz file written by build --out")
     args = parser.parse_args(argv)
-    command = commands.choices[args.command]
-
-    if args.command == "build":
-        _build(args, command)
-    else:
-        try:  # a missing or corrupt set is refused before any plotting
-            sets = [load_min_dispersion(n) for n in (args.n if args.command == "plot" else [args.set])]
-        except ValueError as error:
-            command.error(str(error))
-        if args.command == "plot":
-            try:
-                print(f"wrote {plot_path_sets(args.n, args.out)}")
-            except (ValueError, OSError) as error:  # an unknown image format, a folder that cannot be made
-                command.error(str(error))
-        else:
-            paths = reference_paths(sets[0].controls)
-            print(f"{'path':>4}  {'dy (m)':>7}  {'dy / lane':>9}  {'heading (rad)':>13}  {'v (m/s)':>7}")
-            for i, end in enumerate(paths[:, -1]):
-                dy = end[1] - REFERENCE_STATE[1]
-                print(f"{i:4d}  {dy:7.2f}  {dy / ROAD.lane_width:9.2f}  {end[2]:13.3f}  {end[3]:7.2f}")
+    run_command = {"build": _build, "plot": _plot, "show": _show}[args.command]
+    run_command(args, commands.choices[args.command])
 
 
 def build_main(argv: list[str] | None = None) -> None:
