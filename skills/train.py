@@ -122,10 +122,9 @@ def _differences(saved: object, current: object, where: str = "") -> list[str]:
 def _resume(diayn: DIAYN, ckpt_path: Path, preset: Preset, seed: int) -> tuple[int, int | None]:
     """Load ``ckpt_path`` into ``diayn``; return the run's export cadence (0: none) and its length (None: not saved).
 
-    ``CheckpointError`` names the file and what is wrong with it.
-
     Runs before any training step or file write, so a broken checkpoint costs nothing: missing
-    entries, another run's checkpoint, NaN or infinite tensors and shape mismatches are refused.
+    entries, another run's checkpoint, NaN or infinite tensors and shape mismatches raise a
+    ``CheckpointError`` naming the file and the problem.
     """
     state = load_checked(ckpt_path, TRAIN_FORMAT)
     missing = [k for k in ("preset", "seed", "diayn") if k not in state]
@@ -175,32 +174,11 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int | None = None, see
     ``out``) is checked before ``out`` is created or any file in it is written, so a failed
     start leaves nothing behind.
     """
-    if steps is not None:  # now; a resumed run's own length is checked once read
-        _check_steps(steps, preset)
-    for name, value in (("seed", seed), ("checkpoint_every", checkpoint_every),
-                        ("export_every", 0 if export_every is None else export_every)):
-        if not is_int(value):  # 1.5 would fail deep in numpy (a seed) or checkpoint at odd iterations (a cadence)
-            raise ValueError(f"{name} must be an integer, got {value!r}")
-    if not is_bool(resume):  # the string "no" is truthy: it would resume
-        raise ValueError(f"resume must be True or False, got {resume!r}")
+    _check_arguments(preset, steps, seed, resume, checkpoint_every, export_every)
     resume = bool(resume)
-    if checkpoint_every < 1 or seed < 0:
-        raise ValueError(f"checkpoint_every must be >= 1 and seed >= 0, got {checkpoint_every}, {seed}")
     out = Path(out)
-    blocking = file_in_the_way(out)
-    if blocking is not None:
-        raise FileExistsError(f"run folder {out}: {blocking} is a file, not a folder; choose another --out")
+    _check_run_folder(out, resume)
     ckpt_path, csv_path = out / RUN_CHECKPOINT, out / RUN_METRICS
-    if ckpt_path.exists() and not resume:
-        raise FileExistsError(f"{ckpt_path} exists: pass --resume to continue that run, or choose another --out")
-    exported = _exports(out)
-    if not ckpt_path.exists() and exported:  # a run's exports, its checkpoint deleted or not yet written
-        raise (CheckpointError if resume else FileExistsError)(
-            f"{out} holds an earlier run's {exported[0]} and no checkpoint.pt{' to resume from' if resume else ''}: "
-            f"choose another --out, or delete it")
-    if resume and not ckpt_path.exists() and csv_path.is_file() and len(csv_path.read_text().splitlines()) > 1:
-        raise CheckpointError(f"{ckpt_path}: no such file to resume from, but {csv_path} holds an earlier run's "
-                              f"metrics; run without --resume to overwrite them, or choose another --out")
     diayn = DIAYN(preset.make_env(), preset.diayn, preset.sac, seed=seed)
     if resume and ckpt_path.exists():
         saved_export_every, saved_steps = _resume(diayn, ckpt_path, preset, seed)
@@ -235,6 +213,39 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int | None = None, see
     out.mkdir(parents=True, exist_ok=True)
     _write_rows(csv_path, rows, "w")
     return diayn, steps, export_every
+
+
+def _check_arguments(preset: Preset, steps: int | None, seed: int, resume: bool, checkpoint_every: int,
+                     export_every: int | None) -> None:
+    """Refuse ``set_up``'s arguments of the wrong type or range (``export_every``'s range needs the run's length)."""
+    if steps is not None:  # now; a resumed run's own length is checked once read
+        _check_steps(steps, preset)
+    for name, value in (("seed", seed), ("checkpoint_every", checkpoint_every),
+                        ("export_every", 0 if export_every is None else export_every)):
+        if not is_int(value):  # 1.5 would fail deep in numpy (a seed) or checkpoint at odd iterations (a cadence)
+            raise ValueError(f"{name} must be an integer, got {value!r}")
+    if not is_bool(resume):  # the string "no" is truthy: it would resume
+        raise ValueError(f"resume must be True or False, got {resume!r}")
+    if checkpoint_every < 1 or seed < 0:
+        raise ValueError(f"checkpoint_every must be >= 1 and seed >= 0, got {checkpoint_every}, {seed}")
+
+
+def _check_run_folder(out: Path, resume: bool) -> None:
+    """Refuse a run folder whose contents this run would overwrite or could not resume from."""
+    blocking = file_in_the_way(out)
+    if blocking is not None:
+        raise FileExistsError(f"run folder {out}: {blocking} is a file, not a folder; choose another --out")
+    ckpt_path, csv_path = out / RUN_CHECKPOINT, out / RUN_METRICS
+    if ckpt_path.exists() and not resume:
+        raise FileExistsError(f"{ckpt_path} exists: pass --resume to continue that run, or choose another --out")
+    exported = _exports(out)
+    if not ckpt_path.exists() and exported:  # a run's exports, its checkpoint deleted or not yet written
+        raise (CheckpointError if resume else FileExistsError)(
+            f"{out} holds an earlier run's {exported[0]} and no checkpoint.pt{' to resume from' if resume else ''}: "
+            f"choose another --out, or delete it")
+    if resume and not ckpt_path.exists() and csv_path.is_file() and len(csv_path.read_text().splitlines()) > 1:
+        raise CheckpointError(f"{ckpt_path}: no such file to resume from, but {csv_path} holds an earlier run's "
+                              f"metrics; run without --resume to overwrite them, or choose another --out")
 
 
 def _check_steps(steps: object, preset: Preset) -> int:
@@ -336,6 +347,7 @@ def train(
 
 
 def main(argv: list[str] | None = None) -> None:
+    """The ``skill-train`` command: train a preset (with ``--set`` overrides) into a run folder."""
     parser = argparse.ArgumentParser(prog="skill-train", description=__doc__.splitlines()[0])
     parser.add_argument("preset", choices=sorted(PRESETS), help="training run to reproduce")
     parser.add_argument("--steps", type=int, default=None,
@@ -378,7 +390,7 @@ def main(argv: list[str] | None = None) -> None:
     except OSError as err:  # a full disk or a folder made read-only during the run
         print(f"skill-train: {err}", file=sys.stderr)
         sys.exit(1)
-    print(f"wrote {os.path.join(out, 'skills.pt')}: {skills}")
+    print(f"wrote {os.path.join(out, RUN_SKILLS)}: {skills}")
 
 
 if __name__ == "__main__":
