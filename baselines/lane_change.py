@@ -16,6 +16,8 @@ same primitive closes on a lane centre from wherever the previous one ended.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from planner import vehicle
@@ -78,7 +80,7 @@ class LaneChangePrimitives:
         return f"LaneChangePrimitives({self.name!r}, n_primitives={self.n_primitives}, n_steps={self.n_steps})"
 
 
-def _as_tuple(name: str, values: object) -> tuple:
+def _as_tuple(name: str, values: Any) -> tuple:
     """``values`` as a tuple, refused unless it is a sequence (a bare number is a common slip)."""
     try:
         return tuple(values)

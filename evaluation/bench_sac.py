@@ -30,8 +30,10 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -65,7 +67,7 @@ class _Dummy(gym.Env):
 
 def compiled(diayn: DIAYN) -> DIAYN:
     """``diayn`` with its loss (discriminator + SAC, forward and backward) compiled by ``torch.compile``."""
-    diayn.update_losses = torch.compile(diayn.update_losses)
+    diayn.update_losses = torch.compile(diayn.update_losses)  # type: ignore[method-assign]  # this variant only
     return diayn
 
 
@@ -73,16 +75,16 @@ def bfloat16_products(diayn: DIAYN) -> DIAYN:
     """``diayn`` with its loss computed under ``torch.autocast`` (matrix products in bfloat16)."""
     losses = diayn.update_losses
 
-    def update_losses(batch):
+    def update_losses(batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         with torch.autocast("cpu", dtype=torch.bfloat16):
             loss, metrics = losses(batch)
         return loss.float(), metrics
 
-    diayn.update_losses = update_losses
+    diayn.update_losses = update_losses  # type: ignore[method-assign]  # this variant only
     return diayn
 
 
-def parallel_learners(n_learners: int):
+def parallel_learners(n_learners: int) -> Callable[[int], None]:
     """``run(n)``: ``n`` fused-Adam updates shared among ``n_learners`` learners updating at once, one torch thread each."""
     learners = [make_ours(seed, fused_adam=True) for seed in range(n_learners)]
 
@@ -100,7 +102,8 @@ def parallel_learners(n_learners: int):
     return run
 
 
-def make_sb3(obs_dim: int, seed: int = 0, env: gym.Env | None = None):
+def make_sb3(obs_dim: int, seed: int = 0, env: gym.Env | None = None) -> Any:
+    """A Stable-Baselines3 ``SAC`` (the bench extra) at our sizes and settings, its buffer prefilled."""
     from stable_baselines3 import SAC as SB3SAC
     from stable_baselines3.common.logger import configure
 
@@ -128,7 +131,7 @@ def loop_runners(updates: int) -> dict:
     ours = DIAYN(preset.make_env(), cfg, preset.sac, seed=0)
     ours.collect(PREFILL)
     env = gym.make("skillplan/Highway-v0")
-    sb3 = make_sb3(env.observation_space.shape[0], env=env)
+    sb3 = make_sb3(gym.spaces.flatdim(env.observation_space), env=env)
     sb3.learning_starts = 0
     return {
         "skillplan DIAYN.iterate (+ discriminator)": lambda n: ours.iterate(),
@@ -158,7 +161,7 @@ def matmul_floor(repeats: int = 200) -> float:
     return HIDDEN_PRODUCTS * float(np.median(times))
 
 
-def time_updates(run, n: int) -> float:
+def time_updates(run: Callable[[int], object], n: int) -> float:
     start = time.perf_counter()
     run(n)
     return (time.perf_counter() - start) / n

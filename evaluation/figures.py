@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from pathlib import Path
+from typing import cast
 
 import matplotlib
 
@@ -18,7 +20,7 @@ from planner.plot import plot_plan  # noqa: E402
 from planner.search import PlanConfig  # noqa: E402
 
 
-def _error_bars(values: np.ndarray, intervals: list[list[float] | None]) -> np.ndarray:
+def _error_bars(values: np.ndarray, intervals: Sequence[Sequence[float] | None]) -> np.ndarray:
     """``(2, n)`` distances from each value down and up to its interval (0 where there is none)."""
     bounds = np.array([iv if iv is not None else [v, v] for v, iv in zip(values, intervals)], dtype=float)
     return np.abs(bounds.T - values)
@@ -49,10 +51,11 @@ def plot_example(entry: Entry, run_seed: int, config: PlanConfig, episode: int =
     """One episode's plan with ``entry``'s primitives over its traffic, like the paper's Figure 9."""
     primitives = load_entry(entry)
     scenario, result = plan_episode(primitives, run_seed, episode, config)
-    return plot_plan(scenario, result, label=f"{primitives.name}, episode {episode}: ").figure
+    axes = plot_plan(scenario, result, label=f"{primitives.name}, episode {episode}: ")
+    return cast(plt.Figure, axes.figure)  # a new figure of its own: plot_plan was given no axes
 
 
-def save_figures(result: BenchmarkResult, out_dir: str | Path, entries: list[Entry], config: PlanConfig) -> list[Path]:
+def save_figures(result: BenchmarkResult, out_dir: str | Path, entries: Sequence[Entry], config: PlanConfig) -> list[Path]:
     """Write ``summary.png`` and one ``example_<set>.png`` per primitive set into ``out_dir``
     (characters of a set's name that a file name cannot hold, such as ``/``, become ``_``)."""
     out_dir = Path(out_dir)

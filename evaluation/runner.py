@@ -10,6 +10,7 @@ from __future__ import annotations
 import pickle
 import time
 from collections import defaultdict
+from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
@@ -205,7 +206,7 @@ def _timed_warm_up(entry: Entry, primitives: PrimitiveSet, config: PlanConfig, w
 
 
 def run_benchmark(
-    primitive_sets: list[Entry],
+    primitive_sets: Iterable[Entry],
     episodes: int,
     seed: int = 0,
     config: PlanConfig = PlanConfig(),

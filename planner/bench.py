@@ -19,6 +19,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from planner.fields import positive_int, positive_ints
 from planner.primitives import OpenLoopPrimitives
@@ -31,7 +32,7 @@ LANE_CHANGE_STEER = 0.6419
 
 
 def lane_change_primitives(
-    amplitudes: Sequence[float], n_steps: int = 10, name: str | None = None
+    amplitudes: ArrayLike, n_steps: int = 10, name: str | None = None
 ) -> OpenLoopPrimitives:
     """Open-loop primitives that steer ``+a`` for the first half, ``-a`` for the second.
 
@@ -40,11 +41,11 @@ def lane_change_primitives(
     """
     if n_steps < 2 or n_steps % 2:
         raise ValueError(f"n_steps must be an even number >= 2, got {n_steps}")
-    amplitudes = np.asarray(amplitudes, dtype=float).reshape(-1, 1)
+    column = np.asarray(amplitudes, dtype=float).reshape(-1, 1)
     half = n_steps // 2
-    steer = np.concatenate([np.repeat(amplitudes, half, axis=1), np.repeat(-amplitudes, half, axis=1)], axis=1)
+    steer = np.concatenate([np.repeat(column, half, axis=1), np.repeat(-column, half, axis=1)], axis=1)
     controls = np.stack([np.zeros_like(steer), steer], axis=-1)
-    return OpenLoopPrimitives(name or f"lane-change x{len(amplitudes)}", controls)
+    return OpenLoopPrimitives(name or f"lane-change x{len(column)}", controls)
 
 
 def load_controls(path: str) -> OpenLoopPrimitives:

@@ -40,16 +40,17 @@ import numbers
 import types
 import typing
 from pathlib import Path
+from typing import Any, TypeGuard
 
 import numpy as np
 
 _BOOL_WORDS = {"true": True, "false": False, "1": True, "0": False, "yes": True, "no": False}
 
 
-def check_fields(config: object) -> None:
+def check_fields(config: Any) -> None:
     """Make the fields of dataclass ``config`` plain, then raise ``ValueError`` naming the first
     that is not of its annotated type."""
-    hints = _hints(type(config))
+    hints = _hints(type(config))  # type: ignore[arg-type]  # mypy takes a class for unhashable
     for f in dataclasses.fields(config):
         value = _plain(getattr(config, f.name), hints[f.name])
         object.__setattr__(config, f.name, value)  # works on frozen dataclasses too, as in __post_init__
@@ -58,7 +59,7 @@ def check_fields(config: object) -> None:
             raise ValueError(f"{type(config).__name__}.{f.name} must be {problem}, got {value!r}")
 
 
-def plain_dict(config: object) -> dict:
+def plain_dict(config: Any) -> dict:
     """A config's fields by name, tuples as lists: what JSON and skill files store."""
     return {f.name: (list(v) if isinstance(v := getattr(config, f.name), tuple) else v)
             for f in dataclasses.fields(config)}
@@ -81,17 +82,17 @@ def _plain(value: object, annotation: object) -> object:
     return value
 
 
-def is_int(value: object) -> bool:
+def is_int(value: object) -> TypeGuard[int]:
     """True for integers of any kind (Python, numpy), False for bools, floats and the rest."""
     return isinstance(value, numbers.Integral) and not isinstance(value, bool)
 
 
-def is_bool(value: object) -> bool:
+def is_bool(value: object) -> TypeGuard[bool]:
     """True for ``True`` / ``False`` (Python or numpy), False for the rest (``"false"`` and ``0`` included)."""
     return isinstance(value, (bool, np.bool_))
 
 
-def is_finite_real(value: object) -> bool:
+def is_finite_real(value: object) -> TypeGuard[float]:
     """True for a finite real number (Python or numpy), False for bools, NaN, infinities and the rest."""
     return isinstance(value, numbers.Real) and not is_bool(value) and math.isfinite(value)
 
@@ -109,7 +110,7 @@ def random_generator(rng: object, what: str = "rng") -> np.random.Generator | np
     raise TypeError(f"{what} must be a numpy Generator or RandomState, an integer seed or None, got {rng!r}")
 
 
-def seeded_generator(seed: object, what: str) -> np.random.Generator:
+def seeded_generator(seed: Any, what: str) -> np.random.Generator:
     """``np.random.default_rng(seed)``: a Generator as it is, a new one from integer seeds >= 0, a
     ``SeedSequence`` or None; anything else a ``ValueError`` that names ``what`` (numpy's does not)."""
     try:
@@ -189,7 +190,7 @@ def _problem(value: object, annotation: object) -> str | None:
     options = _union_args(annotation)
     if len(options) > 1:
         problems = [_problem(value, option) for option in options]
-        return None if None in problems else " or ".join(problems)
+        return None if None in problems else " or ".join(p for p in problems if p)
     if annotation is type(None):
         return None if value is None else "None"
     if annotation is bool:

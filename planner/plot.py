@@ -101,7 +101,7 @@ def plot_plan(
             if abs(state[0] - path[step, 0]) < window:
                 ax.add_patch(Polygon(footprint(state), closed=True, color=colour, alpha=0.5, lw=0))
         ax.add_patch(Polygon(footprint(path[step]), closed=True, fill=False, edgecolor=colour, lw=1.5))
-        ax.annotate(f"t={step * vehicle.DT:.1f}s", path[step, :2] + [0.0, 2.0], fontsize=7, color=colour, ha="center")
+        ax.annotate(f"t={step * vehicle.DT:.1f}s", (path[step, 0], path[step, 1] + 2.0), fontsize=7, color=colour, ha="center")
 
     colours = plt.get_cmap("tab10")
     for k, (index, segment) in enumerate(zip(result.primitives, result.segments())):

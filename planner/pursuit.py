@@ -11,6 +11,7 @@ of the arc through it is ``atan(2 L sin(alpha) / l_d)``, normalised by
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from planner import vehicle
 from planner.fields import check_finite, check_instance, is_finite_real
@@ -23,7 +24,7 @@ MIN_LOOKAHEAD = 5.0  #: ... but at least this, m (a floor for low speeds)
 
 
 def pure_pursuit_steer(
-    y: np.ndarray, heading: np.ndarray, speed: np.ndarray, target_y: np.ndarray | None = None,
+    y: ArrayLike, heading: ArrayLike, speed: ArrayLike, target_y: ArrayLike | None = None,
     lookahead_time: float = LOOKAHEAD_TIME, min_lookahead: float = MIN_LOOKAHEAD, road: Road = ROAD,
 ) -> np.ndarray:
     """Normalised steering toward the line ``y = target_y``; by default the centre line of the current lane.
@@ -34,9 +35,9 @@ def pure_pursuit_steer(
     ``(B, 1)`` target beside ``(B,)`` states would silently give ``(B, B)`` steerings, and is refused.
     """
     check_instance("pure pursuit road", road, Road)
-    for name, value in (("lookahead_time", lookahead_time), ("min_lookahead", min_lookahead)):
-        if not (is_finite_real(value) and value > 0):
-            raise ValueError(f"pure pursuit {name} must be finite and > 0, got {value!r}")
+    for name, setting in (("lookahead_time", lookahead_time), ("min_lookahead", min_lookahead)):
+        if not (is_finite_real(setting) and setting > 0):
+            raise ValueError(f"pure pursuit {name} must be finite and > 0, got {setting!r}")
     arrays = {name: np.asarray(value) for name, value in
               (("y", y), ("heading", heading), ("speed", speed), ("target_y", target_y)) if value is not None}
     for name, value in arrays.items():
@@ -48,11 +49,12 @@ def pure_pursuit_steer(
         broadcast = None
     if broadcast not in shapes.values():
         raise ValueError(f"pure pursuit inputs must broadcast to the shape of one of them, got {shapes}")
-    return steer_unchecked(y, heading, speed, target_y, lookahead_time, min_lookahead, road)
+    return steer_unchecked(arrays["y"], arrays["heading"], arrays["speed"], arrays.get("target_y"),
+                           lookahead_time, min_lookahead, road)
 
 
 def steer_unchecked(
-    y: np.ndarray, heading: np.ndarray, speed: np.ndarray, target_y: np.ndarray | None,
+    y: float | np.ndarray, heading: float | np.ndarray, speed: float | np.ndarray, target_y: float | np.ndarray | None,
     lookahead_time: float, min_lookahead: float, road: Road,
 ) -> np.ndarray:
     """``pure_pursuit_steer`` of inputs already checked: the prior's observations and the lane-change

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
+from numpy.typing import ArrayLike
 
 from planner import vehicle
 from planner.fields import check_fields, is_int
@@ -41,13 +42,13 @@ def _lanes_at(y: np.ndarray, lane_width: float, n_lanes: int) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def center_of(lane: np.ndarray, lane_width: float) -> np.ndarray:
+def center_of(lane: float | np.ndarray, lane_width: float) -> float | np.ndarray:
     """Lateral position of the centre line of ``lane``."""
     return (lane + 0.5) * lane_width
 
 
 @numba.njit(cache=True)
-def line_margin(heading: np.ndarray, lane_width: float) -> np.ndarray:
+def line_margin(heading: float | np.ndarray, lane_width: float) -> float | np.ndarray:
     """Distance from the body's edges to its lane's lines when centred in the lane.
 
     The body's lateral half-extent grows with heading, ``(L/2)|sin| + (W/2)|cos|``,
@@ -78,12 +79,12 @@ class Road:
         """Total road width, m."""
         return self.n_lanes * self.lane_width
 
-    def lane_index(self, y: np.ndarray) -> np.ndarray:
+    def lane_index(self, y: ArrayLike) -> np.ndarray:
         """Lane containing lateral position ``y``; positions off the road map to the edge lane."""
         y = np.asarray(y, dtype=float)
         return _lanes_at(y.ravel(), self.lane_width, self.n_lanes).reshape(y.shape)[()]
 
-    def lane_center(self, lane: np.ndarray) -> np.ndarray:
+    def lane_center(self, lane: ArrayLike) -> np.ndarray:
         """Lateral position of the centre line of ``lane`` (integer lane numbers in ``[0, n_lanes)``)."""
         if is_int(lane) and 0 <= lane < self.n_lanes:  # one lane number: the common case, checked cheaply
             return self._center(lane)
@@ -92,15 +93,15 @@ class Road:
             raise ValueError(f"lane must be integer lane numbers in [0, {self.n_lanes - 1}], got {lane!r}")
         return self._center(lane)
 
-    def _center(self, lane: np.ndarray) -> np.ndarray:
+    def _center(self, lane: ArrayLike) -> np.ndarray:
         """``lane_center`` of lanes known to be valid: a numpy scalar for a scalar lane."""
         return np.asarray(center_of(np.asarray(lane), self.lane_width))[()]
 
-    def lane_offset(self, y: np.ndarray) -> np.ndarray:
+    def lane_offset(self, y: ArrayLike) -> np.ndarray:
         """Signed offset of ``y`` from its lane's centre line (positive to the left)."""
         return np.asarray(y) - self._center(self.lane_index(y))
 
-    def line_distances(self, y: np.ndarray, heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def line_distances(self, y: ArrayLike, heading: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Distances from the body's left and right edges to its lane's left and right lines.
 
         Negative means the body already crosses that line (``line_margin``).
@@ -109,7 +110,7 @@ class Road:
         margin = line_margin(np.asarray(heading, dtype=float), self.lane_width)
         return margin - offset, margin + offset
 
-    def off_road(self, y: np.ndarray) -> np.ndarray:
+    def off_road(self, y: ArrayLike) -> np.ndarray:
         """True where the vehicle centre is outside ``[0, width]``, or not a number."""
         y = np.asarray(y)
         return ~((y >= 0.0) & (y <= self.width))

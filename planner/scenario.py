@@ -22,6 +22,7 @@ pointing across it: on 200 benchmark scenarios the min-dispersion sets n = 10 /
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -112,12 +113,13 @@ class Scenario:
     @classmethod
     def from_seed(
         cls,
-        seed: int | np.random.SeedSequence,
+        seed: int | Sequence[int] | np.random.SeedSequence,
         traffic_config: TrafficConfig = TrafficConfig(),
         road: Road = ROAD,
         speed: float = CRUISE_SPEED,
     ) -> "Scenario":
-        """A random scenario of paper B.4, every draw from one generator seeded by ``seed``.
+        """A random scenario of paper B.4, every draw from one generator seeded by ``seed`` (an integer >= 0,
+        a sequence of them such as ``(run_seed, episode)``, or a ``SeedSequence``).
 
         The ego starts at ``x = 0`` on the centre of a uniformly random lane, heading
         0, at ``speed``; the goal lane is uniform over the other lanes; traffic is
@@ -159,7 +161,7 @@ class Scenario:
         The ego must not overlap a vehicle at step 0 (``StartCollisionError``); ``goal_lane`` may be its
         start lane, which a start within the goal tolerance solves with no sample.
         """
-        return cls(TrafficScene(vehicles, road=road), start, goal_lane, road)
+        return cls(TrafficScene(vehicles, road=road), start, goal_lane, road)  # type: ignore[arg-type]  # copied as arrays
 
     @property
     def start_lane(self) -> int:

@@ -326,7 +326,7 @@ def plan(scenario: Scenario, primitives: PrimitiveSet, config: PlanConfig = Plan
     budget = config.budget
     per_expansion = 1 if config.expand == "one" else n_prims
     # Each expansion adds at most as many nodes as samples; a large budget grows the tree only as it is used.
-    tree = _Tree(min(budget, INITIAL_NODES) + 1, n_prims, n_steps, scenario.start, scenario.heuristic(scenario.start))
+    tree = _Tree(min(budget, INITIAL_NODES) + 1, n_prims, n_steps, scenario.start, float(scenario.heuristic(scenario.start)))
     hit_horizon = False
     cells = np.asarray(config.lattice)
     seen: set[tuple[int, ...]] = set()  # (time step, cell) of every child kept, when a lattice is used

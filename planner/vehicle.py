@@ -89,12 +89,12 @@ def _check_dt(dt: float) -> None:
 
 
 @numba.njit(cache=True)
-def _clip(u, low, high):  # np.clip's result, NaN passing through
+def _clip(u: float, low: float, high: float) -> float:  # np.clip's result, NaN passing through
     return low if u < low else (high if u > high else u)
 
 
 @numba.njit(cache=True)
-def _steer_angles(actions: np.ndarray, max_steer, low, high) -> np.ndarray:
+def _steer_angles(actions: np.ndarray, max_steer: float, low: float, high: float) -> np.ndarray:
     """``max_steer * clip(u[:, 1], low, high)`` in the actions' type."""
     out = np.empty(len(actions), dtype=actions.dtype)
     for i in range(len(actions)):
@@ -103,7 +103,8 @@ def _steer_angles(actions: np.ndarray, max_steer, low, high) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _step(states, actions, tan_steer, max_accel, wheelbase, dt_typed, low, high, dt, out):
+def _step(states: np.ndarray, actions: np.ndarray, tan_steer: np.ndarray, max_accel: float, wheelbase: float,
+          dt_typed: float, low: float, high: float, dt: float, out: np.ndarray) -> None:
     """One period for every row. ``max_accel``, ``wheelbase``, ``dt_typed``, ``low`` and ``high`` are in
     the actions' type (so are the acceleration and the curvature, as in numpy); ``dt`` is a float64."""
     for i in range(len(states)):
@@ -130,7 +131,7 @@ def _step(states, actions, tan_steer, max_accel, wheelbase, dt_typed, low, high,
 
 
 @numba.njit(cache=True)
-def _nonzero(z):  # np.sinc's guard: pi x is replaced by machine epsilon where it is 0
+def _nonzero(z: float) -> float:  # np.sinc's guard: pi x is replaced by machine epsilon where it is 0
     return z if z != 0.0 else _EPS
 
 

@@ -285,7 +285,7 @@ class SkillSet:
 
     def act(
         self, obs: np.ndarray, skill: int | np.ndarray, deterministic: bool = True,
-        rng: np.random.Generator | int | None = None,
+        rng: np.random.Generator | np.random.RandomState | int | None = None,
     ) -> np.ndarray:
         """Normalised actions ``(B, 2)`` for observations ``(B, obs_dim)`` (or one ``(obs_dim,)``).
 
@@ -307,14 +307,14 @@ class SkillSet:
         single = obs.ndim == 1
         obs = np.atleast_2d(obs)
         skills = self._skill_indices(skill, len(obs))
-        flip = None
-        if self.mirror:
+        mirror = self.mirror
+        if mirror is not None:
             skills, flip = split_skills(skills, self.n_policy_skills)
-            obs = np.where(flip[:, None], self.mirror(obs), obs)
+            obs = np.where(flip[:, None], mirror(obs), obs)
         mean, log_std = self.forward(self.policy_input(obs, skills))
-        if flip is not None:
-            mean = np.where(flip[:, None], self.mirror.actions(mean), mean)
-        if not deterministic:
+        if mirror is not None:
+            mean = np.where(flip[:, None], mirror.actions(mean), mean)
+        if generator is not None:  # not deterministic
             mean = mean + np.exp(log_std) * generator.standard_normal(mean.shape).astype(np.float32)
         actions = np.tanh(mean)
         return actions[0] if single else actions

@@ -25,6 +25,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 
+import gymnasium as gym
 import numpy as np
 import torch
 from torch import nn
@@ -161,7 +162,7 @@ class DIAYN:
                 relative = torch.from_numpy(layout.select(config.relative_features))
             self.disc_relative = torch.isin(self.disc_columns, relative).float()
         self.prior = make_prior(config.prior, layout) if config.prior else None
-        self.obs_dim, self.act_dim = layout.dim, env.single_action_space.shape[0]
+        self.obs_dim, self.act_dim = layout.dim, gym.spaces.flatdim(env.single_action_space)
         in_dim = self.obs_dim + config.n_skills
         self.mirror = env.mirror if config.mirror_skills else None
         if config.mirror_skills and self.mirror is None:

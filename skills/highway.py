@@ -68,7 +68,7 @@ def ego_mirror(road: Road = ROAD) -> ObsMirror:
     perm[left], perm[right] = perm[right].copy(), perm[left].copy()
     lanes = EGO_LAYOUT.columns("lane")
     perm[lanes] = perm[lanes][::-1].copy()
-    return ObsMirror(perm, sign, shift, action_sign=(1.0, -1.0))
+    return ObsMirror(tuple(perm.tolist()), tuple(sign.tolist()), tuple(shift.tolist()), action_sign=(1.0, -1.0))
 
 
 EGO_MIRROR = ego_mirror()  #: the mirror of the paper's road

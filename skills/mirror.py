@@ -106,6 +106,11 @@ class MirroredActor(Actor):
     normalised observations (``ObsMirror.normalised``).
     """
 
+    perm: torch.Tensor  # buffers, saved with the weights
+    sign: torch.Tensor
+    shift: torch.Tensor
+    action_sign: torch.Tensor
+
     def __init__(self, obs_dim: int, n_base: int, act_dim: int, hidden: tuple[int, ...],
                  log_std_bounds: tuple[float, float], mirror: ObsMirror) -> None:
         super().__init__(obs_dim + n_base, act_dim, hidden, log_std_bounds)

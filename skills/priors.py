@@ -91,12 +91,12 @@ class GaussianPrior:
         z = (action - mean) / std
         return np.sum(-0.5 * z**2 - np.log(std) - _LOG_SQRT_2PI, axis=-1)
 
-    def sample(self, obs: np.ndarray, rng: np.random.Generator | int | None) -> np.ndarray:
+    def sample(self, obs: np.ndarray, rng: np.random.Generator | np.random.RandomState | int | None) -> np.ndarray:
         """Draw ``(B, 2)`` actions, clipped to ``[-1, 1]``, with ``rng``: a numpy Generator or RandomState,
         an integer seed or None (fresh entropy), as ``SkillSet.act`` takes it."""
-        rng = random_generator(rng, f"prior {self.name!r}: rng")
+        generator = random_generator(rng, f"prior {self.name!r}: rng")
         mean, std = self._checked_mean_std(obs)
-        return np.clip(mean + std * rng.standard_normal(mean.shape), -1.0, 1.0)
+        return np.clip(mean + std * generator.standard_normal(mean.shape), -1.0, 1.0)
 
     def _feature(self, obs: np.ndarray, name: str) -> np.ndarray:
         return obs[:, self.layout.columns(name)]

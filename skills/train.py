@@ -32,8 +32,8 @@ import argparse
 import csv
 import os
 import sys
+from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Callable
 
 import torch
 from tqdm import tqdm
@@ -66,13 +66,14 @@ def _read_rows(path: Path, up_to_iteration: int) -> list[dict]:
     try:
         with path.open(newline="") as f:
             reader = csv.DictReader(f)
-            if "iteration" not in (reader.fieldnames or []):
+            header = reader.fieldnames or []
+            if "iteration" not in header:
                 raise CheckpointError(f"{path}: not a metrics CSV file (no 'iteration' column in its header)")
             for row in reader:
                 complete = None not in row and None not in row.values() and row["iteration"].isdigit()
                 if torn_line is not None:  # a malformed row that was not the last one
                     raise CheckpointError(f"{path}, line {torn_line}: malformed metrics row (not the header's "
-                                          f"{len(reader.fieldnames)} fields, or no iteration number)")
+                                          f"{len(header)} fields, or no iteration number)")
                 if not complete:
                     torn_line = reader.line_num
                 elif int(row["iteration"]) <= up_to_iteration:
@@ -100,7 +101,7 @@ def _nonfinite(state: object, where: str) -> str | None:
     if isinstance(state, torch.Tensor):
         return where if state.is_floating_point() and not bool(torch.isfinite(state).all()) else None
     if isinstance(state, dict):
-        items = state.items()
+        items: Iterable[tuple[object, object]] = state.items()
     elif isinstance(state, (list, tuple)):
         items = enumerate(state)
     else:

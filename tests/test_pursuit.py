@@ -82,3 +82,11 @@ def test_inputs_of_different_shapes_are_refused_by_name():
 def test_a_road_that_is_not_a_road_is_refused_by_name():
     with pytest.raises(ValueError, match="pure pursuit road must be a planner.road.Road, got a int"):
         pure_pursuit_steer(1.0, 0.0, 21.0, road=5)
+
+
+def test_lists_and_numbers_steer_as_arrays_do():
+    """Inputs are array-likes: lists and plain numbers gave a TypeError from ``lookahead_time * speed``."""
+    centre = ROAD.lane_center(2)
+    expected = pure_pursuit_steer(np.array([centre + 1.0]), np.zeros(1), np.full(1, 21.0), target_y=np.array([centre]))
+    np.testing.assert_array_equal(pure_pursuit_steer([centre + 1.0], [0.0], [21.0], target_y=[centre]), expected)
+    assert pure_pursuit_steer(centre + 1.0, 0.0, 21.0) == expected[0]
