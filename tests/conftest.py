@@ -18,6 +18,12 @@ from skills.diayn import DIAYN  # noqa: E402
 from skills.presets import get_preset  # noqa: E402
 
 
+def pytest_addoption(parser):
+    parser.addoption("--skills-dir", default=None, metavar="DIR",
+                     help="check skill files you retrained (skill-train PRESET --out DIR/PRESET) in "
+                          "tests/test_shipped.py instead of the shipped ones; presets without a file are skipped")
+
+
 @pytest.fixture(autouse=True)
 def one_thread():
     before = torch.get_num_threads()
