@@ -103,9 +103,9 @@ def check_archive(path: Path) -> None:
     ``torch.load`` does not check the CRCs, so damage inside the tensor data would
     load silently. Files that are not zip archives are left to ``torch.load``.
     """
-    if not zipfile.is_zipfile(path):
-        return
     try:
+        if not zipfile.is_zipfile(path):  # raises BadZipFile for some damaged end records (a zip64 disk count)
+            return
         with zipfile.ZipFile(path) as archive:
             damaged = archive.testzip()
     except Exception as exc:  # zipfile raises several types for a broken archive
