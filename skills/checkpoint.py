@@ -97,21 +97,31 @@ def save_atomic(obj: dict, path: str | os.PathLike) -> None:
                       f"{'the file there is unchanged' if path.exists() else 'nothing was written'}") from None
 
 
+#: the DOS directory bit of a zip member's external attributes
+_DOS_DIRECTORY = 0x10
+
+
 def check_archive(path: Path) -> None:
     """Refuse a zip archive (what ``torch.save`` writes) with a member whose CRC-32 does not match.
 
     ``torch.load`` does not check the CRCs, so damage inside the tensor data would
-    load silently. Files that are not zip archives are left to ``torch.load``.
+    load silently. Nor does it refuse a member marked as a directory (the DOS attribute bit,
+    which ``torch.save`` never sets): it reads no bytes of one, so its tensor would hold
+    uninitialised memory; such a member is refused too. Files that are not zip archives are
+    left to ``torch.load``.
     """
     try:
         if not zipfile.is_zipfile(path):  # raises BadZipFile for some damaged end records (a zip64 disk count)
             return
         with zipfile.ZipFile(path) as archive:
             damaged = archive.testzip()
+            folders = [info.filename for info in archive.infolist() if info.external_attr & _DOS_DIRECTORY]
     except Exception as exc:  # zipfile raises several types for a broken archive
         raise CheckpointError(f"{path}: not a readable torch file (a damaged zip archive) [{_quote(exc)}]") from None
     if damaged is not None:
         raise CheckpointError(f"{path}: corrupted: member {damaged!r} fails its CRC check")
+    if folders:
+        raise CheckpointError(f"{path}: corrupted: member {folders[0]!r} is marked as a directory")
 
 
 def _quote(exc: Exception, limit: int = 300) -> str:
