@@ -18,7 +18,9 @@ hidden in a pickle, metadata out of range (a zero normaliser scale, a setting th
 environment does not have) - raises ``CheckpointError`` naming the file and the
 problem. Corruption is caught by the zip archive's CRC-32 of every member (a
 torch file is a zip archive): flipped bytes inside the tensor data would
-otherwise load as different weights.
+otherwise load as different weights. A member marked as a directory, which
+torch would read as no bytes (uninitialised weights), is refused too
+(``check_archive``).
 """
 
 from __future__ import annotations
