@@ -106,6 +106,8 @@ class ReplayBuffer:
         n = len(next(iter(columns.values())))
         rows = torch.arange(self.pos, self.pos + n) % self.capacity
         block = torch.cat([torch.as_tensor(columns[k], dtype=torch.float32).reshape(n, w) for k, w in self.widths.items()], dim=1)
+        if n > self.capacity:  # only the last rows stay; torch leaves the winner of a repeated index unspecified
+            rows, block = rows[-self.capacity:], block[-self.capacity:]
         self.data[rows] = block
         self.pos = (self.pos + n) % self.capacity
         self.size = min(self.size + n, self.capacity)
