@@ -33,9 +33,10 @@ from skills.shipped import resolve_skill_file
 
 
 def _settings(max_examples: int) -> settings:
-    """Deterministic examples, no deadline; fixtures are module-scoped, so reusing them is intended."""
+    """Deterministic examples, no deadline and no timing health check (the CI machine is shared and
+    slow); fixtures are module-scoped, so reusing them is intended."""
     return settings(max_examples=max_examples, deadline=None, derandomize=True, database=None,
-                    suppress_health_check=[HealthCheck.function_scoped_fixture])
+                    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 
 
 #: the mirror of a planner state across the road's centre line (``skills.highway.ego_mirror``'s, on states)
