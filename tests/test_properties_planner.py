@@ -23,7 +23,7 @@ from baselines.mindisp import load_min_dispersion
 from planner import collision, search, vehicle
 from planner.primitives import OpenLoopPrimitives, PrimitiveSet
 from planner.pursuit import LOOKAHEAD_TIME, MIN_LOOKAHEAD, pure_pursuit_steer
-from planner.road import ROAD, Road
+from planner.road import CRUISE_SPEED, ROAD, Road
 from planner.scenario import GOAL_HEADING_TOL, GOAL_LATERAL_TOL, Scenario
 from planner.search import EXPANSIONS, FAILURE_REASONS, PlanConfig, PlanResult, plan
 from planner.traffic import TrafficConfig, TrafficScene, generate_traffic
@@ -446,6 +446,7 @@ class Case:
     n_lanes: int
     lane_width: float
     p_occupied: float
+    speed: float  #: the ego's start speed
     primitive_set: str  #: "min-dispersion-10", "lane-change" or "swerves"
     n_steps: int  #: of the lane-change and swerve sets (the min-dispersion set's are 10)
     config: PlanConfig
@@ -455,7 +456,7 @@ class Case:
         return Road(self.n_lanes, self.lane_width)
 
     def scenario(self) -> Scenario:
-        return Scenario.from_seed(self.seed, TrafficConfig(p_occupied=self.p_occupied), self.road)
+        return Scenario.from_seed(self.seed, TrafficConfig(p_occupied=self.p_occupied), self.road, self.speed)
 
     def primitives(self) -> PrimitiveSet:
         if self.primitive_set == "min-dispersion-10":
@@ -468,8 +469,8 @@ class Case:
 
 @st.composite
 def plan_cases(draw: st.DrawFn) -> Case:
-    """Scenarios of 2-6 lanes of 3-4.5 m and up to dense traffic; any of the three kinds of set; any config
-    (a lattice in half the cases)."""
+    """Scenarios of 2-6 lanes of 3-4.5 m, up to dense traffic and any start speed (the cruise speed in half
+    the cases); any of the three kinds of set; any config (a lattice in half the cases)."""
     primitive_set = draw(st.sampled_from(["min-dispersion-10", "lane-change", "swerves"]))
     n_steps = 10 if primitive_set == "min-dispersion-10" else draw(st.sampled_from([5, 10, 15]))
     lattice = draw(st.one_of(st.just(()), st.tuples(reals(0.5, 20.0), reals(0.1, 4.0), reals(0.01, 0.5), reals(0.1, 5.0))))
@@ -477,7 +478,7 @@ def plan_cases(draw: st.DrawFn) -> Case:
                         epsilon=draw(st.sampled_from([0.0, 0.3, 1.0])), expand=draw(st.sampled_from(EXPANSIONS)),
                         seed=draw(st.integers(0, 2**16)), lattice=lattice)
     return Case(draw(st.integers(0, 10**6)), draw(st.integers(2, 6)), draw(reals(3.0, 4.5)), draw(reals(0.0, 0.8)),
-                primitive_set, n_steps, config)
+                draw(st.one_of(st.just(CRUISE_SPEED), speeds)), primitive_set, n_steps, config)
 
 
 def assert_same_plan(a: PlanResult, b: PlanResult) -> None:
