@@ -103,9 +103,11 @@ def integrated_step(state: np.ndarray, action: tuple[float, float], dt: float, n
     u = np.clip(action, -1.0, 1.0)
     t = np.linspace(0.0, dt, n + 1)
     v = np.clip(state[3] + vehicle.MAX_ACCEL * u[0] * t, vehicle.MIN_SPEED, vehicle.MAX_SPEED)
-    distance = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))])
-    theta = state[2] + np.tan(vehicle.MAX_STEER * u[1]) / vehicle.WHEELBASE * distance
-    return np.array([state[0] + np.trapezoid(v * np.cos(theta), t), state[1] + np.trapezoid(v * np.sin(theta), t),
+    def cumulative(f: np.ndarray) -> np.ndarray:  # the trapezoidal integral of f over t, at each t
+        return np.concatenate([[0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(t))])
+
+    theta = state[2] + np.tan(vehicle.MAX_STEER * u[1]) / vehicle.WHEELBASE * cumulative(v)
+    return np.array([state[0] + cumulative(v * np.cos(theta))[-1], state[1] + cumulative(v * np.sin(theta))[-1],
                      theta[-1], v[-1]])
 
 
