@@ -45,9 +45,11 @@ class SkillPrimitives:
     scenario has; the set declares it as ``road``, so ``planner.search.plan``
     refuses it on a scenario of another road.
 
-    A row's path can differ in its last float32 bits (about 1e-7 m) with the batch
-    it runs in, since the BLAS blocks its products by batch size; a given batch
-    always gives the same bits.
+    A row's actions can differ in their last float32 bits with the batch it runs
+    in, since the BLAS blocks its products by batch size, and the closed loop
+    carries the difference on: up to 9e-6 m after 10 periods over 6000 random
+    batches (tests/test_properties_skills.py). A given batch always gives the
+    same bits.
     """
 
     adaptive = True

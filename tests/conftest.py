@@ -9,6 +9,7 @@ from dataclasses import replace  # noqa: E402
 
 import pytest  # noqa: E402
 import torch  # noqa: E402
+from hypothesis import HealthCheck, settings  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -16,6 +17,13 @@ from skills import priors  # noqa: E402
 from skills.checkpoint import save_skills, skills_from_training  # noqa: E402
 from skills.diayn import DIAYN  # noqa: E402
 from skills.presets import get_preset  # noqa: E402
+
+
+# The property tests (tests/test_properties_*.py) draw the same examples on every run, with no deadline
+# and no timing health check: the CI machine's two cores are shared.
+settings.register_profile("skillplan", deadline=None, derandomize=True, database=None,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("skillplan")
 
 
 def pytest_addoption(parser):

@@ -28,9 +28,9 @@ from planner.scenario import GOAL_HEADING_TOL, GOAL_LATERAL_TOL, Scenario
 from planner.search import EXPANSIONS, FAILURE_REASONS, PlanConfig, PlanResult, plan
 from planner.traffic import TrafficConfig, TrafficScene, generate_traffic
 
-PROPERTY = settings(deadline=None, derandomize=True, database=None)
-SEARCH = settings(PROPERTY, max_examples=150)  #: each example plans up to three times
-GEOMETRY = settings(PROPERTY, max_examples=300)  #: a separating axis missed shows in a few % of contacts
+PROPERTY = settings()  #: the suite's profile (tests/conftest.py): fixed examples, no deadline
+SEARCH = settings(max_examples=150)  #: each example plans up to three times
+GEOMETRY = settings(max_examples=300)  #: a separating axis missed shows in a few % of contacts
 BAND = 1e-7  #: m: footprints within this of touching may be answered either way (rounding)
 TOL = 1e-9  #: absolute tolerance for quantities computed two ways, in m, rad or m/s
 

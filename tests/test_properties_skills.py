@@ -33,9 +33,9 @@ from skills.shipped import resolve_skill_file
 
 
 def _settings(max_examples: int) -> settings:
-    """Deterministic examples, no deadline and no timing health check (the CI machine is shared and
-    slow); fixtures are module-scoped, so reusing them is intended."""
-    return settings(max_examples=max_examples, deadline=None, derandomize=True, database=None,
+    """The suite's profile (tests/conftest.py: fixed examples, no deadline) with ``max_examples``;
+    fixtures are module-scoped, so reusing them is intended."""
+    return settings(max_examples=max_examples,
                     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 
 
@@ -300,6 +300,11 @@ def test_a_mirrored_primitive_drives_the_mirror_image_of_its_skill(shipped_primi
 
 # -- skill primitives -----------------------------------------------------------------------------------------
 
+#: m: how far a row's path may move with its batch (the BLAS's last float32 bits, carried on by the closed
+#: loop: up to 9e-6 m seen over 6000 random batches, ``SkillPrimitives``); mixing rows up moves it by metres
+BATCH_BITS = 1e-4
+
+
 @_settings(60)
 @given(name=st.sampled_from(["diayn+mirror", "tied"]), states=_states(), data=st.data())
 def test_primitive_rollouts_are_their_actions_stepped_and_rows_are_independent(shipped_primitives, name, states,
@@ -317,10 +322,10 @@ def test_primitive_rollouts_are_their_actions_stepped_and_rows_are_independent(s
     np.testing.assert_array_equal(paths, np.stack(stepped, axis=1))
     np.testing.assert_array_equal(prims.rollout(states, indices), paths)
     order = np.array(data.draw(st.permutations(range(len(states)))))
-    np.testing.assert_allclose(prims.rollout(states[order], indices[order]), paths[order], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(prims.rollout(states[order], indices[order]), paths[order], rtol=0, atol=BATCH_BITS)
     row = data.draw(st.integers(0, len(states) - 1))
     np.testing.assert_allclose(prims.rollout(states[row : row + 1], indices[row : row + 1])[0], paths[row],
-                               rtol=0, atol=1e-6)
+                               rtol=0, atol=BATCH_BITS)
 
 
 # -- priors ---------------------------------------------------------------------------------------------------
