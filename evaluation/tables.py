@@ -47,6 +47,11 @@ def _fmt_samples(record: dict) -> str:
     return f"{record['avg_samples']:.1f}" + ("" if ci is None else f" [{ci[0]:.1f}, {ci[1]:.1f}]")
 
 
+def _cell(name: str) -> str:
+    """A set's name as a table cell: its pipes escaped, so that they do not split the row."""
+    return name.replace("|", "\\|")
+
+
 def _fmt_paper(value: float | None, fmt: str, unit: str = "") -> str:
     return "-" if value is None else format(value, fmt) + unit
 
@@ -61,7 +66,8 @@ def format_table(records: list[dict], title: str) -> str:
     for r in records:
         p = paper_row(r)
         lines.append(
-            f"| {r['name']} | {_fmt_interval(r)} | {_fmt_paper(None if p is None else 100 * p.success_rate, '.1f', '%')} "
+            f"| {_cell(r['name'])} | {_fmt_interval(r)} "
+            f"| {_fmt_paper(None if p is None else 100 * p.success_rate, '.1f', '%')} "
             f"| {_fmt_samples(r)} | {_fmt_paper(None if p is None else p.avg_samples, '.1f')} | {r['us_per_sample']:.1f} "
             f"| {_fmt_paper(None if p is None else p.us_per_sample, '.0f')} | {r['us_per_sample_total']:.1f} "
             f"| {r['wall_s']:.1f} |"
@@ -88,7 +94,7 @@ def format_distance_table(records: list[dict]) -> str:
                 continue
             avg = "-" if o["avg_samples"] is None else f"{o['avg_samples']:.1f}"
             cells.append(f"{100 * o['success_rate']:.1f}% / {avg} ({o['episodes']})")
-        lines.append(f"| {r['name']} | " + " | ".join(cells) + " |")
+        lines.append(f"| {_cell(r['name'])} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -110,7 +116,7 @@ def format_comparison_table(comparisons: Sequence[dict]) -> str:
         else:
             samples = diff = "-"
         lines.append(
-            f"| {c['a']} | {c['b']} | {c['only_a_solved']} / {c['only_b_solved']} ({c['success_p']:.2g}) "
+            f"| {_cell(c['a'])} | {_cell(c['b'])} | {c['only_a_solved']} / {c['only_b_solved']} ({c['success_p']:.2g}) "
             f"| {c['both_solved']} | {samples} | {diff} | {c['a_fewer']} / {c['b_fewer']} |"
         )
     return "\n".join(lines)
