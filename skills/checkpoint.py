@@ -109,15 +109,18 @@ def check_archive(path: Path) -> None:
     ``torch.load`` does not check the CRCs, so damage inside the tensor data would
     load silently. Nor does it refuse a member marked as a directory (the DOS attribute bit,
     which ``torch.save`` never sets): it reads no bytes of one, so its tensor would hold
-    uninitialised memory; such a member is refused too. Files that are not zip archives are
-    left to ``torch.load``.
+    uninitialised memory; such a member is refused too. Folder entries (names ending in ``/``,
+    which ``zip -r`` adds to a re-zipped file) hold no data and are left alone. Files that are
+    not zip archives are left to ``torch.load``.
     """
     try:
         if not zipfile.is_zipfile(path):  # raises BadZipFile for some damaged end records (a zip64 disk count)
             return
         with zipfile.ZipFile(path) as archive:
             damaged = archive.testzip()
-            folders = [info.filename for info in archive.infolist() if info.external_attr & _DOS_DIRECTORY]
+            # a file's member with the bit (a real folder entry's name ends in "/": torch never reads one)
+            folders = [info.filename for info in archive.infolist()
+                       if info.external_attr & _DOS_DIRECTORY and not info.is_dir()]
     except Exception as exc:  # zipfile raises several types for a broken archive
         raise CheckpointError(f"{path}: not a readable torch file (a damaged zip archive) [{_quote(exc)}]") from None
     if damaged is not None:

@@ -466,3 +466,28 @@ def test_save_refuses_a_folder_and_names_a_file_in_the_way(trained, tmp_path):
     with pytest.raises(OSError, match=r"cannot write .*a_file/skills.pt .*File exists.*; nothing was written"):
         save_skills(skills, tmp_path / "a_file" / "skills.pt")
     assert (tmp_path / "a_file").read_text() == "kept"
+
+
+def test_folder_entries_of_a_rezipped_file_are_not_taken_for_damage(tmp_path):
+    """A file re-zipped with its folders (``zip -r`` writes an entry per folder, DOS directory bit set, name
+    ending in "/") loads as torch.load reads it; only a file's member with that bit is refused."""
+    from skills.shipped import resolve_skill_file
+
+    shipped = resolve_skill_file("diayn")
+    rezipped = tmp_path / "diayn.pt"
+    with zipfile.ZipFile(shipped) as source, zipfile.ZipFile(rezipped, "w") as out:
+        for folder in sorted({name.rsplit("/", 1)[0] + "/" for name in source.namelist()}):
+            entry = zipfile.ZipInfo(folder)
+            entry.external_attr = (0o40755 << 16) | 0x10
+            out.writestr(entry, b"")
+        for info in source.infolist():
+            out.writestr(info, source.read(info))
+    assert torch.load(rezipped, weights_only=True)["format"] == SKILLS_FORMAT
+    np.testing.assert_array_equal(load_skills(rezipped).layers[0][0], load_skills(shipped).layers[0][0])
+    marked = tmp_path / "marked.pt"
+    with zipfile.ZipFile(shipped) as source, zipfile.ZipFile(marked, "w") as out:
+        for info in source.infolist():
+            if info.filename.endswith("data.pkl"):
+                info.external_attr |= 0x10
+            out.writestr(info, source.read(info))
+    _expect_error(marked, "corrupted", "data.pkl", "marked as a directory")
