@@ -57,8 +57,19 @@ def _state() -> st.SearchStrategy[tuple[float, float, float, float]]:
                      st.floats(vehicle.MIN_SPEED, vehicle.MAX_SPEED))
 
 
-def _states(max_rows: int = 8) -> st.SearchStrategy[np.ndarray]:
-    return st.lists(_state(), min_size=1, max_size=max_rows).map(np.array)
+def _state_clear_of_lines() -> st.SearchStrategy[tuple[float, float, float, float]]:
+    """A ``_state()`` whose y is at least ``LINE_CLEARANCE`` from every lane line, drawn as a lane and a place
+    across it: filtering ``_state()``'s instead (hypothesis favours y on a line: 0, the road's width, whole
+    metres) rejected most batches, and hypothesis 6.100 failed the tests for filtering too much."""
+    margin = 1.01 * LINE_CLEARANCE / ROAD.lane_width
+    y = st.builds(lambda lane, across: (lane + across) * ROAD.lane_width, st.integers(0, ROAD.n_lanes - 1),
+                  st.floats(margin, 1.0 - margin))
+    return st.tuples(st.floats(0.0, 200.0), y, st.floats(-0.3, 0.3), st.floats(vehicle.MIN_SPEED, vehicle.MAX_SPEED))
+
+
+def _states(max_rows: int = 8, clear_of_lines: bool = False) -> st.SearchStrategy[np.ndarray]:
+    state = _state_clear_of_lines() if clear_of_lines else _state()
+    return st.lists(state, min_size=1, max_size=max_rows).map(np.array)
 
 
 def _clear_of_lines(states: np.ndarray) -> bool:
@@ -284,7 +295,7 @@ def shipped_primitives() -> dict[str, SkillPrimitives]:
 
 
 @_settings(60)
-@given(name=st.sampled_from(["diayn+mirror", "tied"]), states=_states(), data=st.data())
+@given(name=st.sampled_from(["diayn+mirror", "tied"]), states=_states(clear_of_lines=True), data=st.data())
 def test_a_mirrored_primitive_drives_the_mirror_image_of_its_skill(shipped_primitives, name, states, data):
     """Primitive ``m + k`` from a state drives the mirror image of primitive ``k``'s path from the mirrored
     state, wherever on the road it starts (a lane change to the left becomes one to the right)."""
@@ -334,7 +345,7 @@ LANE_KEEPING = LaneKeepingPrior(EGO_LAYOUT)
 
 
 @_settings(40)
-@given(states=_states(16), data=st.data())
+@given(states=_states(16, clear_of_lines=True), data=st.data())
 def test_the_lane_keeping_prior_is_symmetric_about_the_centre_line(states, data):
     """The prior at the mirrored state is the mirrored Gaussian: steering mean negated, the same widths, so
     ``log_prob`` of the mirrored action is the same. The tied sets' mirror skills rely on it (``skills.mirror``)."""
