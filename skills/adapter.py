@@ -47,9 +47,10 @@ class SkillPrimitives:
 
     A row's actions can differ in their last float32 bits with the batch it runs
     in, since the BLAS blocks its products by batch size, and the closed loop
-    carries the difference on: up to 9e-6 m after 10 periods over 6000 random
-    batches (tests/test_properties_skills.py). A given batch always gives the
-    same bits.
+    carries the difference on: after 10 periods, up to 3.7e-5 m over 14000
+    random batches each of the shipped diayn set with its mirrors and of
+    diayn_prior_tied, reordered or a row alone (tests/test_properties_skills.py
+    allows 1e-4 m). A given batch always gives the same bits.
     """
 
     adaptive = True

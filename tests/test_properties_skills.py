@@ -312,7 +312,7 @@ def test_a_mirrored_primitive_drives_the_mirror_image_of_its_skill(shipped_primi
 # -- skill primitives -----------------------------------------------------------------------------------------
 
 #: m: how far a row's path may move with its batch (the BLAS's last float32 bits, carried on by the closed
-#: loop: up to 9e-6 m seen over 6000 random batches, ``SkillPrimitives``); mixing rows up moves it by metres
+#: loop: up to 3.7e-5 m seen over 14000 random batches a set, ``SkillPrimitives``); mixing rows up moves it by metres
 BATCH_BITS = 1e-4
 
 
