@@ -19,8 +19,9 @@ from skills.diayn import DIAYN  # noqa: E402
 from skills.presets import get_preset  # noqa: E402
 
 
-# The property tests (tests/test_properties_*.py) draw the same examples on every run, with no deadline
-# and no timing health check: the CI machine's two cores are shared.
+# The property tests (tests/test_properties_*.py) draw the same examples on every run of one hypothesis
+# version (another version draws others, and .ci/run installs the newest), with no deadline and no timing
+# health check: the CI machine's two cores are shared.
 settings.register_profile("skillplan", deadline=None, derandomize=True, database=None,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("skillplan")

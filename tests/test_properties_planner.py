@@ -4,7 +4,7 @@ Each property is one a docstring states or a caller relies on, checked over draw
 than at hand-picked points: the bicycle model against a fine numerical integration, the collision
 tests against exact polygons (outside a band at touching distance), lane geometry against the road's
 edges and a body's corners, and plans against independent checks of their paths and trees. Every
-test is derandomized: each run draws the same examples.
+test is derandomized: each run draws the same examples (with one hypothesis version; another draws others).
 """
 
 from __future__ import annotations

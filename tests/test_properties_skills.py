@@ -2,7 +2,8 @@
 images, skill primitives, priors, the squashed Gaussian of SAC, the replay buffer, the environments
 and feature selection.
 
-Every test runs a fixed, derandomised set of examples (no example database), so CI is deterministic;
+Every test runs a fixed, derandomised set of examples (no example database), the same on every run of one
+hypothesis version (the examples change with the version, and CI installs the newest);
 ``deadline=None`` because the CI machine is shared and noisy.
 """
 
