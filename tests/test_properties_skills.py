@@ -17,7 +17,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from hypothesis import HealthCheck, assume, example, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from planner import vehicle
@@ -34,10 +34,8 @@ from skills.shipped import resolve_skill_file
 
 
 def _settings(max_examples: int) -> settings:
-    """The suite's profile (tests/conftest.py: fixed examples, no deadline) with ``max_examples``;
-    fixtures are module-scoped, so reusing them is intended."""
-    return settings(max_examples=max_examples,
-                    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+    """The suite's profile (tests/conftest.py: fixed examples, no deadline) with ``max_examples``."""
+    return settings(max_examples=max_examples)
 
 
 #: the mirror of a planner state across the road's centre line (``skills.highway.ego_mirror``'s, on states)
