@@ -88,9 +88,17 @@ def primitive_specs(args: argparse.Namespace) -> list[PrimitiveSpec]:
 
 def check_outputs(args: argparse.Namespace) -> None:
     """Refuse output paths that cannot be written: now, not after a long run. Folders the check has to
-    create are removed again, so a run that fails before writing leaves nothing behind."""
-    for option, path in (("--json", args.json), ("--csv", args.csv), ("--markdown", args.markdown)):
-        if path is not None:
+    create are removed again, so a run that fails before writing leaves nothing behind. Two options naming one
+    path are refused: the later write would replace the earlier's file, or fail on it after the run."""
+    given = (("--json", args.json), ("--csv", args.csv), ("--markdown", args.markdown), ("--plots", args.plots))
+    outputs = {option: path for option, path in given if path is not None}
+    named: dict[Path, str] = {}
+    for option, path in outputs.items():
+        other = named.setdefault(path.resolve(), option)
+        if other != option:
+            raise ValueError(f"{other} and {option} both name {path}; give each output its own path")
+    for option, path in outputs.items():
+        if option != "--plots":
             check_output_file(option, path)
     if args.plots is not None:
         if args.plots.exists() and not args.plots.is_dir():
@@ -101,7 +109,11 @@ def check_outputs(args: argparse.Namespace) -> None:
 def check_output_file(option: str, path: Path) -> None:
     """Refuse file ``path`` of command-line ``option`` (``ValueError``) unless it can be written, leaving it
     and its folders as they were (a missing folder is created when the file is written)."""
-    if path.is_dir():
+    try:
+        is_folder = path.is_dir()
+    except OSError as error:  # e.g. a name too long: an OSError, which python -m evaluation.random_paths let through
+        raise ValueError(f"{option} {path} cannot be written: {error.strerror or error}") from None
+    if is_folder:
         raise ValueError(f"{option} {path} is a directory; give a file path")
     created = _make_folder(option, path.parent)
     try:
