@@ -188,7 +188,8 @@ def _run_episodes(
     chunk = max(1, min(25, episodes // (4 * workers)))
     jobs = [(list(range(a, min(a + chunk, episodes))), seed, config) for a in range(0, episodes, chunk)]
     records = []
-    with ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(entry, config)) as pool:
+    # no more processes than chunks: a pool forks all its workers at once, and idle ones only cost memory
+    with ProcessPoolExecutor(min(workers, len(jobs)), initializer=_init_worker, initargs=(entry, config)) as pool:
         for part in pool.map(_run_chunk, jobs):
             records.extend(part)
             bar.update(len(part))
