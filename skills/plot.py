@@ -192,7 +192,7 @@ def main(argv: list[str] | None = None) -> None:
         parser.error("give either a CHECKPOINT or --curves RUN_DIR")
     fig = None
     try:
-        if args.curves:
+        if args.curves is not None:  # "" too: the current folder, as for CHECKPOINT
             fig, axes = plt.subplots(1, 2, figsize=(11, 4))
             draw_curves(args.curves, axes)
         else:
@@ -204,6 +204,9 @@ def main(argv: list[str] | None = None) -> None:
         out = save_figure(fig, args.out)
     except (ValueError, OSError) as err:  # one line and status 2, as plan-bench and skill-train give
         print(f"skill-plot: error: {err}", file=sys.stderr)
+        sys.exit(2)
+    except MemoryError as err:  # numpy's names no option
+        print(f"skill-plot: error: --rollouts {args.rollouts}: not enough memory ({err})", file=sys.stderr)
         sys.exit(2)
     finally:
         if fig is not None:
