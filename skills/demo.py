@@ -45,24 +45,27 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     rng = np.random.default_rng(args.seed)
 
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), gridspec_kw={"width_ratios": [2.2, 1, 1]})
-    highway = make_highway_vec(args.rollouts, start_lane="random")
-    paths = prior_rollout(highway, LaneKeepingPrior(highway.layout), rng, 48, start_noise=1.2)
-    ax = axes[0]
-    draw_lane_lines(ax)
-    ax.plot(paths[:, :, 0], paths[:, :, 1])
-    ax.set(title="lane-keeping prior (pure pursuit), highway", xlabel="x [m]", ylabel="y [m]")
-    for ax, prior_cls, title in ((axes[1], DiagonalPrior, "diagonal prior"), (axes[2], RowPrior, "row prior")):
-        grid = make_gridworld_vec(args.rollouts)
-        paths = prior_rollout(grid, prior_cls(grid.layout), rng, 40, start_noise=4.0)
-        ax.plot(paths[:, :, 0], paths[:, :, 1])
-        ax.plot(paths[0, :, 0], paths[0, :, 1], "ko", ms=3)
-        ax.set(title=f"{title}, gridworld", xlim=(-10.5, 10.5), ylim=(-10.5, 10.5), aspect="equal")
-    fig.tight_layout()
     try:
+        fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), gridspec_kw={"width_ratios": [2.2, 1, 1]})
+        highway = make_highway_vec(args.rollouts, start_lane="random")
+        paths = prior_rollout(highway, LaneKeepingPrior(highway.layout), rng, 48, start_noise=1.2)
+        ax = axes[0]
+        draw_lane_lines(ax)
+        ax.plot(paths[:, :, 0], paths[:, :, 1])
+        ax.set(title="lane-keeping prior (pure pursuit), highway", xlabel="x [m]", ylabel="y [m]")
+        for ax, prior_cls, title in ((axes[1], DiagonalPrior, "diagonal prior"), (axes[2], RowPrior, "row prior")):
+            grid = make_gridworld_vec(args.rollouts)
+            paths = prior_rollout(grid, prior_cls(grid.layout), rng, 40, start_noise=4.0)
+            ax.plot(paths[:, :, 0], paths[:, :, 1])
+            ax.plot(paths[0, :, 0], paths[0, :, 1], "ko", ms=3)
+            ax.set(title=f"{title}, gridworld", xlim=(-10.5, 10.5), ylim=(-10.5, 10.5), aspect="equal")
+        fig.tight_layout()
         out = save_figure(fig, args.out)
     except (ValueError, OSError) as err:
         print(f"skillplan-demo: error: {err}", file=sys.stderr)  # one line and status 2, as for bad arguments
+        sys.exit(2)
+    except MemoryError as err:  # numpy's names no option
+        print(f"skillplan-demo: error: --rollouts {args.rollouts}: not enough memory ({err})", file=sys.stderr)
         sys.exit(2)
     print(f"wrote {out}")
 
