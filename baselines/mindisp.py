@@ -44,7 +44,9 @@ from pathlib import Path
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_fields, check_finite, check_shape, is_int, positive_ints, random_generator
+from planner.fields import (
+    check_fields, check_finite, check_shape, file_in_the_way, is_int, positive_ints, random_generator,
+)
 from planner.primitives import OpenLoopPrimitives
 from planner.road import CRUISE_SPEED, ROAD
 
@@ -384,8 +386,14 @@ def _add_build_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _build(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
     """The ``build`` command; its user errors are ``parser``'s usage errors."""
-    if args.out.exists() and not args.out.is_dir():
+    try:
+        blocking = file_in_the_way(args.out)
+    except OSError as error:  # a name too long
+        parser.error(f"--out {args.out}: {error.strerror or error}")
+    if blocking == args.out:
         parser.error(f"--out {args.out} is a file; give a folder")
+    if blocking is not None:
+        parser.error(f"--out {args.out}: {blocking} is a file, not a folder")
     outs = {n: args.out / shipped_path(n).name for n in args.n}
     shipped = [out for out in outs.values() if out.is_file() and out.resolve().parent == DATA_DIR.resolve()]
     if shipped and not args.force:
@@ -395,7 +403,10 @@ def _build(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
         path_sets = build_path_sets(args.n, args.seed)
     except ValueError as error:
         parser.error(str(error))
-    args.out.mkdir(parents=True, exist_ok=True)
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:  # e.g. no permission
+        parser.error(f"--out {args.out}: cannot create folder: {error.strerror or error}")
     for n, path_set in path_sets.items():
         save_path_set(path_set, outs[n])
         print(f"n={n:4d}  dispersion {path_set.dispersion:.3f} m  "
