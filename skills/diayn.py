@@ -145,6 +145,8 @@ class DIAYN:
         check_instance("sac_config", sac_config, SACConfig)
         if not is_int(seed) or seed < 0:  # numpy says "expected non-negative integer", naming no argument
             raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+        if seed >= 2**64:  # torch's says "Overflow when unpacking long long", naming no argument
+            raise ValueError(f"seed must be below 2**64 (torch's seed range), got {seed}")
         if env.num_envs != config.num_envs:
             raise ValueError(f"env has {env.num_envs} environments but config.num_envs is {config.num_envs}")
         self.env, self.config, self.seed = env, config, seed

@@ -180,7 +180,13 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int | None = None, see
     out = Path(out)
     _check_run_folder(out, resume)
     ckpt_path, csv_path = out / RUN_CHECKPOINT, out / RUN_METRICS
-    diayn = DIAYN(preset.make_env(), preset.diayn, preset.sac, seed=seed)
+    try:
+        diayn = DIAYN(preset.make_env(), preset.diayn, preset.sac, seed=seed)
+    except (MemoryError, RuntimeError, TypeError) as err:  # torch's failed allocation, or a size beyond int64
+        sizes = (f"sac.buffer_size {preset.sac.buffer_size}, sac.hidden {preset.sac.hidden}, diayn.disc_hidden "
+                 f"{preset.diayn.disc_hidden}, diayn.n_skills {preset.diayn.n_skills}")
+        raise ValueError(f"{preset.name}: its replay buffer and networks cannot be allocated ({sizes}): "
+                         f"{str(err).splitlines()[0]}") from None
     if resume and ckpt_path.exists():
         saved_export_every, saved_steps = _resume(diayn, ckpt_path, preset, seed)
         export_every = saved_export_every if export_every is None else export_every
