@@ -271,3 +271,14 @@ def test_bench_primitives_times_or_refuses_cleanly(sets, argv):
 def test_random_paths_runs_or_refuses_cleanly(argv):
     with fresh_folder() as root:
         check("python -m evaluation.random_paths", random_paths.main, ["--episodes", "1", "--draws", "1", *argv], root)
+
+
+@pytest.mark.parametrize("main, prog, argv", [
+    (mindisp.build_main, "mindisp-build", ["--n", "3", "--out", "afile/sets"]),  # was NotADirectoryError
+    (mindisp.build_main, "mindisp-build", ["--n", "3", "--out", "x" * 300]),  # was OSError: name too long
+    (mindisp.main, "mindisp build", ["build", "--n", "3", "--out", "afile/sets"]),
+    (random_paths.main, "python -m evaluation.random_paths", ["--json", "x" * 300]),  # was OSError: name too long
+])
+def test_outputs_that_cannot_be_made_are_refused_in_one_line(main, prog, argv):
+    with fresh_folder() as root:
+        assert check(prog, main, argv, root)[0] == 2
