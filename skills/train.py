@@ -182,7 +182,9 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int | None = None, see
     ckpt_path, csv_path = out / RUN_CHECKPOINT, out / RUN_METRICS
     try:
         diayn = DIAYN(preset.make_env(), preset.diayn, preset.sac, seed=seed)
-    except (MemoryError, RuntimeError, TypeError) as err:  # torch's failed allocation, or a size beyond int64
+    except (MemoryError, RuntimeError, TypeError) as err:
+        if not (isinstance(err, MemoryError) or "allocate" in str(err) or "Overflow" in str(err)):
+            raise  # not torch's failed allocation or a size beyond int64: a bug (say in a user's prior) to show
         sizes = (f"sac.buffer_size {preset.sac.buffer_size}, sac.hidden {preset.sac.hidden}, diayn.disc_hidden "
                  f"{preset.diayn.disc_hidden}, diayn.n_skills {preset.diayn.n_skills}")
         raise ValueError(f"{preset.name}: its replay buffer and networks cannot be allocated ({sizes}): "

@@ -701,3 +701,18 @@ def test_resuming_without_the_log_says_what_it_lacks(tmp_path, capsys):
     train(preset, tmp_path, steps=600, resume=True, checkpoint_every=2, progress=False)
     assert "metrics.csv holds 0 of the checkpoint's 4 iterations" in capsys.readouterr().err
     assert [int(r["iteration"]) for r in _rows(tmp_path / "metrics.csv")] == [5, 6]
+
+
+@pytest.mark.parametrize("error, named", [(RuntimeError("DefaultCPUAllocator: can't allocate memory"), True),
+                                          (TypeError("argument 'size': Overflow when unpacking long long"), True),
+                                          (TypeError("mean_std() takes 1 positional argument"), False)])
+def test_only_failed_allocations_become_a_sizes_message(tmp_path, monkeypatch, error, named):
+    """set_up names the sizes when torch cannot allocate them; any other error (a bug in a user's
+    prior, say) is raised as it is, not passed off as a size problem."""
+    def fail(*args, **kwargs):
+        raise error
+
+    monkeypatch.setattr(skills.train, "DIAYN", fail)
+    expected = (ValueError, "cannot be allocated") if named else (type(error), "takes 1 positional")
+    with pytest.raises(expected[0], match=expected[1]):
+        set_up(get_preset("gridworld"), tmp_path / "run", 400)
