@@ -94,7 +94,7 @@ def check_outputs(args: argparse.Namespace) -> None:
     outputs = {option: path for option, path in given if path is not None}
     named: dict[Path, str] = {}
     for option, path in outputs.items():
-        other = named.setdefault(path.resolve(), option)
+        other = named.setdefault(_resolved(path), option)
         if other != option:
             raise ValueError(f"{other} and {option} both name {path}; give each output its own path")
     for option, path in outputs.items():
@@ -104,6 +104,15 @@ def check_outputs(args: argparse.Namespace) -> None:
         if args.plots.exists() and not args.plots.is_dir():
             raise ValueError(f"--plots {args.plots} is a file; give a directory")
         _remove_folders(_make_folder("--plots", args.plots))
+
+
+def _resolved(path: Path) -> Path:
+    """``path`` resolved; as given (absolute) where it cannot be, a symbolic link loop say, which Python 3.11's
+    ``resolve`` raises as ``RuntimeError``: the checks that follow refuse it by option."""
+    try:
+        return path.resolve()
+    except (OSError, RuntimeError):
+        return path.absolute()
 
 
 def check_output_file(option: str, path: Path) -> None:
@@ -117,7 +126,11 @@ def check_output_file(option: str, path: Path) -> None:
         raise ValueError(f"{option} {path} is a directory; give a file path")
     created = _make_folder(option, path.parent)
     try:
-        target = path.resolve()  # where a symbolic link points: the file that will be written
+        try:
+            target = path.resolve()  # where a symbolic link points: the file that will be written
+        except (OSError, RuntimeError) as error:  # a symbolic link loop: RuntimeError in Python 3.11
+            reason = getattr(error, "strerror", None) or error
+            raise ValueError(f"{option} {path} cannot be written: {reason}") from None
         existed = target.exists()
         try:  # open it for appending, as writing it will, without changing what it holds
             target.open("a").close()

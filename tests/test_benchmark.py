@@ -571,6 +571,18 @@ def test_the_writability_check_leaves_a_symbolic_link_and_its_target_alone(tmp_p
     check_outputs(args)
     assert link.is_symlink() and not (tmp_path / "target.json").exists()
 
+
+@pytest.mark.parametrize("option", ["--json", "--plots"])
+@pytest.mark.parametrize("under", ["", "/out"])
+def test_an_output_through_a_symbolic_link_loop_is_refused_in_one_line(tmp_path, capsys, option, under):
+    """Was a RuntimeError traceback (Python 3.11's resolve) once check_outputs compared the outputs' paths."""
+    loop = tmp_path / "loop"
+    loop.symlink_to(loop)
+    assert main(["--min-dispersion", "10", "--episodes", "1", "--quiet", option, f"{loop}{under}"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("plan-bench: error: ") and err.count("\n") == 1 and option in err
+
+
 def test_random_path_study_refuses_an_unwritable_json_path_before_its_run(tmp_path, capsys):
     from evaluation import random_paths
 
