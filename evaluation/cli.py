@@ -97,6 +97,12 @@ def check_outputs(args: argparse.Namespace) -> None:
         other = named.setdefault(_resolved(path), option)
         if other != option:
             raise ValueError(f"{other} and {option} both name {path}; give each output its own path")
+    if args.plots is not None:  # nor a file among the figures: save_figures would replace it after the run
+        for option, path in outputs.items():
+            figure = path.name == "summary.png" or (path.name.startswith("example_") and path.suffix == ".png")
+            if option != "--plots" and figure and _resolved(path).parent == _resolved(args.plots):
+                raise ValueError(f"{option} {path} is a figure --plots {args.plots} writes; "
+                                 f"give each output its own path")
     for option, path in outputs.items():
         if option != "--plots":
             check_output_file(option, path)

@@ -137,6 +137,16 @@ def test_plan_bench_refuses_two_outputs_on_one_path(first, second):
         assert "both name" in line and first in line and second in line
 
 
+@pytest.mark.parametrize("output", ["--json", "--csv", "--markdown"])
+@pytest.mark.parametrize("name", ["summary.png", "example_min-dispersion-10.png"])
+def test_plan_bench_refuses_an_output_among_the_figures(output, name):
+    """Was: the figure written after the run replaced the file (``--plots figs --json figs/summary.png``)."""
+    with fresh_folder() as root:
+        argv = ["--min-dispersion", "10", "--episodes", "1", "--quiet", "--plots", "figs", output, f"./figs/{name}"]
+        line = check("plan-bench", cli.main, argv, root)[2]
+        assert "is a figure --plots figs writes" in line and output in line
+
+
 def test_a_pool_has_no_more_workers_than_chunks(monkeypatch):
     """``--workers 100000 --episodes 1`` forked 100000 processes (a fork-start pool starts all at once)."""
     sizes = []
