@@ -205,8 +205,9 @@ def main(argv: list[str] | None = None) -> None:
     except (ValueError, OSError) as err:  # one line and status 2, as plan-bench and skill-train give
         print(f"skill-plot: error: {err}", file=sys.stderr)
         sys.exit(2)
-    except MemoryError as err:  # numpy's names no option
-        print(f"skill-plot: error: --rollouts {args.rollouts}: not enough memory ({err})", file=sys.stderr)
+    except MemoryError as err:  # numpy's names no option; --curves draws no rollouts
+        culprit = f"--curves {args.curves}" if args.curves is not None else f"--rollouts {args.rollouts}"
+        print(f"skill-plot: error: {culprit}: not enough memory ({err})", file=sys.stderr)
         sys.exit(2)
     finally:
         if fig is not None:

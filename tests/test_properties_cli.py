@@ -223,6 +223,17 @@ def test_too_many_rollouts_are_refused_by_name(main, prog, argv):
         assert f"--rollouts {HUGE}: not enough memory" in check(prog, main, argv, root)[2]
 
 
+def test_curves_that_do_not_fit_in_memory_do_not_blame_rollouts(monkeypatch):
+    """Was ``--rollouts 5: not enough memory``: an option the curves do not use."""
+    def too_big(*args, **kwargs):
+        raise MemoryError("Unable to allocate 1.00 TiB")
+
+    monkeypatch.setattr(plot, "read_metrics", too_big)
+    with fresh_folder() as root:
+        line = check("skill-plot", plot.main, ["--curves", str(SHIPPED_RUN), "--out", "fig.png"], root)[2]
+        assert f"--curves {SHIPPED_RUN}: not enough memory" in line and "--rollouts" not in line
+
+
 # --- mindisp, mindisp-build ---------------------------------------------------------------------
 
 BUILD_OPTIONS = [option("--n", ["1", "3", "1,3,3", "0", "", ",", "1,", "4406", "x", "1e1"]),
