@@ -358,19 +358,20 @@ def plot_path_sets(ns: list[int], out: Path) -> Path:
     from planner.plot import draw_lane_lines, save_figure
 
     fig, axes = plt.subplots(len(ns), 1, figsize=(8, 2.6 * len(ns)), sharex=True, squeeze=False)
-    for ax, n in zip(axes[:, 0], ns):
-        path_set = read_path_set(shipped_path(n))
-        paths = reference_paths(path_set.controls)
-        draw_lane_lines(ax)
-        ax.plot(paths[:, :, 0].T, paths[:, :, 1].T, lw=0.9)
-        ax.set_title(f"min-dispersion, n = {n} (dispersion {path_set.dispersion:.2f} m)")
-        ax.set_ylabel("y (m)")
-        ax.set_ylim(-0.5, ROAD.width + 0.5)
-    axes[-1, 0].set_xlabel("x (m)")
-    fig.tight_layout()
-    written = save_figure(fig, out, dpi=120)
-    plt.close(fig)
-    return written
+    try:  # closed however it ends: an unwritable out left the figure open
+        for ax, n in zip(axes[:, 0], ns):
+            path_set = read_path_set(shipped_path(n))
+            paths = reference_paths(path_set.controls)
+            draw_lane_lines(ax)
+            ax.plot(paths[:, :, 0].T, paths[:, :, 1].T, lw=0.9)
+            ax.set_title(f"min-dispersion, n = {n} (dispersion {path_set.dispersion:.2f} m)")
+            ax.set_ylabel("y (m)")
+            ax.set_ylim(-0.5, ROAD.width + 0.5)
+        axes[-1, 0].set_xlabel("x (m)")
+        fig.tight_layout()
+        return save_figure(fig, out, dpi=120)
+    finally:
+        plt.close(fig)
 
 
 BUILD_HELP = "build min-dispersion sets and write them as .npz"

@@ -45,6 +45,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     rng = np.random.default_rng(args.seed)
 
+    fig = None
     try:
         fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), gridspec_kw={"width_ratios": [2.2, 1, 1]})
         highway = make_highway_vec(args.rollouts, start_lane="random")
@@ -67,6 +68,9 @@ def main(argv: list[str] | None = None) -> None:
     except MemoryError as err:  # numpy's names no option
         print(f"skillplan-demo: error: --rollouts {args.rollouts}: not enough memory ({err})", file=sys.stderr)
         sys.exit(2)
+    finally:
+        if fig is not None:
+            plt.close(fig)  # called as a function (tests, notebooks), figures would pile up otherwise
     print(f"wrote {out}")
 
 

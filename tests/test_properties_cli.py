@@ -234,6 +234,24 @@ def test_curves_that_do_not_fit_in_memory_do_not_blame_rollouts(monkeypatch):
         assert f"--curves {SHIPPED_RUN}: not enough memory" in line and "--rollouts" not in line
 
 
+@pytest.mark.parametrize("main, prog, argv", [
+    (demo.main, "skillplan-demo", ["--rollouts", "1", "--out", "fig.png"]),
+    (demo.main, "skillplan-demo", ["--rollouts", "1", "--out", "fig.xyz"]),
+    (demo.main, "skillplan-demo", ["--rollouts", HUGE, "--out", "fig.png"]),
+    (mindisp.main, "mindisp plot", ["plot", "--n", "10", "--out", "fig.png"]),
+    (mindisp.main, "mindisp plot", ["plot", "--n", "10", "--out", "afile/fig.png"]),
+    (plot.main, "skill-plot", ["gridworld", "--rollouts", HUGE, "--out", "fig.png"]),
+])
+def test_commands_close_their_figures(main, prog, argv):
+    """Called as functions (tests, notebooks), skillplan-demo and a refused mindisp plot left theirs open."""
+    import matplotlib.pyplot as plt
+
+    before = plt.get_fignums()
+    with fresh_folder() as root:
+        check(prog, main, argv, root)
+    assert plt.get_fignums() == before
+
+
 # --- mindisp, mindisp-build ---------------------------------------------------------------------
 
 BUILD_OPTIONS = [option("--n", ["1", "3", "1,3,3", "0", "", ",", "1,", "4406", "x", "1e1"]),
