@@ -127,6 +127,31 @@ def test_plan_bench_runs_or_refuses_cleanly(argv):
             assert all((root / value).is_file() for value in outputs.values()), argv
 
 
+OUTPUT_PATHS = [*PATHS, "./out.json", "adir/../out.json", "plots/summary.png", "plots/r.json", "adir/r.csv"]
+
+
+def test_plan_bench_writes_its_outputs_or_refuses_cleanly():
+    """Only output options, on a run that succeeds: most examples above are refused before their outputs
+    are looked at. At least a third of these examples must really run and write what they name."""
+    wrote = []
+
+    @settings(max_examples=30)
+    @given(argv=argv_of(option("--json", OUTPUT_PATHS), option("--csv", OUTPUT_PATHS),
+                        option("--markdown", OUTPUT_PATHS), option("--plots", ["plots", "adir", "afile", "out.json"])))
+    def run(argv):
+        with fresh_folder() as root:
+            code, _, _ = check("plan-bench", cli.main,
+                               ["--min-dispersion", "10", "--episodes", "1", "--budget", "5", "--quiet", *argv], root)
+            if code == 0:
+                outputs = {name: value for name, value in zip(argv, argv[1:])
+                           if name in ("--json", "--csv", "--markdown")}
+                assert all((root / value).is_file() for value in outputs.values()), argv
+                wrote.append(bool(outputs) or "--plots" in argv)
+
+    run()
+    assert sum(wrote) >= 10, f"only {sum(wrote)} of the examples wrote an output"
+
+
 @pytest.mark.parametrize("first, second", [("--json", "--csv"), ("--markdown", "--json"), ("--json", "--plots"),
                                            ("--plots", "--csv")])
 def test_plan_bench_refuses_two_outputs_on_one_path(first, second):
@@ -204,6 +229,15 @@ def test_skill_train_refuses_what_torch_cannot_take_by_name(argv, message):
 def test_skill_plot_draws_or_refuses_cleanly(source, argv):
     with fresh_folder() as root:
         check("skill-plot", plot.main, ["--rollouts", "1", *source, *argv], root)
+
+
+@settings(max_examples=15)
+@given(argv=argv_of(option("--out", IMAGES), option("--rollouts", ["1", "0", "-1", "x", HUGE]),
+                    option("--seed", ["0", "-1", str(2**64)]), most=3)
+       .map(lambda argv: argv if "--out" in argv else [*argv, "--out", "fig.png"]))
+def test_demo_draws_or_refuses_cleanly(argv):
+    with fresh_folder() as root:
+        check("skillplan-demo", demo.main, ["--rollouts", "1", *argv], root)
 
 
 def test_skill_plot_reads_curves_named_by_an_empty_path_from_the_current_folder():
