@@ -98,9 +98,10 @@ def check_outputs(args: argparse.Namespace) -> None:
         if other != option:
             raise ValueError(f"{other} and {option} both name {path}; give each output its own path")
     if args.plots is not None:  # nor a file among the figures: save_figures would replace it after the run
+        from evaluation.figures import is_figure_file
+
         for option, path in outputs.items():
-            figure = path.name == "summary.png" or (path.name.startswith("example_") and path.suffix == ".png")
-            if option != "--plots" and figure and _resolved(path).parent == _resolved(args.plots):
+            if option != "--plots" and is_figure_file(path.name) and _resolved(path).parent == _resolved(args.plots):
                 raise ValueError(f"{option} {path} is a figure --plots {args.plots} writes; "
                                  f"give each output its own path")
     for option, path in outputs.items():

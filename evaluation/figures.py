@@ -55,15 +55,23 @@ def plot_example(entry: Entry, run_seed: int, config: PlanConfig, episode: int =
     return cast(plt.Figure, axes.figure)  # a new figure of its own: plot_plan was given no axes
 
 
+SUMMARY_FILE, EXAMPLE_PREFIX = "summary.png", "example_"  #: the file names save_figures writes
+
+
+def is_figure_file(name: str) -> bool:
+    """Whether a file named ``name`` in the ``--plots`` folder is one that ``save_figures`` may write."""
+    return name == SUMMARY_FILE or (name.startswith(EXAMPLE_PREFIX) and name.endswith(".png"))
+
+
 def save_figures(result: BenchmarkResult, out_dir: str | Path, entries: Sequence[Entry], config: PlanConfig) -> list[Path]:
     """Write ``summary.png`` and one ``example_<set>.png`` per primitive set into ``out_dir``
     (characters of a set's name that a file name cannot hold, such as ``/``, become ``_``)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths = [out_dir / "summary.png"]
+    paths = [out_dir / SUMMARY_FILE]
     plot_summary(result).savefig(paths[0], dpi=120)
     for entry, record in zip(entries, result.results):
-        path = out_dir / ("example_" + re.sub(r"[^\w.@+()-]+", "_", record["name"]) + ".png")
+        path = out_dir / (EXAMPLE_PREFIX + re.sub(r"[^\w.@+()-]+", "_", record["name"]) + ".png")
         plot_example(entry, result.config["seed"], config).savefig(path, dpi=120)
         paths.append(path)
     plt.close("all")
