@@ -32,7 +32,7 @@ def save_figure(fig: plt.Figure, out: str | Path, dpi: int = 110) -> Path:
     """
     path = Path(out)
     if path.is_dir():
-        raise ValueError(f"{out} is a directory; give an image file path, e.g. {path / 'figure.png'}")
+        raise ValueError(f"{str(out)!r} is a directory; give an image file path, e.g. {path / 'figure.png'}")
     if not path.suffix:  # matplotlib would add it silently
         path = path.with_name(f"{path.name}.png")
     blocking = file_in_the_way(path.parent)

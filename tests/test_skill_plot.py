@@ -87,8 +87,11 @@ def test_cli_refuses_an_output_that_is_a_folder_or_under_a_file(tmp_path, capsys
     (tmp_path / "run").mkdir()
     (tmp_path / "run" / "metrics.csv").write_text("steps,episode_return,disc_accuracy\n1000,-3.0,0.12\n")
     error = cli_error(["--curves", str(tmp_path / "run"), "--out", str(tmp_path / "figs")], capsys)
-    assert f"{tmp_path / 'figs'} is a directory; give an image file path" in error
+    assert f"{str(tmp_path / 'figs')!r} is a directory; give an image file path" in error
     assert not (tmp_path / "figs.png").exists()
+    # an empty --out is the current folder, named as such (it read "error:  is a directory")
+    error = cli_error(["--curves", str(tmp_path / "run"), "--out", ""], capsys)
+    assert "'' is a directory; give an image file path" in error
     (tmp_path / "a_file").write_text("")
     error = cli_error(["--curves", str(tmp_path / "run"), "--out", str(tmp_path / "a_file" / "x.png")], capsys)
     assert f"{tmp_path / 'a_file'} is a file, not a folder" in error
