@@ -125,10 +125,13 @@ def _resolved(path: Path) -> Path:
 def check_output_file(option: str, path: Path) -> None:
     """Refuse file ``path`` of command-line ``option`` (``ValueError``) unless it can be written, leaving it
     and its folders as they were (a missing folder is created when the file is written)."""
+    def unwritable(error: Exception) -> ValueError:
+        return ValueError(f"{option} {path} cannot be written: {getattr(error, 'strerror', None) or error}")
+
     try:
         is_folder = path.is_dir()
     except OSError as error:  # e.g. a name too long: an OSError, which python -m evaluation.random_paths let through
-        raise ValueError(f"{option} {path} cannot be written: {error.strerror or error}") from None
+        raise unwritable(error) from None
     if is_folder:
         raise ValueError(f"{option} {path} is a directory; give a file path")
     created = _make_folder(option, path.parent)
@@ -136,13 +139,12 @@ def check_output_file(option: str, path: Path) -> None:
         try:
             target = path.resolve()  # where a symbolic link points: the file that will be written
         except (OSError, RuntimeError) as error:  # a symbolic link loop: RuntimeError in Python 3.11
-            reason = getattr(error, "strerror", None) or error
-            raise ValueError(f"{option} {path} cannot be written: {reason}") from None
+            raise unwritable(error) from None
         existed = target.exists()
         try:  # open it for appending, as writing it will, without changing what it holds
             target.open("a").close()
         except OSError as error:
-            raise ValueError(f"{option} {path} cannot be written: {error.strerror or error}") from None
+            raise unwritable(error) from None
         if not existed:
             target.unlink()
     finally:

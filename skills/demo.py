@@ -8,7 +8,6 @@ to its band.
 from __future__ import annotations
 
 import argparse
-import sys
 
 import matplotlib
 
@@ -62,12 +61,10 @@ def main(argv: list[str] | None = None) -> None:
             ax.set(title=f"{title}, gridworld", xlim=(-10.5, 10.5), ylim=(-10.5, 10.5), aspect="equal")
         fig.tight_layout()
         out = save_figure(fig, args.out)
-    except (ValueError, OSError) as err:
-        print(f"skillplan-demo: error: {err}", file=sys.stderr)  # one line and status 2, as for bad arguments
-        sys.exit(2)
+    except (ValueError, OSError) as err:  # one line and status 2, as for bad arguments (no usage)
+        parser.exit(2, f"{parser.prog}: error: {err}\n")
     except MemoryError as err:  # numpy's names no option
-        print(f"skillplan-demo: error: --rollouts {args.rollouts}: not enough memory ({err})", file=sys.stderr)
-        sys.exit(2)
+        parser.exit(2, f"{parser.prog}: error: --rollouts {args.rollouts}: not enough memory ({err})\n")
     finally:
         if fig is not None:
             plt.close(fig)  # called as a function (tests, notebooks), figures would pile up otherwise

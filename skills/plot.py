@@ -203,12 +203,10 @@ def main(argv: list[str] | None = None) -> None:
         fig.tight_layout()
         out = save_figure(fig, args.out)
     except (ValueError, OSError) as err:  # one line and status 2, as plan-bench and skill-train give
-        print(f"skill-plot: error: {err}", file=sys.stderr)
-        sys.exit(2)
+        parser.exit(2, f"{parser.prog}: error: {err}\n")
     except MemoryError as err:  # numpy's names no option; --curves draws no rollouts
         culprit = f"--curves {args.curves}" if args.curves is not None else f"--rollouts {args.rollouts}"
-        print(f"skill-plot: error: {culprit}: not enough memory ({err})", file=sys.stderr)
-        sys.exit(2)
+        parser.exit(2, f"{parser.prog}: error: {culprit}: not enough memory ({err})\n")
     finally:
         if fig is not None:
             plt.close(fig)  # called as a function (tests, notebooks), figures would pile up otherwise
