@@ -48,8 +48,10 @@ def _fmt_samples(record: dict) -> str:
 
 
 def _cell(name: str) -> str:
-    """A set's name as a table cell: its pipes escaped, so that they do not split the row."""
-    return name.replace("|", "\\|")
+    """A set's name as a table cell: its pipes escaped, so that they do not split the row, and characters
+    that do not print (a newline would end the row) written as Python escapes, ``\\n``."""
+    shown = "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in name)
+    return shown.replace("|", "\\|")
 
 
 def _fmt_paper(value: float | None, fmt: str, unit: str = "") -> str:

@@ -685,3 +685,17 @@ def test_random_path_study_compares_min_dispersion_with_seeded_random_subsets(tm
         with pytest.raises(SystemExit):
             random_paths.main(argv)
         assert message in capsys.readouterr().err
+
+
+def test_a_set_name_with_a_newline_or_tab_keeps_every_table_row_on_one_line():
+    from planner.primitives import OpenLoopPrimitives
+
+    keep_lane = OpenLoopPrimitives("keep\nlane\tx|y", np.zeros((1, 10, 2)))
+    result = run_benchmark([MD10, keep_lane], episodes=2, seed=0)
+    tables = format_tables(result.results, result.config, result.comparisons)
+    tables_rows = [part.splitlines() for part in tables.split("\n\n") if part.startswith("|")]
+    assert len(tables_rows) == 3  # Table 1, by lane distance, the paired comparison
+    for rows in tables_rows:  # every line a row of the table, with the header's number of cells
+        assert all(row.startswith("|") and row.endswith("|") for row in rows)
+        assert len({len(re.findall(r"(?<!\\)\|", row)) for row in rows}) == 1, rows
+    assert "| keep\\nlane\\tx\\|y |" in tables
