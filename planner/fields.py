@@ -1,12 +1,15 @@
-"""Type checks of dataclass config fields, from their annotations: one rule for every config.
+"""Checks shared by the whole package: config fields, command-line values, arguments and arrays.
 
-``check_fields(config)`` is the first line of a config's ``__post_init__``; the
-config then checks only its value ranges. It first makes values plain (numpy
-scalars become Python ``bool`` / ``int`` / ``float``, so that a config saved in a
-skill file loads with ``weights_only=True``; lists and arrays given for tuple
-fields, as JSON and command lines give them, become tuples). It then refuses
-what a range check cannot see and what would otherwise go wrong much later, or
-silently:
+One rule for each kind of check, so that a bad value is refused with the same
+message wherever it is given.
+
+Config fields. ``check_fields(config)`` is the first line of a config's
+``__post_init__``; the config then checks only its value ranges. It first makes
+values plain (numpy scalars become Python ``bool`` / ``int`` / ``float``, so that
+a config saved in a skill file loads with ``weights_only=True``; lists and arrays
+given for tuple fields, as JSON and command lines give them, become tuples). It
+then refuses, from the field annotations, what a range check cannot see and what
+would otherwise go wrong much later, or silently:
 
 * ``bool`` fields take only ``True`` / ``False`` (the string ``"false"`` is truthy);
 * ``int`` fields take only integers (not ``2.5``, not ``True``);
@@ -17,16 +20,20 @@ silently:
 * ``X | None`` takes ``None`` or what ``X`` takes. Other annotations (arrays,
   objects, ``dict``) are left to the config.
 
-``coerce_text(text, annotation)`` turns a command-line string into a value of a
-field's type (``"false"`` -> ``False``, ``"1e4"`` -> ``10000`` for an ``int``),
-so that command lines and configs share these rules; ``positive_int`` and its
-kin are the ``argparse`` types of every command's counts. ``check_shape`` and
-``check_finite`` are the array checks every public function of the package uses
-(after ``float_array`` where an array is built once, ``real_array`` for the inputs of every step),
-so that a bad array is refused with the same message everywhere, and ``check_instance``
-its check of an argument that must be one of its objects (a ``Road``; ``WrongTypeError``, a
-``TypeError`` that is also a ``ValueError``); ``check_widths``
-checks the hidden layer sizes of every network config.
+Command lines. ``coerce_text(text, annotation)`` turns a command-line string into
+a value of a field's type (``"false"`` -> ``False``, ``"1e4"`` -> ``10000`` for an
+``int``), so that command lines and configs share these rules; ``positive_int``
+and its kin are the ``argparse`` types of every command's counts.
+
+Arguments. ``check_instance`` refuses an argument that must be one of the
+package's objects (a ``Road``) with ``WrongTypeError``, a ``TypeError`` that is
+also a ``ValueError``; ``check_widths`` checks the hidden layer sizes of every
+network config; ``random_generator`` / ``seeded_generator`` turn seeds into numpy
+generators; ``file_in_the_way`` finds the file that blocks an output folder.
+
+Arrays. ``float_array`` (an array built once) and ``real_array`` (the inputs of
+every step) refuse what is not real numbers; ``check_shape`` and ``check_finite``
+are the array checks every public function of the package uses.
 """
 
 from __future__ import annotations
@@ -44,7 +51,7 @@ from typing import Any, TypeGuard
 
 import numpy as np
 
-_BOOL_WORDS = {"true": True, "false": False, "1": True, "0": False, "yes": True, "no": False}
+# --- config fields -------------------------------------------------------------------------------
 
 
 def check_fields(config: Any) -> None:
@@ -65,10 +72,22 @@ def plain_dict(config: Any) -> dict:
             for f in dataclasses.fields(config)}
 
 
+def field_type(config_type: type, name: str) -> object:
+    """The resolved annotation of field ``name`` of dataclass ``config_type``."""
+    return _hints(config_type)[name]
+
+
 @functools.cache
 def _hints(config_type: type) -> dict[str, object]:
     """Resolved field annotations, once per class (configs are built per episode)."""
     return typing.get_type_hints(config_type)
+
+
+def _union_args(annotation: object) -> tuple:
+    """The options of a union annotation (``X | None`` -> ``(X, NoneType)``); ``(annotation,)`` otherwise."""
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        return typing.get_args(annotation)
+    return (annotation,)
 
 
 def _plain(value: object, annotation: object) -> object:
@@ -80,109 +99,6 @@ def _plain(value: object, annotation: object) -> object:
         items = value.tolist() if isinstance(value, np.ndarray) else value
         return tuple(v.item() if isinstance(v, np.generic) else v for v in items)
     return value
-
-
-def is_int(value: object) -> TypeGuard[int]:
-    """True for integers of any kind (Python, numpy), False for bools, floats and the rest."""
-    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
-
-
-def is_bool(value: object) -> TypeGuard[bool]:
-    """True for ``True`` / ``False`` (Python or numpy), False for the rest (``"false"`` and ``0`` included)."""
-    return isinstance(value, (bool, np.bool_))
-
-
-def is_finite_real(value: object) -> TypeGuard[float]:
-    """True for a finite real number (Python or numpy), False for bools, NaN, infinities and the rest."""
-    return isinstance(value, numbers.Real) and not is_bool(value) and math.isfinite(value)
-
-
-def random_generator(rng: object, what: str = "rng") -> np.random.Generator | np.random.RandomState:
-    """``rng`` ready to draw from: a Generator or legacy RandomState as it is, an integer seed >= 0 or
-    None (fresh entropy) as a new Generator. Anything else raises ``TypeError`` naming ``what``, rather
-    than an AttributeError from deep inside the first draw."""
-    if isinstance(rng, (np.random.Generator, np.random.RandomState)):
-        return rng
-    if is_int(rng) and rng < 0:
-        raise ValueError(f"{what} seed must be >= 0, got {rng}")
-    if rng is None or is_int(rng):
-        return np.random.default_rng(rng)
-    raise TypeError(f"{what} must be a numpy Generator or RandomState, an integer seed or None, got {rng!r}")
-
-
-def seeded_generator(seed: Any, what: str) -> np.random.Generator:
-    """``np.random.default_rng(seed)``: a Generator as it is, a new one from integer seeds >= 0, a
-    ``SeedSequence`` or None; anything else a ``ValueError`` that names ``what`` (numpy's does not)."""
-    try:
-        return np.random.default_rng(seed)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{what} must be a numpy Generator, integer seeds >= 0 or a SeedSequence, got {seed!r} "
-                         f"({exc})") from None
-
-
-def file_in_the_way(folder: Path) -> Path | None:
-    """The first of ``folder`` and the folders above it that exists as a file, else None: creating
-    ``folder`` would fail there with a bare "[Errno 17] File exists" that does not say which."""
-    return next((p for p in (folder, *folder.parents) if p.exists() and not p.is_dir()), None)
-
-
-def positive_int(text: str) -> int:
-    """An ``argparse`` type: the integer ``text``, refused (one usage line) unless it is >= 1."""
-    return _int_at_least(text, 1)
-
-
-def non_negative_int(text: str) -> int:
-    """An ``argparse`` type: the integer ``text``, refused (one usage line) unless it is >= 0."""
-    return _int_at_least(text, 0)
-
-
-def _int_at_least(text: str, minimum: int) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = None
-    if value is None or value < minimum:
-        raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {text!r}")
-    return value
-
-
-def positive_ints(text: str) -> list[int]:
-    """An ``argparse`` type: ``"10,100"`` -> ``[10, 100]``, ``""`` -> ``[]``; every item >= 1."""
-    return [positive_int(part) for part in text.split(",")] if text.strip() else []
-
-
-def field_type(config_type: type, name: str) -> object:
-    """The resolved annotation of field ``name`` of dataclass ``config_type``."""
-    return _hints(config_type)[name]
-
-
-def coerce_text(text: str, annotation: object) -> object:
-    """``text`` from a command line as a value for a field annotated ``annotation``.
-
-    Python literals are read as such (``0.02``, ``(256, 256)``, ``None``); anything
-    else stays a string (``random``). Booleans also take true/false/yes/no/1/0 in any
-    case, an ``int`` field takes an integral float such as ``1e4``, and a ``float``
-    field reads ``1`` as ``1.0`` (so equal settings look equal in a run's name). The
-    result is not checked here: the config's ``check_fields`` does that, with its message.
-    """
-    options = _union_args(annotation)
-    if bool in options and text.strip().lower() in _BOOL_WORDS:
-        return _BOOL_WORDS[text.strip().lower()]
-    try:
-        value = ast.literal_eval(text)
-    except (ValueError, SyntaxError):
-        return text
-    if int in options and float not in options and isinstance(value, float) and value.is_integer():
-        return int(value)
-    if float in options and int not in options and is_int(value):
-        return float(value)
-    return value
-
-
-def _union_args(annotation: object) -> tuple:
-    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
-        return typing.get_args(annotation)
-    return (annotation,)
 
 
 def _problem(value: object, annotation: object) -> str | None:
@@ -216,10 +132,79 @@ def _problem(value: object, annotation: object) -> str | None:
     return None
 
 
-def check_widths(name: str, widths: tuple[int, ...]) -> None:
-    """Raise ``ValueError`` unless ``widths`` (a network's hidden layer sizes) is non-empty and all >= 1."""
-    if not widths or min(widths) < 1:
-        raise ValueError(f"{name} must be a non-empty tuple of positive widths, got {widths}")
+# --- scalars -------------------------------------------------------------------------------------
+
+
+def is_int(value: object) -> TypeGuard[int]:
+    """True for integers of any kind (Python, numpy), False for bools, floats and the rest."""
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
+def is_bool(value: object) -> TypeGuard[bool]:
+    """True for ``True`` / ``False`` (Python or numpy), False for the rest (``"false"`` and ``0`` included)."""
+    return isinstance(value, (bool, np.bool_))
+
+
+def is_finite_real(value: object) -> TypeGuard[float]:
+    """True for a finite real number (Python or numpy), False for bools, NaN, infinities and the rest."""
+    return isinstance(value, numbers.Real) and not is_bool(value) and math.isfinite(value)
+
+
+# --- command lines -------------------------------------------------------------------------------
+
+_BOOL_WORDS = {"true": True, "false": False, "1": True, "0": False, "yes": True, "no": False}
+
+
+def coerce_text(text: str, annotation: object) -> object:
+    """``text`` from a command line as a value for a field annotated ``annotation``.
+
+    Python literals are read as such (``0.02``, ``(256, 256)``, ``None``); anything
+    else stays a string (``random``). Booleans also take true/false/yes/no/1/0 in any
+    case, an ``int`` field takes an integral float such as ``1e4``, and a ``float``
+    field reads ``1`` as ``1.0`` (so equal settings look equal in a run's name). The
+    result is not checked here: the config's ``check_fields`` does that, with its message.
+    """
+    options = _union_args(annotation)
+    word = text.strip().lower()
+    if bool in options and word in _BOOL_WORDS:
+        return _BOOL_WORDS[word]
+    try:
+        value = ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        return text
+    if int in options and float not in options and isinstance(value, float) and value.is_integer():
+        return int(value)
+    if float in options and int not in options and is_int(value):
+        return float(value)
+    return value
+
+
+def positive_int(text: str) -> int:
+    """An ``argparse`` type: the integer ``text``, refused (one usage line) unless it is >= 1."""
+    return _int_at_least(text, 1)
+
+
+def non_negative_int(text: str) -> int:
+    """An ``argparse`` type: the integer ``text``, refused (one usage line) unless it is >= 0."""
+    return _int_at_least(text, 0)
+
+
+def positive_ints(text: str) -> list[int]:
+    """An ``argparse`` type: ``"10,100"`` -> ``[10, 100]``, ``""`` -> ``[]``; every item >= 1."""
+    return [positive_int(part) for part in text.split(",")] if text.strip() else []
+
+
+def _int_at_least(text: str, minimum: int) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = None
+    if value is None or value < minimum:
+        raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {text!r}")
+    return value
+
+
+# --- arguments -----------------------------------------------------------------------------------
 
 
 class WrongTypeError(TypeError, ValueError):
@@ -234,6 +219,44 @@ def check_instance(name: str, value: object, expected: type) -> None:
         hint = f" (build one with {expected.__name__}(**settings))" if isinstance(value, dict) else ""
         raise WrongTypeError(f"{name} must be a {expected.__module__}.{expected.__name__}, "
                              f"got a {type(value).__name__}{hint}")
+
+
+def check_widths(name: str, widths: tuple[int, ...]) -> None:
+    """Raise ``ValueError`` unless ``widths`` (a network's hidden layer sizes) is non-empty and all >= 1."""
+    if not widths or min(widths) < 1:
+        raise ValueError(f"{name} must be a non-empty tuple of positive widths, got {widths}")
+
+
+def random_generator(rng: object, what: str = "rng") -> np.random.Generator | np.random.RandomState:
+    """``rng`` ready to draw from: a Generator or legacy RandomState as it is, an integer seed >= 0 or
+    None (fresh entropy) as a new Generator. Anything else raises ``TypeError`` naming ``what``, rather
+    than an AttributeError from deep inside the first draw."""
+    if isinstance(rng, (np.random.Generator, np.random.RandomState)):
+        return rng
+    if is_int(rng) and rng < 0:
+        raise ValueError(f"{what} seed must be >= 0, got {rng}")
+    if rng is None or is_int(rng):
+        return np.random.default_rng(rng)
+    raise TypeError(f"{what} must be a numpy Generator or RandomState, an integer seed or None, got {rng!r}")
+
+
+def seeded_generator(seed: Any, what: str) -> np.random.Generator:
+    """``np.random.default_rng(seed)``: a Generator as it is, a new one from integer seeds >= 0, a
+    ``SeedSequence`` or None; anything else a ``ValueError`` that names ``what`` (numpy's does not)."""
+    try:
+        return np.random.default_rng(seed)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{what} must be a numpy Generator, integer seeds >= 0 or a SeedSequence, got {seed!r} "
+                         f"({exc})") from None
+
+
+def file_in_the_way(folder: Path) -> Path | None:
+    """The first of ``folder`` and the folders above it that exists as a file, else None: creating
+    ``folder`` would fail there with a bare "[Errno 17] File exists" that does not say which."""
+    return next((p for p in (folder, *folder.parents) if p.exists() and not p.is_dir()), None)
+
+
+# --- arrays --------------------------------------------------------------------------------------
 
 
 def float_array(name: str, value: object) -> np.ndarray:
@@ -269,7 +292,7 @@ def check_finite(name: str, array: np.ndarray) -> None:
     except TypeError:  # numpy's message ("ufunc 'isfinite' not supported for the input types") names nothing
         raise ValueError(f"{name} must be numbers, got dtype {np.asarray(array).dtype}") from None
     if not finite.all():
-        bad = np.argwhere(~np.isfinite(np.asarray(array)))[0].tolist()
+        bad = np.argwhere(~finite)[0].tolist()
         raise ValueError(f"{name} contains NaN or infinite values (first at index {bad})")
 
 
@@ -282,5 +305,5 @@ def check_shape(name: str, array: np.ndarray, shape: tuple[int | str | None, ...
         not isinstance(want, (int, np.integer)) or got == want for got, want in zip(array.shape, shape)
     )
     if not ok:
-        want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ("," if len(shape) == 1 else "") + ")"
-        raise ValueError(f"{name} must have shape {want}, got {tuple(array.shape)}")
+        expected = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ("," if len(shape) == 1 else "") + ")"
+        raise ValueError(f"{name} must have shape {expected}, got {tuple(array.shape)}")
