@@ -37,17 +37,27 @@ Core = GridworldCore | HighwayCore
 
 
 def _spaces(core: Core) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+    """The observation and action spaces of one environment of ``core``."""
     obs = gym.spaces.Box(core.obs_low, core.obs_high, dtype=np.float32)
     act = gym.spaces.Box(-1.0, 1.0, shape=(vehicle.ACTION_DIM,), dtype=np.float32)
     return obs, act
 
 
 def _check_actions(actions: Any, num_envs: int | None) -> np.ndarray:
+    """``actions`` as a float64 array ``(num_envs, 2)``, or ``(2,)`` for one environment (``num_envs=None``);
+    a ``ValueError`` names a wrong shape or a non-finite value."""
     actions = real_array("action", actions)
     shape = (vehicle.ACTION_DIM,) if num_envs is None else (num_envs, vehicle.ACTION_DIM)
     check_shape("action", actions, shape)
     check_finite("action", actions)
     return actions
+
+
+def _check_options(options: dict | None) -> None:
+    """Refuse reset options: these environments define none (their settings are ``make`` arguments)."""
+    if options:
+        raise ValueError(f"unsupported reset options {', '.join(map(repr, options))}: these environments take "
+                         f"none (pass settings such as start_lane to gymnasium.make / make_vec)")
 
 
 #: what to use instead of ``render()``
@@ -60,11 +70,23 @@ def _render() -> None:
     gym.logger.warn(f"render() returns None: {_NO_RENDERING}", stacklevel=3)  # at the caller of render()
 
 
-def _check_options(options: dict | None) -> None:
-    """Refuse reset options: these environments define none (their settings are ``make`` arguments)."""
-    if options:
-        raise ValueError(f"unsupported reset options {', '.join(map(repr, options))}: these environments take "
-                         f"none (pass settings such as start_lane to gymnasium.make / make_vec)")
+def _check_render_mode(render_mode: str | None) -> None:
+    """Accept Gymnasium's ``render_mode=None`` (what generic code passes); there is nothing to render."""
+    if render_mode is not None:
+        raise ValueError(f"render_mode {render_mode!r} is not supported: {_NO_RENDERING}")
+
+
+def _env_seeds(seed: int | list[int], num_envs: int) -> list[int]:
+    """One seed per environment: ``seed + i`` for environment ``i`` of an integer ``seed``, or the list as given."""
+    if is_int(seed):
+        seeds = [int(seed) + i for i in range(num_envs)]
+    elif isinstance(seed, (list, tuple, range, np.ndarray)) and all(is_int(s) for s in seed):
+        seeds = [int(s) for s in seed]
+    else:
+        raise ValueError(f"seed must be an integer or one integer per environment, got {seed!r}")
+    if len(seeds) != num_envs:
+        raise ValueError(f"got {len(seeds)} seeds for {num_envs} environments")
+    return seeds
 
 
 class BatchVectorEnv(VectorEnv):
@@ -96,15 +118,7 @@ class BatchVectorEnv(VectorEnv):
     ) -> tuple[np.ndarray, dict]:
         _check_options(options)
         if seed is not None:
-            if is_int(seed):
-                seeds = [int(seed) + i for i in range(self.num_envs)]
-            elif isinstance(seed, (list, tuple, range, np.ndarray)) and all(is_int(s) for s in seed):
-                seeds = [int(s) for s in seed]
-            else:
-                raise ValueError(f"seed must be an integer or one integer per environment, got {seed!r}")
-            if len(seeds) != self.num_envs:
-                raise ValueError(f"got {len(seeds)} seeds for {self.num_envs} environments")
-            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+            self._rngs = [seeding.np_random(s)[0] for s in _env_seeds(seed, self.num_envs)]
         self.core.reset(np.ones(self.num_envs, dtype=bool), self._rngs)
         self._needs_reset = False
         return self.core.observe(), self.core.info()
@@ -167,19 +181,28 @@ class SingleEnv(gym.Env):
             raise ValueError(f"seed must be an integer, got {seed!r}")
         super().reset(seed=None if seed is None else int(seed))  # gymnasium takes Python ints only
         self.core.reset(np.ones(1, dtype=bool), [self.np_random])
-        return self.core.observe()[0], _first(self.core.info())
+        return self.core.observe()[0], _first_env_info(self.core.info())
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
         action = _check_actions(action, None)
         terminated, truncated = self.core.step(action[None])
-        return self.core.observe()[0], 0.0, bool(terminated[0]), bool(truncated[0]), _first(self.core.info())
+        return self.core.observe()[0], 0.0, bool(terminated[0]), bool(truncated[0]), _first_env_info(self.core.info())
 
     def render(self) -> None:
         _render()
 
 
-def _first(info: dict[str, np.ndarray]) -> dict[str, Any]:
+def _first_env_info(info: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The info of environment 0 from a core's batched info (``SingleEnv``'s one environment)."""
     return {k: v[0] for k, v in info.items()}
+
+
+#: the settings dataclass of each environment id (what its keyword arguments build)
+ENV_CONFIGS = {
+    "skillplan/Gridworld-v0": GridworldConfig,
+    "skillplan/Highway-v0": HighwayConfig,
+    "skillplan/HighwayTraffic-v0": HighwayConfig,
+}
 
 
 #: settings each environment id fixes, so they are not keyword arguments (the id says whether there is traffic)
@@ -188,6 +211,11 @@ _FIXED_SETTINGS: dict[str, dict[str, Any]] = {
     "skillplan/Highway-v0": {"traffic": False},
     "skillplan/HighwayTraffic-v0": {"traffic": True},
 }
+
+
+def env_config_type(env_id: str) -> type:
+    """The settings dataclass of environment ``env_id`` (what its keyword arguments build)."""
+    return ENV_CONFIGS[env_id]
 
 
 def _check_setting_names(env_id: str, kwargs: dict) -> None:
@@ -213,27 +241,31 @@ def check_settings_take_effect(env_id: str, kwargs: dict) -> None:
                          f"skillplan/HighwayTraffic-v0 for traffic")
 
 
-#: the settings dataclass of each environment id (what its keyword arguments build)
-ENV_CONFIGS = {
-    "skillplan/Gridworld-v0": GridworldConfig,
-    "skillplan/Highway-v0": HighwayConfig,
-    "skillplan/HighwayTraffic-v0": HighwayConfig,
-}
+def _build_config(env_id: str, kwargs: dict) -> Any:
+    """The settings dataclass of ``env_id`` from settings ``kwargs`` (their names checked) and those the id fixes."""
+    return ENV_CONFIGS[env_id](**_FIXED_SETTINGS[env_id], **kwargs)
 
 
-def _check_render_mode(render_mode: str | None) -> None:
-    """Accept Gymnasium's ``render_mode=None`` (what generic code passes); there is nothing to render."""
-    if render_mode is not None:
-        raise ValueError(f"render_mode {render_mode!r} is not supported: {_NO_RENDERING}")
+def plain_env_kwargs(env_id: str, kwargs: dict) -> dict:
+    """Settings ``kwargs`` of environment ``env_id`` as its settings dataclass holds them: numpy
+    scalars as Python numbers, nested configs as dicts of their fields, so that a skill file can
+    store them and load with ``weights_only=True``. A ``ValueError`` names an unknown or bad setting."""
+    _check_setting_names(env_id, kwargs)
+    try:
+        config = _build_config(env_id, kwargs)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"settings {kwargs} rejected by {env_id!r}: {exc}") from None
+    values = {name: getattr(config, name) for name in kwargs}
+    return {name: plain_dict(value) if is_dataclass(value) else value for name, value in values.items()}
 
 
 def _factories(env_id: str, core_cls: type) -> tuple[Callable, Callable]:
-    config_cls = ENV_CONFIGS[env_id]
+    """The single and vector constructors of ``env_id`` over ``core_cls``: its Gymnasium entry points."""
 
     def config(kwargs: dict) -> Any:
         _check_setting_names(env_id, kwargs)
         check_settings_take_effect(env_id, kwargs)
-        return config_cls(**_FIXED_SETTINGS[env_id], **kwargs)
+        return _build_config(env_id, kwargs)
 
     def make_single(render_mode: str | None = None, **kwargs: Any) -> SingleEnv:
         """One environment of this id; ``kwargs`` are its settings (what ``gymnasium.make`` passes)."""
@@ -259,25 +291,6 @@ ENV_IDS = {
     "skillplan/Highway-v0": (make_highway, make_highway_vec),
     "skillplan/HighwayTraffic-v0": (make_highway_traffic, make_highway_traffic_vec),
 }
-
-
-def env_config_type(env_id: str) -> type:
-    """The settings dataclass of environment ``env_id`` (what its keyword arguments build)."""
-    return ENV_CONFIGS[env_id]
-
-
-def plain_env_kwargs(env_id: str, kwargs: dict) -> dict:
-    """Settings ``kwargs`` of environment ``env_id`` as its settings dataclass holds them: numpy
-    scalars as Python numbers, nested configs as dicts of their fields, so that a skill file can
-    store them and load with ``weights_only=True``. A ``ValueError`` names an unknown or bad setting."""
-    _check_setting_names(env_id, kwargs)
-    config_type = env_config_type(env_id)
-    try:
-        config = config_type(**_FIXED_SETTINGS[env_id], **kwargs)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"settings {kwargs} rejected by {env_id!r}: {exc}") from None
-    values = {name: getattr(config, name) for name in kwargs}
-    return {name: plain_dict(value) if is_dataclass(value) else value for name, value in values.items()}
 
 
 def check_env_kwargs(env_id: str, kwargs: dict) -> None:
