@@ -10,7 +10,7 @@ from __future__ import annotations
 import pickle
 import time
 from collections import defaultdict
-from collections.abc import Iterable
+from collections.abc import Container, Iterable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
@@ -61,10 +61,6 @@ def run_episode(primitives: PrimitiveSet, run_seed: int, episode: int, config: P
     }
 
 
-# One primitive set per worker process, loaded once by the pool's initializer.
-_worker_set: PrimitiveSet | None = None
-
-
 def warm_up(primitives: PrimitiveSet, config: PlanConfig) -> None:
     """Plan one scenario untimed, so that compiled code is ready before any episode is timed.
 
@@ -74,7 +70,12 @@ def warm_up(primitives: PrimitiveSet, config: PlanConfig) -> None:
     plan_episode(primitives, 0, 0, config)
 
 
+# One primitive set per worker process, loaded once by the pool's initializer.
+_worker_set: PrimitiveSet | None = None
+
+
 def _init_worker(entry: Entry, config: PlanConfig) -> None:
+    """A pool worker's start: one torch thread, ``entry`` loaded as this process's set and warmed up."""
     global _worker_set
     import torch
 
@@ -84,6 +85,7 @@ def _init_worker(entry: Entry, config: PlanConfig) -> None:
 
 
 def _run_chunk(args: tuple[list[int], int, PlanConfig]) -> list[dict]:
+    """In a pool worker: the records of ``episodes`` of run ``run_seed``, planned with this process's set."""
     episodes, run_seed, config = args
     assert _worker_set is not None
     return [run_episode(_worker_set, run_seed, i, config) for i in episodes]
@@ -92,13 +94,18 @@ def _run_chunk(args: tuple[list[int], int, PlanConfig]) -> list[dict]:
 def _outcome(records: list[dict]) -> dict:
     """Episodes, successes, success rate and average samples per solved episode of non-empty ``records``."""
     successes = sum(r["success"] for r in records)
-    solved = [r["samples"] for r in records if r["success"]]
+    solved = _solved_samples(records)
     return {
         "episodes": len(records),
         "successes": successes,
         "success_rate": successes / len(records),
         "avg_samples": float(np.mean(solved)) if solved else None,
     }
+
+
+def _solved_samples(records: list[dict]) -> list[float]:
+    """The sample counts of the episodes of ``records`` that found a plan."""
+    return [r["samples"] for r in records if r["success"]]
 
 
 def by_lane_distance(records: list[dict]) -> dict[str, dict]:
@@ -135,7 +142,7 @@ def summarise(name: str, entry: Entry, n_primitives: int, records: list[dict], w
         "n_primitives": int(n_primitives),  # a user's set may declare a numpy integer
         **outcome,
         "success_ci95": [low, high],
-        "samples_ci95": mean_interval([r["samples"] for r in records if r["success"]]),
+        "samples_ci95": mean_interval(_solved_samples(records)),
         "us_per_sample": 1e6 * t_prim / total_samples,
         "us_per_sample_total": 1e6 * t_all / total_samples,
         "wall_s": wall_s,
@@ -201,9 +208,25 @@ def _timed_warm_up(entry: Entry, primitives: PrimitiveSet, config: PlanConfig, w
     that the workers get it as it was given (a set building state on its first rollout, picklable or not,
     reaches them as it would without this warm-up)."""
     start = time.perf_counter()
-    warm_up(primitives if workers == 1 or isinstance(entry, PrimitiveSpec) else pickle.loads(pickle.dumps(primitives)),
-            config)
+    on_a_copy = workers > 1 and not isinstance(entry, PrimitiveSpec)
+    warm_up(pickle.loads(pickle.dumps(primitives)) if on_a_copy else primitives, config)
     return time.perf_counter() - start
+
+
+def _shared_settings(episodes: int, seed: int, config: PlanConfig) -> dict:
+    """The settings every set of a run shares, as the result's ``config`` record reports them."""
+    return {"episodes": int(episodes), "seed": int(seed), "budget": config.budget, "horizon_steps": config.horizon,
+            "epsilon": config.epsilon, "expand": config.expand, "lattice": list(config.lattice) or None,
+            "dt": vehicle.DT}
+
+
+def _unique_name(name: str, taken: Container[str]) -> str:
+    """``name``, or ``"name (2)"``, ``"name (3)"``, ... if it is taken (two files both called skills.pt:
+    their rows are kept apart)."""
+    unique, k = name, 2
+    while unique in taken:
+        unique, k = f"{name} ({k})", k + 1
+    return unique
 
 
 def run_benchmark(
@@ -234,10 +257,7 @@ def run_benchmark(
         raise ValueError(f"run_benchmark seeds each episode's search from the run seed (seed=...); "
                          f"config.seed={config.seed} would be ignored, leave it at {PlanConfig.seed}")
     _check_entries(primitive_sets, workers)
-    settings = {"episodes": int(episodes), "seed": int(seed), "budget": config.budget, "horizon_steps": config.horizon,
-                "epsilon": config.epsilon, "expand": config.expand, "lattice": list(config.lattice) or None,
-                "dt": vehicle.DT}
-    out = BenchmarkResult(config=settings)
+    out = BenchmarkResult(config=_shared_settings(episodes, seed, config))
     # Load and warm up every set up front, so that a bad file, or a set that fails its first plan, fails
     # here with its own error: before any long run starts, and not as a broken pool of workers.
     loaded = [load_entry(entry) for entry in primitive_sets]
@@ -249,9 +269,7 @@ def run_benchmark(
         bar.close()
         # wall_s includes the warm-up plan, as the workers' start-up and warm-up count with workers > 1
         wall = time.perf_counter() - start + (warm if workers == 1 else 0.0)
-        name, k = primitives.name, 2
-        while name in out.episodes:  # e.g. two files both called skills.pt: keep their rows apart
-            name, k = f"{primitives.name} ({k})", k + 1
+        name = _unique_name(primitives.name, out.episodes)
         out.results.append(summarise(name, entry, primitives.n_primitives, records, wall))
         out.episodes[name] = records
     names = list(out.episodes)
