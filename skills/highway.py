@@ -51,6 +51,8 @@ NEIGHBOUR_FEATURES = [  # dx, dy (up to two lanes), heading, dv
 ]
 EGO_LAYOUT = FeatureLayout(EGO_FEATURES)
 TRAFFIC_LAYOUT = FeatureLayout(EGO_FEATURES + NEIGHBOUR_FEATURES)
+_LANES = EGO_LAYOUT.columns("lane")  # the one-hot lane columns
+_FIRST_LANE_COLUMN, _N_LANE_COLUMNS = _LANES.start, _LANES.stop - _LANES.start
 
 
 def ego_mirror(road: Road = ROAD) -> ObsMirror:
@@ -125,10 +127,6 @@ def observe_ego(states: np.ndarray, road: Road = ROAD) -> np.ndarray:
     return obs
 
 
-_LANES = EGO_LAYOUT.columns("lane")  # the one-hot lane columns
-_FIRST_LANE_COLUMN, _N_LANE_COLUMNS = _LANES.start, _LANES.stop - _LANES.start
-
-
 @numba.njit(cache=True)
 def _observe_ego(states: np.ndarray, lane_width: float, n_lanes: int, out: np.ndarray) -> None:
     """``EGO_FEATURES`` in order: y, heading, speed, lane offset, the two line distances, one-hot lane."""
@@ -193,6 +191,7 @@ class HighwayCore:
         self.traffic_count = np.zeros(num_envs, dtype=np.int64)
 
     def _start_lane(self, rng: np.random.Generator) -> int:
+        """The lane a new episode starts on, as ``config.start_lane`` says (drawn with ``rng`` if "random")."""
         if self.config.start_lane == "middle":
             return self.road.n_lanes // 2
         if self.config.start_lane == "random":
@@ -237,6 +236,7 @@ class HighwayCore:
         return np.concatenate([ego, neighbours], axis=1)
 
     def info(self) -> dict[str, np.ndarray]:
+        """Per-environment arrays: the vehicle state, its lane, whether it is off the road and has collided."""
         return {
             "state": self.states.copy(),
             "lane": self.road.lane_index(self.states[:, 1]),
