@@ -33,7 +33,8 @@ generators; ``file_in_the_way`` finds the file that blocks an output folder.
 
 Arrays. ``float_array`` (an array built once) and ``real_array`` (the inputs of
 every step) refuse what is not real numbers; ``check_shape`` and ``check_finite``
-are the array checks every public function of the package uses.
+are the array checks every public function of the package uses, and
+``checked_real_array`` is all three for a step's input.
 """
 
 from __future__ import annotations
@@ -283,6 +284,15 @@ def real_array(name: str, value: object, dtype: type = np.float64) -> np.ndarray
     if array.dtype.kind not in "iuf":
         array = float_array(name, array)
     return array.astype(dtype, copy=False)
+
+
+def checked_real_array(name: str, value: object, shape: tuple[int | str | None, ...]) -> np.ndarray:
+    """``real_array(name, value)``, refused unless it has ``shape`` (``check_shape``) and is finite
+    (``check_finite``): the one check of a step's input (observations, actions)."""
+    array = real_array(name, value)
+    check_shape(name, array, shape)
+    check_finite(name, array)
+    return array
 
 
 def check_finite(name: str, array: np.ndarray) -> None:

@@ -29,7 +29,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from planner import vehicle
-from planner.fields import check_finite, check_shape, is_int, plain_dict, real_array
+from planner.fields import checked_real_array, is_int, plain_dict
 from skills.gridworld import GridworldConfig, GridworldCore
 from skills.highway import HighwayConfig, HighwayCore
 
@@ -46,11 +46,8 @@ def _spaces(core: Core) -> tuple[gym.spaces.Box, gym.spaces.Box]:
 def _check_actions(actions: Any, num_envs: int | None) -> np.ndarray:
     """``actions`` as a float64 array ``(num_envs, 2)``, or ``(2,)`` for one environment (``num_envs=None``);
     a ``ValueError`` names a wrong shape or a non-finite value."""
-    actions = real_array("action", actions)
     shape = (vehicle.ACTION_DIM,) if num_envs is None else (num_envs, vehicle.ACTION_DIM)
-    check_shape("action", actions, shape)
-    check_finite("action", actions)
-    return actions
+    return checked_real_array("action", actions, shape)
 
 
 def _check_options(options: dict | None) -> None:
