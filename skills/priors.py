@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_fields, check_finite, check_shape, random_generator, real_array
+from planner.fields import check_fields, check_finite, check_shape, checked_real_array, random_generator
 from planner.pursuit import LOOKAHEAD_TIME, MIN_LOOKAHEAD, steer_unchecked
 from planner.road import ROAD
 from skills.features import FeatureLayout
@@ -58,14 +58,12 @@ class GaussianPrior:
         raise NotImplementedError
 
     def _checked_mean_std(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``mean_std`` of checked observations, its output checked too.
+        """``mean_std(obs)`` as float arrays: ``obs`` checked first, the output after.
 
-        One fast test per call (a few microseconds for a training batch); only when it
-        fails is it worked out which promise ``mean_std`` broke, for the message.
+        One fast test of the output per call (a few microseconds for a training batch); only
+        when it fails is it worked out which promise ``mean_std`` broke, for the message.
         """
-        obs = real_array(f"observation for prior {self.name!r}", obs)
-        check_shape(f"observation for prior {self.name!r}", obs, (None, self.layout.dim))
-        check_finite(f"observation for prior {self.name!r}", obs)
+        obs = checked_real_array(f"observation for prior {self.name!r}", obs, (None, self.layout.dim))
         mean, std = (np.asarray(v, dtype=float) for v in self.mean_std(obs))
         shape = (len(obs), vehicle.ACTION_DIM)
         if not (mean.shape == shape == std.shape and np.isfinite(mean).all() and np.isfinite(std).all()
@@ -85,9 +83,7 @@ class GaussianPrior:
     def log_prob(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
         """``log pi_prior(action | obs)`` for ``(B, obs_dim)``, ``(B, 2)``: shape ``(B,)``."""
         mean, std = self._checked_mean_std(obs)
-        action = real_array(f"action for prior {self.name!r}", action)
-        check_shape(f"action for prior {self.name!r}", action, (len(mean), vehicle.ACTION_DIM))
-        check_finite(f"action for prior {self.name!r}", action)
+        action = checked_real_array(f"action for prior {self.name!r}", action, (len(mean), vehicle.ACTION_DIM))
         z = (action - mean) / std
         return np.sum(-0.5 * z**2 - np.log(std) - _LOG_SQRT_2PI, axis=-1)
 
@@ -111,10 +107,15 @@ def register_prior(cls: type[GaussianPrior]) -> type[GaussianPrior]:
 
     Returns ``cls``, so it also works as a class decorator. Registering the same class
     again does nothing, and a class defined again under the same module and name (a
-    notebook cell run twice) replaces it; another class of a registered name is refused, as are a class that
-    is not a ``GaussianPrior`` subclass, one without its own non-empty string ``name``,
-    ``features`` that are not a tuple of feature names, a missing ``mean_std`` and an ``__init__`` that
-    needs more than the layout (training builds a prior as ``cls(layout)``).
+    notebook cell run twice) replaces it. Refused, with a ``TypeError`` for the first and a
+    ``ValueError`` for the rest:
+
+    * a class that is not a ``GaussianPrior`` subclass;
+    * one without its own non-empty string ``name``;
+    * ``features`` that are not a tuple of feature names;
+    * a missing ``mean_std``;
+    * an ``__init__`` that needs more than the layout (training builds a prior as ``cls(layout)``);
+    * another class of a registered name.
     """
     if not (isinstance(cls, type) and issubclass(cls, GaussianPrior)) or cls is GaussianPrior:
         raise TypeError(f"register_prior takes a subclass of skills.priors.GaussianPrior, got {cls!r}")
