@@ -1,6 +1,10 @@
 """skill-train: presets, the CSV log, checkpoints, and resuming an interrupted run."""
 
 import csv
+import signal
+import subprocess
+import sys
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -175,6 +179,44 @@ def test_a_resumed_run_is_the_uninterrupted_run(tmp_path, name):
     timing = {"env_steps_per_s", "updates_per_s", "wall_s"}
     strip = lambda rows: [{k: v for k, v in r.items() if k not in timing} for r in rows]  # noqa: E731
     assert strip(_rows(tmp_path / "cut" / "metrics.csv")) == strip(_rows(tmp_path / "whole" / "metrics.csv"))
+
+
+def _same_state(a, b) -> bool:
+    """Whether nested dicts and lists ``a`` and ``b`` hold the same values and equal tensors."""
+    if isinstance(a, torch.Tensor) or isinstance(b, torch.Tensor):
+        return isinstance(a, torch.Tensor) and isinstance(b, torch.Tensor) and a.dtype == b.dtype and torch.equal(a, b)
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same_state(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(_same_state(x, y) for x, y in zip(a, b))
+    return a == b
+
+
+@pytest.mark.slow
+def test_a_run_killed_by_sigkill_and_resumed_by_the_command_is_the_uninterrupted_run(tmp_path):
+    """A real kill -9 once row 6 is logged (as checkpoint 6 is written), then ``--resume`` in a new process:
+    the files of the run that was never killed (the in-process test above cannot see a state lost between processes)."""
+    tiny = ["sac.hidden=(32,32)", "diayn.disc_hidden=(32,32)", "diayn.steps_per_iteration=100", "sac.batch_size=32",
+            "diayn.updates_per_iteration=10", "diayn.learning_starts=100", "sac.buffer_size=5000"]
+    command = [sys.executable, "-m", "skills.train", "gridworld", "--steps", "1500", "--threads", "1",
+               "--checkpoint-every", "1", "--export-every", "500", *(a for s in tiny for a in ("--set", s))]
+    root, whole, cut = Path(__file__).resolve().parents[1], tmp_path / "whole", tmp_path / "cut"
+    subprocess.run([*command, "--out", str(whole)], cwd=root, check=True, capture_output=True, timeout=120)
+    killed = subprocess.Popen([*command, "--out", str(cut)], cwd=root, stderr=subprocess.DEVNULL)
+    log = cut / "metrics.csv"
+    while killed.poll() is None and not (log.is_file() and log.read_bytes().count(b"\n") > 6):  # header and 6 rows
+        time.sleep(0.001)
+    killed.kill()
+    assert killed.wait() == -signal.SIGKILL
+    subprocess.run([*command, "--out", str(cut), "--resume"], cwd=root, check=True, capture_output=True, timeout=120)
+    assert sorted(p.name for p in cut.iterdir()) == sorted(p.name for p in whole.iterdir())  # no *.tmp left
+    for export in whole.glob("skills*.pt"):
+        assert (cut / export.name).read_bytes() == export.read_bytes()
+    checkpoints = [load_checked(run / "checkpoint.pt", TRAIN_FORMAT) for run in (cut, whole)]
+    assert _same_state(*checkpoints)  # values, not bytes: the pickle shares equal strings differently
+    timing = {"env_steps_per_s", "updates_per_s", "wall_s"}
+    strip = lambda rows: [{k: v for k, v in r.items() if k not in timing} for r in rows]  # noqa: E731
+    assert strip(_rows(cut / "metrics.csv")) == strip(_rows(whole / "metrics.csv"))
 
 
 def test_resume_restores_learning_state(tmp_path):
