@@ -6,8 +6,9 @@
     python -m skills.train highway_prior --steps 900000 --export-every 150000   # skills at 150k, 300k, ...
 
 The run directory ``DIR`` receives ``metrics.csv`` (one row per iteration),
-``checkpoint.pt`` (the full training state, rewritten atomically every
-``--checkpoint-every`` iterations and at the end) and, when training finishes,
+``checkpoint.pt`` (the full training state, written atomically at the run's
+start, every ``--checkpoint-every`` iterations and at the end, so that a run
+killed at any point after its start has a checkpoint to resume) and, when training finishes,
 ``skills.pt`` (the exported skill file, see ``skills.checkpoint``); with
 ``--export-every N`` also ``skills_<steps>.pt`` every N steps, the run's skills
 at that length, for convergence studies (a resumed run keeps the cadence it was
@@ -269,14 +270,10 @@ def _check_steps(steps: object, preset: Preset) -> int:
     return steps
 
 
-def _how_to_go_on(out: Path, saved_steps: int | None) -> str:
-    """What an interrupted run into ``out`` can do next, given the step of its last checkpoint (None: none)."""
+def _how_to_go_on(saved_steps: int | None) -> str:
+    """What an interrupted run can do next, given the step of its last checkpoint (None: none)."""
     if saved_steps is not None:
         return f"continue from its checkpoint at step {saved_steps} with --resume"
-    exported = _exports(out)
-    if exported:  # a fresh start refuses a folder holding exports and no checkpoint
-        return (f"no checkpoint was written yet: delete this run's {', '.join(exported)} from {out} (or choose "
-                f"another --out) and run it again without --resume")
     return "no checkpoint was written yet: run it again without --resume"
 
 
@@ -303,6 +300,9 @@ def run(
                desc=preset.name, dynamic_ncols=True)
     saved_steps = diayn.total_steps if ckpt_path.is_file() else None  # where a --resume would continue from
     try:
+        if saved_steps is None:  # a fresh run checkpoints its start: killed anywhere after this, it resumes
+            save_checkpoint()
+            saved_steps = diayn.total_steps
         while diayn.total_steps < steps:
             before = diayn.total_steps
             metrics = diayn.iterate()
@@ -325,11 +325,11 @@ def run(
         save_skills(skills, out / RUN_SKILLS)
     except KeyboardInterrupt:  # Ctrl-C: say what is kept and how to go on
         raise KeyboardInterrupt(f"training interrupted after step {diayn.total_steps} of {steps}; "
-                                f"{_how_to_go_on(out, saved_steps)} (checkpoints every {checkpoint_every} "
+                                f"{_how_to_go_on(saved_steps)} (checkpoints every {checkpoint_every} "
                                 f"iterations, {ckpt_path})") from None
     except OSError as err:  # a full disk or a folder made read-only: what was saved is kept, say how to go on
         raise OSError(f"{err}; training stopped at step {diayn.total_steps} of {steps}: "
-                      f"{_how_to_go_on(out, saved_steps)}") from None
+                      f"{_how_to_go_on(saved_steps)}") from None
     finally:
         bar.close()  # before any message, which then gets a line of its own
     return skills

@@ -551,14 +551,20 @@ def test_resume_without_checkpoint_refuses_to_overwrite_metrics(short_run):
     assert (out / "metrics.csv").read_bytes() == before
 
 
-def test_a_run_killed_before_its_first_checkpoint_can_be_rerun(tmp_path):
+@pytest.mark.parametrize("export_every", [0, 100])
+def test_a_run_killed_before_its_first_periodic_checkpoint_resumes_from_its_start(tmp_path, export_every):
+    """A fresh run checkpoints its start, so a kill before the first periodic checkpoint (here at iteration
+    10) loses nothing but the steps, even with exports written: ``--resume`` gives the uninterrupted run."""
     preset = _tiny()
-
+    whole = train(preset, tmp_path / "whole", steps=400, seed=0, progress=False, export_every=export_every)
     with pytest.raises(Interrupted):
-        train(preset, tmp_path, steps=1000, seed=0, progress=False, callback=kill_at(2))
-    assert not (tmp_path / "checkpoint.pt").exists() and len(_rows(tmp_path / "metrics.csv")) == 2
-    skills = train(preset, tmp_path, steps=300, seed=0, progress=False)  # nothing to resume: start afresh
-    assert skills.steps == 300 and len(_rows(tmp_path / "metrics.csv")) == 3
+        train(preset, tmp_path / "cut", steps=400, seed=0, progress=False, export_every=export_every,
+              callback=kill_at(2))
+    assert load_checked(tmp_path / "cut" / "checkpoint.pt", TRAIN_FORMAT)["diayn"]["total_steps"] == 0
+    resumed = train(preset, tmp_path / "cut", seed=0, resume=True, progress=False)  # length and cadence: the run's
+    assert resumed.steps == 400 and _same_policy(whole, resumed)
+    assert sorted(_snapshots(tmp_path / "cut")) == sorted(_snapshots(tmp_path / "whole"))
+    assert len(_rows(tmp_path / "cut" / "metrics.csv")) == 4
 
 
 def test_a_torn_last_metrics_row_is_dropped_and_a_malformed_earlier_one_refused(tmp_path):
@@ -626,21 +632,12 @@ def test_ctrl_c_says_where_the_run_stands_and_resume_continues_it(tmp_path, monk
         return callback
 
     preset = _tiny()
-    with pytest.raises(KeyboardInterrupt, match=r"after step 300 of 1000; no checkpoint was written yet: run it "
-                                                r"again without --resume"):
+    with pytest.raises(KeyboardInterrupt, match=r"after step 300 of 1000; continue from its checkpoint at step 0 "):
         train(preset, tmp_path / "early", steps=1000, progress=False, callback=ctrl_c_at(3))
     with pytest.raises(KeyboardInterrupt, match=r"after step 500 of 1000; continue from its checkpoint at step 400 "
                                                 r"with --resume \(checkpoints every 2 iterations"):
         train(preset, tmp_path / "run", steps=1000, checkpoint_every=2, progress=False, callback=ctrl_c_at(5))
     assert train(preset, tmp_path / "run", steps=1000, resume=True, checkpoint_every=2, progress=False).steps == 1000
-    # Exports before the first checkpoint block a fresh start there: the advice says to remove them, and that works.
-    exporting = tmp_path / "exporting"
-    with pytest.raises(KeyboardInterrupt, match=r"no checkpoint was written yet: delete this run's skills_100.pt, "
-                                                r"skills_200.pt from .*exporting \(or choose another --out\)"):
-        train(preset, exporting, steps=1000, export_every=100, progress=False, callback=ctrl_c_at(2))
-    for export in exporting.glob("skills*.pt"):
-        export.unlink()
-    assert train(preset, exporting, steps=300, export_every=100, progress=False).steps == 300
     # Ctrl-C while the finished run exports its skills: its final checkpoint is there to resume from.
     real_save_skills = skills.train.save_skills
 
@@ -658,7 +655,7 @@ def test_ctrl_c_says_where_the_run_stands_and_resume_continues_it(tmp_path, monk
     with pytest.raises(SystemExit) as stop:
         main(["gridworld", "--steps", "400", "--out", str(tmp_path / "cli")])
     assert stop.value.code == 130
-    assert capsys.readouterr().err.splitlines()[-1].endswith("no checkpoint was written yet: run it again without --resume "
+    assert capsys.readouterr().err.splitlines()[-1].endswith("continue from its checkpoint at step 0 with --resume "
                                                     f"(checkpoints every 10 iterations, {tmp_path / 'cli' / 'checkpoint.pt'})")
 
 
@@ -681,7 +678,12 @@ def test_a_failed_checkpoint_write_keeps_the_last_one_and_says_so(tmp_path, monk
     assert not (tmp_path / "new.pt").exists() and not (tmp_path / "new.pt.tmp").exists()
     with pytest.raises(SystemExit) as stop:  # the command line: one line, no traceback
         main(["gridworld", "--steps", "800", "--out", str(tmp_path / "cli"), "--checkpoint-every", "1"])
-    assert stop.value.code == 1 and capsys.readouterr().err.splitlines()[-1].startswith("skill-train: cannot write ")
+    last = capsys.readouterr().err.splitlines()[-1]  # it failed on the checkpoint of the run's start
+    assert stop.value.code == 1 and last.startswith("skill-train: cannot write ")
+    assert last.endswith("training stopped at step 0 of 800: no checkpoint was written yet: run it again without "
+                         "--resume")
+    monkeypatch.undo()
+    assert train(preset, tmp_path / "cli", steps=200, progress=False).steps == 200  # as the message says
 
 
 def test_a_failed_final_export_says_that_resume_finishes_it(tmp_path, monkeypatch, capsys):
