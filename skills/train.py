@@ -153,6 +153,11 @@ def _resume(diayn: DIAYN, ckpt_path: Path, preset: Preset, seed: int) -> tuple[i
     except (KeyError, IndexError, TypeError, ValueError, RuntimeError) as exc:  # torch reports shapes as RuntimeError
         problem = " ".join(str(exc).split())
         raise CheckpointError(f"{ckpt_path}: does not fit this run ({type(exc).__name__}: {problem})") from None
+    threads = state.get("threads")  # absent from checkpoints written before it was saved
+    if is_int(threads) and threads != torch.get_num_threads():  # the products' sums split otherwise
+        print(f"skill-train: note: {ckpt_path} was written by a run on {threads} torch threads and resumes on "
+              f"{torch.get_num_threads()}: from here its numbers can differ from the uninterrupted run's in their "
+              f"last bits (pass --threads {threads} to match it)", file=sys.stderr)
     steps = state.get("steps")  # both absent from checkpoints written before they were saved
     if steps is not None and not (is_int(steps) and steps >= 1):
         raise CheckpointError(f"{ckpt_path}: entry 'steps' (the run's length) is {steps!r}, not a positive integer")
@@ -253,7 +258,7 @@ def _check_run_folder(out: Path, resume: bool) -> None:
         raise (CheckpointError if resume else FileExistsError)(
             f"{out} holds an earlier run's {exported[0]} and no checkpoint.pt{' to resume from' if resume else ''}: "
             f"choose another --out, or delete it")
-    if resume and not ckpt_path.exists() and csv_path.is_file() and len(csv_path.read_text().splitlines()) > 1:
+    if resume and not ckpt_path.exists() and csv_path.is_file() and len(csv_path.read_bytes().splitlines()) > 1:
         raise CheckpointError(f"{ckpt_path}: no such file to resume from, but {csv_path} holds an earlier run's "
                               f"metrics; run without --resume to overwrite them, or choose another --out")
 
@@ -293,7 +298,7 @@ def run(
     def save_checkpoint() -> None:
         save_atomic({"format": TRAIN_FORMAT, "version": VERSION, "preset": preset.name, "seed": seed,
                      "settings": preset.settings(), "steps": steps, "export_every": export_every,
-                     "diayn": diayn.state_dict()},
+                     "threads": torch.get_num_threads(), "diayn": diayn.state_dict()},
                     ckpt_path)
 
     bar = tqdm(total=steps, initial=min(diayn.total_steps, steps), unit="step", disable=not progress,
@@ -391,6 +396,10 @@ def main(argv: list[str] | None = None) -> None:
                                             args.export_every)
     except (ValueError, TypeError, OSError) as err:  # CheckpointError is a ValueError
         parser.error(str(err))
+    except KeyboardInterrupt:  # say, loading a big checkpoint: set_up writes only once it has finished
+        print("skill-train: interrupted while setting up the run, before training started: run the command again",
+              file=sys.stderr)
+        sys.exit(130)
     try:
         skills = run(diayn, preset, out, steps, args.seed, args.checkpoint_every, export_every=export_every)
     except KeyboardInterrupt as interrupt:

@@ -760,3 +760,39 @@ def test_only_failed_allocations_become_a_sizes_message(tmp_path, monkeypatch, e
     expected = (ValueError, "cannot be allocated") if named else (type(error), "takes 1 positional")
     with pytest.raises(expected[0], match=expected[1]):
         set_up(get_preset("gridworld"), tmp_path / "run", 400)
+
+
+def test_ctrl_c_while_setting_up_is_one_line_and_the_run_can_be_started_again(tmp_path, monkeypatch, capsys):
+    def ctrl_c(*args, **kwargs):  # as while a big checkpoint loads
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(skills.train, "DIAYN", ctrl_c)
+    with pytest.raises(SystemExit) as stop:
+        main(["gridworld", "--steps", "400", "--out", str(tmp_path / "run")])
+    assert stop.value.code == 130
+    assert capsys.readouterr().err == ("skill-train: interrupted while setting up the run, before training started: "
+                                       "run the command again\n")
+    monkeypatch.undo()
+    main(["gridworld", "--steps", "400", "--out", str(tmp_path / "run")])
+    assert (tmp_path / "run" / "skills.pt").is_file()
+
+
+def test_resume_next_to_a_metrics_file_that_is_not_text_names_the_file(tmp_path):
+    (tmp_path / "metrics.csv").write_bytes(b"iteration\n\xff\xfe\n")
+    with pytest.raises(CheckpointError, match=r"checkpoint.pt: no such file to resume from, but .*metrics.csv holds"):
+        train(_tiny(), tmp_path, steps=100, seed=0, resume=True, progress=False)
+
+
+def test_resuming_on_another_number_of_threads_says_that_the_numbers_will_differ(tmp_path, capsys):
+    preset, threads = _tiny(), torch.get_num_threads()
+    train(preset, tmp_path, steps=200, seed=0, progress=False)
+    assert load_checked(tmp_path / "checkpoint.pt", TRAIN_FORMAT)["threads"] == threads
+    train(preset, tmp_path, steps=300, seed=0, resume=True, progress=False)
+    assert "torch threads" not in capsys.readouterr().err
+    torch.set_num_threads(threads + 1)
+    try:
+        train(preset, tmp_path, steps=400, seed=0, resume=True, progress=False)
+    finally:
+        torch.set_num_threads(threads)
+    assert (f"was written by a run on {threads} torch threads and resumes on {threads + 1}: "
+            f"from here its numbers can differ") in capsys.readouterr().err
