@@ -72,9 +72,9 @@ class CheckpointError(ValueError):
 
 
 def save_atomic(obj: dict, path: str | os.PathLike) -> None:
-    """``torch.save`` to a temporary file beside ``path``, then move it into place.
+    """``torch.save`` to a temporary file beside ``path``, flushed to disk, then move it into place.
 
-    A failed write (a full disk, a folder made read-only, a file where a folder above ``path``
+    A kill or a power cut at any moment leaves either the old file or the new one. A failed write (a full disk, a folder made read-only, a file where a folder above ``path``
     should be) removes the temporary file and raises ``OSError`` naming ``path``; a file already
     at ``path`` is left as it was, and a folder there is refused.
     """
@@ -85,7 +85,7 @@ def save_atomic(obj: dict, path: str | os.PathLike) -> None:
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         torch.save(obj, tmp)
-        os.replace(tmp, path)
+        replace_durably(tmp, path)
     except BaseException as exc:  # Ctrl-C included: no partial file is left behind
         if tmp.exists():  # False, not an error, where a file is in the way of its folder
             tmp.unlink()
@@ -97,6 +97,22 @@ def save_atomic(obj: dict, path: str | os.PathLike) -> None:
             space = ""
         raise OSError(f"cannot write {path}{space} [{_quote(exc)}]; "
                       f"{'the file there is unchanged' if path.exists() else 'nothing was written'}") from None
+
+
+def replace_durably(tmp: Path, path: Path) -> None:
+    """Move the finished file ``tmp`` to ``path``, its data flushed to disk before the rename and the rename
+    after, so that a power cut leaves the old file or the new one, whole."""
+    with open(tmp, "rb") as f:
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    try:
+        folder = os.open(path.parent, os.O_RDONLY)
+    except OSError:  # Windows opens no folders: its renames are left to the file system
+        return
+    try:
+        os.fsync(folder)
+    finally:
+        os.close(folder)
 
 
 #: the DOS directory bit of a zip member's external attributes

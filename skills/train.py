@@ -41,8 +41,8 @@ from tqdm import tqdm
 
 from planner.fields import file_in_the_way, is_bool, is_int, positive_int
 from skills.checkpoint import (
-    RUN_CHECKPOINT, RUN_METRICS, RUN_SKILLS, TRAIN_FORMAT, VERSION, CheckpointError, SkillSet, load_checked, save_atomic,
-    save_skills, skills_from_training,
+    RUN_CHECKPOINT, RUN_METRICS, RUN_SKILLS, TRAIN_FORMAT, VERSION, CheckpointError, SkillSet, load_checked,
+    replace_durably, save_atomic, save_skills, skills_from_training,
 )
 from skills.diayn import DIAYN
 from skills.presets import PRESETS, Preset, canonical_name, get_preset
@@ -85,16 +85,19 @@ def _read_rows(path: Path, up_to_iteration: int) -> list[dict]:
 
 
 def _write_rows(path: Path, rows: list[dict], mode: str) -> None:
-    """Append ``rows`` to ``path`` (mode "a"), or rewrite it with a header (mode "w"), atomically:
-    a kill during a rewrite leaves the old file whole."""
+    """Append ``rows`` to ``path`` (mode "a"), or rewrite it with a header (mode "w"), atomically: a kill
+    during a rewrite leaves the old file whole. Either way the rows are on disk before the checkpoint that
+    follows them, so that a power cut cannot leave a checkpoint ahead of its log."""
     written = path.with_name(path.name + ".tmp") if mode == "w" else path
     with written.open(mode, newline="") as f:
         writer = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
         if mode == "w":
             writer.writeheader()
         writer.writerows(rows)
+        f.flush()
+        os.fsync(f.fileno())
     if written != path:
-        os.replace(written, path)
+        replace_durably(written, path)
 
 
 def _nonfinite(state: object, where: str) -> str | None:

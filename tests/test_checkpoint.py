@@ -491,3 +491,22 @@ def test_folder_entries_of_a_rezipped_file_are_not_taken_for_damage(tmp_path):
                 info.external_attr |= 0x10
             out.writestr(info, source.read(info))
     _expect_error(marked, "corrupted", "data.pkl", "marked as a directory")
+
+
+def test_save_atomic_flushes_the_file_before_the_rename_and_the_folder_after(tmp_path, monkeypatch):
+    """So that a power cut leaves the old file or the new one: what ``os.replace`` publishes is on disk."""
+    events, real_fsync, real_replace = [], os.fsync, os.replace
+
+    def fsync(fd):
+        events.append(("fsync", os.path.basename(os.readlink(f"/proc/self/fd/{fd}"))))
+        real_fsync(fd)
+
+    def replace(src, dst):
+        events.append(("replace", os.path.basename(src)))
+        real_replace(src, dst)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    monkeypatch.setattr(os, "replace", replace)
+    save_atomic({"a": torch.zeros(3)}, tmp_path / "f.pt")
+    assert events == [("fsync", "f.pt.tmp"), ("replace", "f.pt.tmp"), ("fsync", tmp_path.name)]
+    assert torch.load(tmp_path / "f.pt", weights_only=True)["a"].shape == (3,)

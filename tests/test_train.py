@@ -1,6 +1,7 @@
 """skill-train: presets, the CSV log, checkpoints, and resuming an interrupted run."""
 
 import csv
+import os
 import signal
 import subprocess
 import sys
@@ -796,3 +797,27 @@ def test_resuming_on_another_number_of_threads_says_that_the_numbers_will_differ
         torch.set_num_threads(threads)
     assert (f"was written by a run on {threads} torch threads and resumes on {threads + 1}: "
             f"from here its numbers can differ") in capsys.readouterr().err
+
+
+def test_each_metrics_row_is_on_disk_before_the_checkpoint_that_follows_it(tmp_path, monkeypatch):
+    """A power cut cannot leave a checkpoint ahead of its log: the rows are flushed before each checkpoint's
+    rename publishes it."""
+    events, real_fsync, real_replace = [], os.fsync, os.replace
+
+    def fsync(fd):
+        events.append(os.path.basename(os.readlink(f"/proc/self/fd/{fd}")))
+        real_fsync(fd)
+
+    def replace(src, dst):
+        events.append("-> " + os.path.basename(dst))
+        real_replace(src, dst)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    monkeypatch.setattr(os, "replace", replace)
+    train(_tiny(), tmp_path, steps=200, seed=0, checkpoint_every=1, progress=False)
+    published = [e for e in events if e.startswith("-> ")]
+    # the log's header; the checkpoints of the start, of the 2 iterations and of the end; the export
+    assert published == ["-> metrics.csv"] + ["-> checkpoint.pt"] * 4 + ["-> skills.pt"]
+    checkpoints = [i for i, e in enumerate(events) if e == "-> checkpoint.pt"]
+    for previous, checkpoint in zip(checkpoints[:2], checkpoints[1:3]):  # each iteration: its row, then checkpoint
+        assert "metrics.csv" in events[previous:checkpoint]
