@@ -465,6 +465,16 @@ def test_summary_figure_draws_both_intervals(tmp_path):
         "summary.png", "example_runs_a_b.png"]
 
 
+def test_the_figure_files_are_the_names_save_figures_writes():
+    from evaluation.figures import is_figure_file
+
+    for name in ["summary.png", "example_min-dispersion-10.png", "example_runs_a_b.png", "example_.png"]:
+        assert is_figure_file(name), name
+    for name in ["summary.json", "summary", "my_summary.png", "example.png", "examples.png", "example_notes.json",
+                 "example_x.png.json", "Summary.png"]:
+        assert not is_figure_file(name), name
+
+
 def test_every_set_is_warmed_up_before_any_episode_is_timed(monkeypatch):
     # A fresh install compiles (or loads) numba code on first use; that must not count as primitive time.
     # All sets warm up first, so that one failing its first plan stops the run before the others run.
@@ -539,6 +549,7 @@ def test_run_benchmark_refuses_a_search_seed_it_would_ignore():
     (["--json", f"{__file__}/out.json"],
      f"--json: cannot create folder {__file__}: {__file__} is a file, not a folder"),
     (["--plots", f"{__file__}/figures"], f"--plots: cannot create folder {__file__}/figures: "),
+    (["--json", "x" * 300], f"--json {'x' * 300} cannot be written: File name too long\n"),  # strerror, no [Errno 36]
     (["--skills", ""], "a skills set needs a skill file path or a shipped name, got ''"),
     (["--skills", "  "], "a skills set needs a skill file path or a shipped name, got '  '"),
 ])

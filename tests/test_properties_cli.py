@@ -172,6 +172,42 @@ def test_plan_bench_refuses_an_output_among_the_figures(output, name):
         assert "is a figure --plots figs writes" in line and output in line
 
 
+@pytest.mark.parametrize("second", ["{root}/out", "adir/../out", "link", "{root}/loop"])
+def test_plan_bench_refuses_two_outputs_on_one_path_however_it_is_spelled(second):
+    """The paths are compared resolved (``./out`` is ``out`` to pathlib already): an absolute path, a ``..`` or
+    a symbolic link to the other output name it too; a symbolic link loop, which cannot be resolved, is
+    compared as an absolute path."""
+    with fresh_folder() as root:
+        (root / "link").symlink_to(root / "out")
+        (root / "loop").symlink_to(root / "loop")
+        first = "loop" if second.endswith("loop") else "out"
+        argv = ["--min-dispersion", "10", "--episodes", "1", "--quiet", "--json", first,
+                "--csv", second.format(root=root)]
+        line = check("plan-bench", cli.main, argv, root)[2]
+        assert "--json and --csv both name" in line
+
+
+@pytest.mark.parametrize("plots, output", [("figs", "{root}/figs/summary.png"),
+                                           ("{root}/figs", "figs/example_min-dispersion-10.png"),
+                                           ("figs", "adir/../figs/summary.png")])
+def test_plan_bench_refuses_an_output_among_the_figures_however_it_is_spelled(plots, output):
+    with fresh_folder() as root:
+        argv = ["--min-dispersion", "10", "--episodes", "1", "--quiet", "--plots", plots.format(root=root),
+                "--json", output.format(root=root)]
+        line = check("plan-bench", cli.main, argv, root)[2]
+        assert "is a figure --plots" in line and "--json" in line
+
+
+@pytest.mark.parametrize("name", ["example_notes.json", "examples.png", "example.png", "summary.json"])
+def test_plan_bench_writes_an_output_beside_the_figures_that_is_not_one(name):
+    """Only the names save_figures writes (summary.png, example_*.png) are refused in the --plots folder."""
+    with fresh_folder() as root:
+        argv = ["--min-dispersion", "10", "--episodes", "1", "--budget", "5", "--quiet", "--plots", "figs",
+                "--json", f"figs/{name}"]
+        assert check("plan-bench", cli.main, argv, root)[0] == 0
+        assert (root / "figs" / name).is_file() and (root / "figs" / "summary.png").is_file()
+
+
 def test_a_pool_has_no_more_workers_than_chunks(monkeypatch):
     """``--workers 100000 --episodes 1`` forked 100000 processes (a fork-start pool starts all at once)."""
     sizes = []
