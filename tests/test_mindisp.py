@@ -269,6 +269,10 @@ def test_candidate_config_refuses_values_of_the_wrong_type(field, value):
     (["build", "--seed", "-1", "--out", "{out}"], r"seed must be >= 0"),
     (["plot", "--n", "10", "--out", "{out}.foo"], r"Format 'foo' is not supported"),
     (["build", "--n", "10", "--out", __file__], r"is a file; give a folder"),
+    (["build", "--n", "3", "--out", f"{__file__}/sets"],  # refused before the build, naming the file in the way
+     rf"error: --out {re.escape(__file__)}/sets: {re.escape(__file__)} is a file, not a folder\n"),
+    (["build", "--n", "3", "--out", "/proc/skillplan-sets"],  # mkdir's OSError, after the build
+     r"error: --out /proc/skillplan-sets: cannot create folder: "),
 ])
 def test_cli_user_errors_are_one_line(tmp_path, capsys, argv, message):
     out = tmp_path / "out"
@@ -292,6 +296,15 @@ def test_build_refuses_to_overwrite_shipped_sets_without_force(tmp_path, monkeyp
     assert mindisp.read_path_set(shipped).seed == 1
     mindisp.main(["build", "--n", "20", "--seed", "1"])  # a new file in the shipped folder needs no --force
     assert mindisp.read_path_set(data / "min_dispersion_20.npz").n == 20
+
+
+def test_plot_closes_its_figure_when_it_cannot_write(tmp_path):
+    import matplotlib.pyplot as plt
+
+    before = plt.get_fignums()
+    with pytest.raises(ValueError, match="is a directory"):
+        mindisp.plot_path_sets([10], tmp_path)
+    assert plt.get_fignums() == before
 
 
 def test_plot_names_the_file_it_writes(tmp_path, capsys):
