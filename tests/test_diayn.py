@@ -304,3 +304,13 @@ def test_diayn_refuses_bad_configs_and_seeds_by_name(config, sac_config, seed, m
     """Before: AttributeErrors ("'dict' object has no attribute 'num_envs'") and numpy's seed messages."""
     with pytest.raises(ValueError, match=re.escape(message)):
         DIAYN(make_highway_vec(10), config, sac_config, seed=seed)
+
+
+def test_diayn_takes_every_seed_torch_takes_and_refuses_the_first_beyond():
+    """torch's seed range ends at 2**64 - 1; numpy's has no end, so only torch's bounds the seed."""
+    sac = SACConfig(hidden=(16, 16), batch_size=8, buffer_size=500)
+    for seed in (2**63, 2**64 - 1):
+        diayn = DIAYN(make_gridworld_vec(10), DIAYNConfig(), sac, seed=seed)
+        assert diayn.seed == seed and torch.initial_seed() == seed
+    with pytest.raises(ValueError, match=re.escape(f"seed must be below 2**64 (torch's seed range), got {2**64}")):
+        DIAYN(make_gridworld_vec(10), DIAYNConfig(), sac, seed=2**64)

@@ -294,3 +294,30 @@ def test_networks_end_in_a_linear_layer():
     q = sac.critic(torch.randn(5, 6))
     torch.testing.assert_close(q, torch.full_like(q, 50.0), atol=10.0, rtol=0)  # far outside (-1, 1)
 
+
+
+
+def test_an_add_beyond_capacity_writes_each_row_once():
+    """An add of more rows than the buffer holds keeps its last ``capacity`` rows, each written once: torch
+    leaves the winner of a repeated index in one assignment unspecified (with two threads, a large add kept
+    rows from its middle)."""
+
+    class Recording:  # the buffer's storage, noting the row indices each assignment writes
+        def __init__(self, data: torch.Tensor) -> None:
+            self.data, self.writes = data, []
+
+        def __setitem__(self, rows: torch.Tensor, block: torch.Tensor) -> None:
+            self.writes.append(rows.tolist())
+            self.data[rows] = block
+
+    capacity, n = 5, 23
+    for start in range(capacity):  # the write position starts anywhere
+        buf = ReplayBuffer(capacity, {"a": 1, "b": 2})
+        for _ in range(start):
+            buf.add(a=torch.full((1, 1), -1.0), b=torch.full((1, 2), -1.0))
+        storage = buf.data = Recording(buf.data)
+        buf.add(a=torch.arange(n, dtype=torch.float32)[:, None], b=torch.zeros(n, 2))
+        buf.data = storage.data
+        assert [sorted(rows) for rows in storage.writes] == [list(range(capacity))]
+        assert buf.size == capacity and buf.pos == (start + n) % capacity
+        assert buf.state_dict()["data"][:, 0].tolist() == [float(i) for i in range(n - capacity, n)]  # oldest first

@@ -750,6 +750,7 @@ def test_resuming_without_the_log_says_what_it_lacks(tmp_path, capsys):
 
 @pytest.mark.parametrize("error, named", [(RuntimeError("DefaultCPUAllocator: can't allocate memory"), True),
                                           (TypeError("argument 'size': Overflow when unpacking long long"), True),
+                                          (MemoryError("Unable to allocate 1.00 TiB"), True),
                                           (TypeError("mean_std() takes 1 positional argument"), False)])
 def test_only_failed_allocations_become_a_sizes_message(tmp_path, monkeypatch, error, named):
     """set_up names the sizes when torch cannot allocate them; any other error (a bug in a user's
