@@ -215,7 +215,7 @@ def test_a_pool_has_no_more_workers_than_chunks(monkeypatch):
 
     def recording_pool(workers: int, **kwargs: object) -> object:
         sizes.append(workers)
-        return pool_type(workers, **kwargs)
+        return pool_type(min(workers, 2), **kwargs)  # what was asked is recorded; a regression forks no more
 
     monkeypatch.setattr(runner, "ProcessPoolExecutor", recording_pool)
     with fresh_folder() as root:
