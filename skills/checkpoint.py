@@ -25,6 +25,7 @@ torch would read as no bytes (uninitialised weights), is refused too
 
 from __future__ import annotations
 
+import errno
 import os
 import re
 import shutil
@@ -111,8 +112,15 @@ def replace_durably(tmp: Path, path: Path) -> None:
         return
     try:
         os.fsync(folder)
+    except OSError as err:  # a Samba share, Ceph, some FUSE file systems: no fsync of folders, renames as they come
+        if err.errno not in _NO_FOLDER_FSYNC:
+            raise
     finally:
         os.close(folder)
+
+
+#: what fsync of a folder raises on a file system that does not do it (not a failed write)
+_NO_FOLDER_FSYNC = {errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EBADF}
 
 
 #: the DOS directory bit of a zip member's external attributes

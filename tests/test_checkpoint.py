@@ -510,3 +510,27 @@ def test_save_atomic_flushes_the_file_before_the_rename_and_the_folder_after(tmp
     save_atomic({"a": torch.zeros(3)}, tmp_path / "f.pt")
     assert events == [("fsync", "f.pt.tmp"), ("replace", "f.pt.tmp"), ("fsync", tmp_path.name)]
     assert torch.load(tmp_path / "f.pt", weights_only=True)["a"].shape == (3,)
+
+
+@pytest.mark.parametrize("errno_name", ["EINVAL", "EOPNOTSUPP"])
+def test_save_atomic_writes_on_a_file_system_that_cannot_fsync_a_folder(tmp_path, monkeypatch, errno_name):
+    """A Samba share, Ceph or a FUSE file system refuses fsync of a folder (EINVAL, ENOTSUP): the file is
+    published all the same, with no error (it said "cannot write", and the file there was the new one)."""
+    import errno
+    import stat
+
+    real_fsync = os.fsync
+
+    def fsync(fd):
+        if stat.S_ISDIR(os.fstat(fd).st_mode):
+            raise OSError(getattr(errno, errno_name), os.strerror(getattr(errno, errno_name)))
+        real_fsync(fd)
+
+    save_atomic({"a": torch.zeros(2)}, tmp_path / "f.pt")
+    monkeypatch.setattr(os, "fsync", fsync)
+    save_atomic({"a": torch.zeros(3)}, tmp_path / "f.pt")
+    assert torch.load(tmp_path / "f.pt", weights_only=True)["a"].shape == (3,)
+    from skills.train import _write_rows  # skill-train's log, rewritten as a run starts: it refused to start
+
+    _write_rows(tmp_path / "metrics.csv", [{"iteration": 1}], "w")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.pt", "metrics.csv"]
