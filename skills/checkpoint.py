@@ -103,7 +103,7 @@ def save_atomic(obj: dict, path: str | os.PathLike) -> None:
 def replace_durably(tmp: Path, path: Path) -> None:
     """Move the finished file ``tmp`` to ``path``, its data flushed to disk before the rename and the rename
     after, so that a power cut leaves the old file or the new one, whole."""
-    with open(tmp, "rb") as f:
+    with open(tmp, "r+b") as f:  # open for writing: Windows flushes (FlushFileBuffers) no read-only handle
         os.fsync(f.fileno())
     os.replace(tmp, path)
     try:

@@ -534,3 +534,23 @@ def test_save_atomic_writes_on_a_file_system_that_cannot_fsync_a_folder(tmp_path
 
     _write_rows(tmp_path / "metrics.csv", [{"iteration": 1}], "w")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f.pt", "metrics.csv"]
+
+
+def test_save_atomic_flushes_its_file_through_a_handle_open_for_writing(tmp_path, monkeypatch):
+    """Windows flushes a file (FlushFileBuffers, behind os.fsync) only through a handle open for writing: a
+    read-only one fails with EBADF, which made every checkpoint and export fail there."""
+    fcntl = pytest.importorskip("fcntl")
+    import errno
+    import stat
+
+    real_fsync = os.fsync
+
+    def fsync(fd):  # as Windows does, for files
+        read_only = fcntl.fcntl(fd, fcntl.F_GETFL) & os.O_ACCMODE == os.O_RDONLY
+        if read_only and not stat.S_ISDIR(os.fstat(fd).st_mode):
+            raise OSError(errno.EBADF, os.strerror(errno.EBADF))
+        real_fsync(fd)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    save_atomic({"a": torch.zeros(3)}, tmp_path / "f.pt")
+    assert torch.load(tmp_path / "f.pt", weights_only=True)["a"].shape == (3,)
