@@ -25,7 +25,7 @@ torch would read as no bytes (uninitialised weights), is refused too
 
 from __future__ import annotations
 
-import errno
+import contextlib
 import os
 import re
 import shutil
@@ -102,25 +102,20 @@ def save_atomic(obj: dict, path: str | os.PathLike) -> None:
 
 def replace_durably(tmp: Path, path: Path) -> None:
     """Move the finished file ``tmp`` to ``path``, its data flushed to disk before the rename and the rename
-    after, so that a power cut leaves the old file or the new one, whole."""
+    after, so that a power cut leaves the old file or the new one, whole.
+
+    The folder is flushed where its file system allows it (Windows opens no folders; Samba, Ceph and some
+    FUSE file systems refuse to flush one): once renamed, the new file is in place either way.
+    """
     with open(tmp, "r+b") as f:  # open for writing: Windows flushes (FlushFileBuffers) no read-only handle
         os.fsync(f.fileno())
     os.replace(tmp, path)
-    try:
+    with contextlib.suppress(OSError):
         folder = os.open(path.parent, os.O_RDONLY)
-    except OSError:  # Windows opens no folders: its renames are left to the file system
-        return
-    try:
-        os.fsync(folder)
-    except OSError as err:  # a Samba share, Ceph, some FUSE file systems: no fsync of folders, renames as they come
-        if err.errno not in _NO_FOLDER_FSYNC:
-            raise
-    finally:
-        os.close(folder)
-
-
-#: what fsync of a folder raises on a file system that does not do it (not a failed write)
-_NO_FOLDER_FSYNC = {errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EBADF}
+        try:
+            os.fsync(folder)
+        finally:
+            os.close(folder)
 
 
 #: the DOS directory bit of a zip member's external attributes

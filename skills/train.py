@@ -124,8 +124,9 @@ def _differences(saved: object, current: object, where: str = "") -> list[str]:
     return [] if saved == current else [f"{where}: {saved!r} in the checkpoint, {current!r} now"]
 
 
-def _resume(diayn: DIAYN, ckpt_path: Path, preset: Preset, seed: int) -> tuple[int, int | None]:
-    """Load ``ckpt_path`` into ``diayn``; return the run's export cadence (0: none) and its length (None: not saved).
+def _resume(diayn: DIAYN, ckpt_path: Path, preset: Preset, seed: int) -> tuple[int, int | None, int | None]:
+    """Load ``ckpt_path`` into ``diayn``; return the run's export cadence (0: none), its length and the torch
+    threads it ran on (None: not saved).
 
     Runs before any training step or file write, so a broken checkpoint costs nothing: missing
     entries, another run's checkpoint, NaN or infinite tensors and shape mismatches raise a
@@ -156,15 +157,11 @@ def _resume(diayn: DIAYN, ckpt_path: Path, preset: Preset, seed: int) -> tuple[i
     except (KeyError, IndexError, TypeError, ValueError, RuntimeError) as exc:  # torch reports shapes as RuntimeError
         problem = " ".join(str(exc).split())
         raise CheckpointError(f"{ckpt_path}: does not fit this run ({type(exc).__name__}: {problem})") from None
-    threads = state.get("threads")  # absent from checkpoints written before it was saved
-    if is_int(threads) and threads != torch.get_num_threads():  # the products' sums split otherwise
-        print(f"skill-train: note: {ckpt_path} was written by a run on {threads} torch threads and resumes on "
-              f"{torch.get_num_threads()}: from here its numbers can differ from the uninterrupted run's in their "
-              f"last bits (pass --threads {threads} to match it)", file=sys.stderr)
-    steps = state.get("steps")  # both absent from checkpoints written before they were saved
+    steps = state.get("steps")  # all three absent from checkpoints written before they were saved
     if steps is not None and not (is_int(steps) and steps >= 1):
         raise CheckpointError(f"{ckpt_path}: entry 'steps' (the run's length) is {steps!r}, not a positive integer")
-    return int(state.get("export_every", 0)), steps
+    threads = state.get("threads")
+    return int(state.get("export_every", 0)), steps, int(threads) if is_int(threads) else None
 
 
 def _exports(out: Path) -> list[str]:
@@ -199,7 +196,7 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int | None = None, see
         raise ValueError(f"{preset.name}: its replay buffer and networks cannot be allocated ({sizes}): "
                          f"{str(err).splitlines()[0]}") from None
     if resume and ckpt_path.exists():
-        saved_export_every, saved_steps = _resume(diayn, ckpt_path, preset, seed)
+        saved_export_every, saved_steps, threads = _resume(diayn, ckpt_path, preset, seed)
         export_every = saved_export_every if export_every is None else export_every
         if steps is None:
             steps = _check_steps(preset.steps if saved_steps is None else saved_steps, preset)
@@ -209,6 +206,11 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int | None = None, see
         if diayn.total_steps == steps:  # a finished run: say why it trains no further
             print(f"skill-train: {ckpt_path} is already at its {steps} steps: exporting its skills again "
                   f"(pass a larger --steps to train on)", file=sys.stderr)
+        elif threads is not None and threads != torch.get_num_threads():  # the products' sums split otherwise
+            print(f"skill-train: note: {ckpt_path} was written on {threads} torch thread{'s' * (threads > 1)} and "
+                  f"the run resumes on {torch.get_num_threads()}: from here its numbers can differ from the "
+                  f"uninterrupted run's (skill-train --threads {threads}, or torch.set_num_threads({threads}), "
+                  f"matches it)", file=sys.stderr)
         rows = _read_rows(csv_path, diayn.iteration)
         if len(rows) < diayn.iteration:  # the log was deleted or cut: say so, as the rewrite below keeps only these
             print(f"skill-train: {csv_path} holds {len(rows)} of the checkpoint's {diayn.iteration} iterations; "
@@ -255,7 +257,8 @@ def _check_run_folder(out: Path, resume: bool) -> None:
         raise FileExistsError(f"run folder {out}: {blocking} is a file, not a folder; choose another --out")
     ckpt_path, csv_path = out / RUN_CHECKPOINT, out / RUN_METRICS
     if ckpt_path.exists() and not resume:
-        raise FileExistsError(f"{ckpt_path} exists: pass --resume to continue that run, or choose another --out")
+        raise FileExistsError(f"{ckpt_path} exists: pass --resume to continue that run, or choose another --out "
+                              f"(or delete {out} to start it again)")
     exported = _exports(out)
     if not ckpt_path.exists() and exported:  # a run's exports, its checkpoint deleted or not yet written
         raise (CheckpointError if resume else FileExistsError)(

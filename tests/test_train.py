@@ -796,8 +796,14 @@ def test_resuming_on_another_number_of_threads_says_that_the_numbers_will_differ
         train(preset, tmp_path, steps=400, seed=0, resume=True, progress=False)
     finally:
         torch.set_num_threads(threads)
-    assert (f"was written by a run on {threads} torch threads and resumes on {threads + 1}: "
+    assert (f"was written on {threads} torch thread{'s' * (threads > 1)} and the run resumes on {threads + 1}: "
             f"from here its numbers can differ") in capsys.readouterr().err
+    torch.set_num_threads(threads + 1)
+    try:  # a finished run only exports again: nothing to differ
+        train(preset, tmp_path, steps=400, seed=0, resume=True, progress=False)
+    finally:
+        torch.set_num_threads(threads)
+    assert "torch thread" not in capsys.readouterr().err
 
 
 def test_each_metrics_row_is_on_disk_before_the_checkpoint_that_follows_it(tmp_path, monkeypatch):
