@@ -75,9 +75,10 @@ class CheckpointError(ValueError):
 def save_atomic(obj: dict, path: str | os.PathLike) -> None:
     """``torch.save`` to a temporary file beside ``path``, flushed to disk, then move it into place.
 
-    A kill or a power cut at any moment leaves either the old file or the new one. A failed write (a full disk, a folder made read-only, a file where a folder above ``path``
-    should be) removes the temporary file and raises ``OSError`` naming ``path``; a file already
-    at ``path`` is left as it was, and a folder there is refused.
+    A kill or a power cut at any moment leaves either the old file or the new one. A failed
+    write (a full disk, a folder made read-only, a file where a folder above ``path`` should be)
+    removes the temporary file and raises ``OSError`` naming ``path``; a file already at
+    ``path`` is left as it was, and a folder there is refused.
     """
     path = Path(path)
     if path.is_dir():

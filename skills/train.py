@@ -8,8 +8,8 @@
 The run directory ``DIR`` receives ``metrics.csv`` (one row per iteration),
 ``checkpoint.pt`` (the full training state, written atomically at the run's
 start, every ``--checkpoint-every`` iterations and at the end, so that a run
-killed at any point after its start has a checkpoint to resume) and, when training finishes,
-``skills.pt`` (the exported skill file, see ``skills.checkpoint``); with
+killed at any point after its start has a checkpoint to resume) and, when
+training finishes, ``skills.pt`` (the exported skill file, see ``skills.checkpoint``); with
 ``--export-every N`` also ``skills_<steps>.pt`` every N steps, the run's skills
 at that length, for convergence studies (a resumed run keeps the cadence it was
 started with unless given another). ``--resume``
@@ -260,7 +260,7 @@ def _check_run_folder(out: Path, resume: bool) -> None:
         raise FileExistsError(f"{ckpt_path} exists: pass --resume to continue that run, or choose another --out "
                               f"(or delete {out} to start it again)")
     exported = _exports(out)
-    if not ckpt_path.exists() and exported:  # a run's exports, its checkpoint deleted or not yet written
+    if not ckpt_path.exists() and exported:  # a run's exports, its checkpoint deleted (or an older version's run)
         raise (CheckpointError if resume else FileExistsError)(
             f"{out} holds an earlier run's {exported[0]} and no checkpoint.pt{' to resume from' if resume else ''}: "
             f"choose another --out, or delete it")
