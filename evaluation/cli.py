@@ -100,8 +100,9 @@ def check_outputs(args: argparse.Namespace) -> None:
     if args.plots is not None:  # nor a file among the figures: save_figures would replace it after the run
         from evaluation.figures import is_figure_file
 
+        plots = _resolved(args.plots)
         for option, path in outputs.items():
-            if option != "--plots" and is_figure_file(path.name) and _resolved(path).parent == _resolved(args.plots):
+            if option != "--plots" and is_figure_file(path.name) and _resolved(path).parent == plots:
                 raise ValueError(f"{option} {path} is a figure --plots {args.plots} writes; "
                                  f"give each output its own path")
     for option, path in outputs.items():

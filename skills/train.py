@@ -94,8 +94,9 @@ def _write_rows(path: Path, rows: list[dict], mode: str) -> None:
         if mode == "w":
             writer.writeheader()
         writer.writerows(rows)
-        f.flush()
-        os.fsync(f.fileno())
+        if written == path:  # an append (a rewrite is flushed by replace_durably)
+            f.flush()
+            os.fsync(f.fileno())
     if written != path:
         replace_durably(written, path)
 

@@ -295,8 +295,6 @@ def test_networks_end_in_a_linear_layer():
     torch.testing.assert_close(q, torch.full_like(q, 50.0), atol=10.0, rtol=0)  # far outside (-1, 1)
 
 
-
-
 def test_an_add_beyond_capacity_writes_each_row_once():
     """An add of more rows than the buffer holds keeps its last ``capacity`` rows, each written once: torch
     leaves the winner of a repeated index in one assignment unspecified (with two threads, a large add kept
