@@ -25,6 +25,7 @@ torch would read as no bytes (uninitialised weights), is refused too
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import os
 import re
@@ -130,8 +131,10 @@ def check_archive(path: Path) -> None:
     load silently. Nor does it refuse a member marked as a directory (the DOS attribute bit,
     which ``torch.save`` never sets): it reads no bytes of one, so its tensor would hold
     uninitialised memory; such a member is refused too. Folder entries (names ending in ``/``,
-    which ``zip -r`` adds to a re-zipped file) hold no data and are left alone. Files that are
-    not zip archives are left to ``torch.load``.
+    which ``zip -r`` adds to a re-zipped file) hold no data and are left alone. A name that
+    appears twice (a member appended again, as ``zipfile``'s append mode does) is refused: torch
+    reads one of the copies without a word, so which tensor loaded would be down to the reader.
+    Files that are not zip archives are left to ``torch.load``.
     """
     try:
         if not zipfile.is_zipfile(path):  # raises BadZipFile for some damaged end records (a zip64 disk count)
@@ -141,12 +144,16 @@ def check_archive(path: Path) -> None:
             # a file's member with the bit (a real folder entry's name ends in "/": torch never reads one)
             folders = [info.filename for info in archive.infolist()
                        if info.external_attr & _DOS_DIRECTORY and not info.is_dir()]
+            twice = [name for name, count in collections.Counter(archive.namelist()).items() if count > 1]
     except Exception as exc:  # zipfile raises several types for a broken archive
         raise CheckpointError(f"{path}: not a readable torch file (a damaged zip archive) [{_quote(exc)}]") from None
     if damaged is not None:
         raise CheckpointError(f"{path}: corrupted: member {damaged!r} fails its CRC check")
     if folders:
         raise CheckpointError(f"{path}: corrupted: member {folders[0]!r} is marked as a directory")
+    if twice:
+        raise CheckpointError(f"{path}: corrupted: member {twice[0]!r} appears twice (torch would load one copy "
+                              f"without a word)")
 
 
 def _quote(exc: Exception, limit: int = 300) -> str:

@@ -2,6 +2,7 @@
 
 import os
 import pickle
+import shutil
 import struct
 import zipfile
 from dataclasses import replace
@@ -491,6 +492,21 @@ def test_folder_entries_of_a_rezipped_file_are_not_taken_for_damage(tmp_path):
                 info.external_attr |= 0x10
             out.writestr(info, source.read(info))
     _expect_error(marked, "corrupted", "data.pkl", "marked as a directory")
+
+
+def test_a_member_appended_twice_is_refused_by_name(tmp_path):
+    """Loaded silently: torch read the second copy of a tensor (zeros here) in place of the first."""
+    from skills.shipped import resolve_skill_file
+
+    shipped = resolve_skill_file("diayn")
+    twice = tmp_path / "twice.pt"
+    shutil.copy(shipped, twice)
+    with zipfile.ZipFile(shipped) as source:
+        member = next(name for name in source.namelist() if name.endswith("/data/0"))
+        zeros = bytes(len(source.read(member)))
+    with pytest.warns(UserWarning, match="Duplicate name"), zipfile.ZipFile(twice, "a") as out:
+        out.writestr(member, zeros)
+    _expect_error(twice, "corrupted", member, "appears twice")
 
 
 def test_save_atomic_flushes_the_file_before_the_rename_and_the_folder_after(tmp_path, monkeypatch):
