@@ -47,6 +47,7 @@ import math
 import numbers
 import types
 import typing
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeGuard
 
@@ -195,13 +196,19 @@ def positive_ints(text: str) -> list[int]:
     return [positive_int(part) for part in text.split(",")] if text.strip() else []
 
 
-def _int_at_least(text: str, minimum: int) -> int:
+def int_between(minimum: int, maximum: int) -> Callable[[str], int]:
+    """An ``argparse`` type: the integer ``text``, refused (one usage line) outside ``[minimum, maximum]``."""
+    return lambda text: _int_at_least(text, minimum, maximum)
+
+
+def _int_at_least(text: str, minimum: int, maximum: int | None = None) -> int:
     try:
         value = int(text)
     except ValueError:
         value = None
-    if value is None or value < minimum:
-        raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {text!r}")
+    if value is None or value < minimum or (maximum is not None and value > maximum):
+        wanted = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
+        raise argparse.ArgumentTypeError(f"must be an integer {wanted}, got {text!r}")
     return value
 
 

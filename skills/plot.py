@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import csv
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib
@@ -27,7 +28,7 @@ import matplotlib.pyplot as plt
 from matplotlib.colors import hsv_to_rgb
 import numpy as np
 
-from planner.fields import non_negative_int
+from planner.fields import int_between, non_negative_int
 from planner.plot import draw_lane_lines, save_figure
 from planner.road import ROAD
 from skills.checkpoint import (
@@ -178,20 +179,47 @@ def draw_curves(run: str | Path, axes: tuple[plt.Axes, plt.Axes]) -> None:
         axes[1].legend(fontsize=8)
 
 
+#: most stochastic rollouts per skill (skill-plot) or per prior (skillplan-demo): more lines do not draw a readable figure
+MAX_ROLLOUTS = 1000
+
+
+def write_figure(parser: argparse.ArgumentParser, draw: Callable[[], plt.Figure], out: str, culprit: str) -> None:
+    """Draw a command's figure with ``draw()``, save it to ``out`` and say where.
+
+    Bad input or a failed write (``ValueError``, ``OSError``) is one line and status 2, as
+    for bad arguments (no usage); so is a ``MemoryError``, which numpy's message leaves
+    unnamed, blamed on ``culprit`` (the option that sized the work). Every figure opened
+    meanwhile is closed: called as a function (tests, notebooks), figures would pile up.
+    """
+    opened_before = set(plt.get_fignums())
+    try:
+        fig = draw()
+        fig.tight_layout()
+        written = save_figure(fig, out)
+    except (ValueError, OSError) as err:
+        parser.exit(2, f"{parser.prog}: error: {err}\n")
+    except MemoryError as err:
+        parser.exit(2, f"{parser.prog}: error: {culprit}: not enough memory ({err})\n")
+    finally:
+        for number in set(plt.get_fignums()) - opened_before:
+            plt.close(number)
+    print(f"wrote {written}")
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="skill-plot", description=__doc__.splitlines()[0])
     parser.add_argument("checkpoint", nargs="?", help="skill file (.pt) to draw")
     parser.add_argument("--curves", metavar="RUN_DIR",
                         help="draw the return and accuracy curves of a run (its directory or metrics CSV) instead")
     parser.add_argument("--out", required=True, help="image file to write (.png added when it has no extension)")
-    parser.add_argument("--rollouts", type=non_negative_int, default=5,
+    parser.add_argument("--rollouts", type=int_between(0, MAX_ROLLOUTS), default=5,
                         help="stochastic rollouts per skill, besides the deterministic one")
     parser.add_argument("--seed", type=non_negative_int, default=0)
     args = parser.parse_args(argv)
     if (args.checkpoint is None) == (args.curves is None):
         parser.error("give either a CHECKPOINT or --curves RUN_DIR")
-    fig = None
-    try:
+
+    def draw() -> plt.Figure:
         if args.curves is not None:  # "" too: the current folder, as for CHECKPOINT
             fig, axes = plt.subplots(1, 2, figsize=(11, 4))
             draw_curves(args.curves, axes)
@@ -200,17 +228,11 @@ def main(argv: list[str] | None = None) -> None:
             highway = skills.env_id.startswith("skillplan/Highway")
             fig, ax = plt.subplots(figsize=(12, 4.5) if highway else (6.5, 6.5))
             draw_repertoire(skills, ax, args.rollouts, args.seed)
-        fig.tight_layout()
-        out = save_figure(fig, args.out)
-    except (ValueError, OSError) as err:  # one line and status 2, as plan-bench and skill-train give
-        parser.exit(2, f"{parser.prog}: error: {err}\n")
-    except MemoryError as err:  # numpy's names no option; --curves draws no rollouts
-        culprit = f"--curves {args.curves}" if args.curves is not None else f"--rollouts {args.rollouts}"
-        parser.exit(2, f"{parser.prog}: error: {culprit}: not enough memory ({err})\n")
-    finally:
-        if fig is not None:
-            plt.close(fig)  # called as a function (tests, notebooks), figures would pile up otherwise
-    print(f"wrote {out}")
+        return fig
+
+    # --curves draws no rollouts
+    write_figure(parser, draw, args.out, f"--curves {args.curves}" if args.curves is not None
+                 else f"--rollouts {args.rollouts}")
 
 
 if __name__ == "__main__":

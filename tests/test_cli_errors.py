@@ -72,11 +72,11 @@ def test_demo_refuses_a_negative_seed_by_name(tmp_path, capsys):
     assert "argument --seed: must be an integer >= 0" in line
 
 
-@pytest.mark.parametrize("rollouts", ["0", "-1"])
-def test_demo_refuses_fewer_than_one_rollout(rollouts, tmp_path, capsys):
+@pytest.mark.parametrize("rollouts", ["0", "-1", "1001"])
+def test_demo_refuses_rollouts_outside_1_to_1000(rollouts, tmp_path, capsys):
     line = usage_error(demo.main, ["--rollouts", rollouts, "--out", str(tmp_path / "demo.png")], "skillplan-demo",
                        capsys)
-    assert "argument --rollouts: must be an integer >= 1" in line and not list(tmp_path.iterdir())
+    assert "argument --rollouts: must be an integer in [1, 1000]" in line and not list(tmp_path.iterdir())
 
 
 def test_demo_creates_the_folder_and_names_the_file_it_writes(tmp_path, capsys):

@@ -283,14 +283,35 @@ def test_skill_plot_reads_curves_named_by_an_empty_path_from_the_current_folder(
         assert check("skill-plot", plot.main, ["--curves", "", "--out", "fig.png"], root)[0] == 0
 
 
-@pytest.mark.parametrize("main, prog, argv", [
-    (plot.main, "skill-plot", ["gridworld", "--rollouts", HUGE, "--out", "fig.png"]),
-    (demo.main, "skillplan-demo", ["--rollouts", HUGE, "--out", "fig.png"]),
+@pytest.mark.parametrize("main, prog, argv, most", [
+    (plot.main, "skill-plot", ["gridworld", "--out", "fig.png", "--rollouts"], 1000),
+    (demo.main, "skillplan-demo", ["--out", "fig.png", "--rollouts"], 1000),
 ])
-def test_too_many_rollouts_are_refused_by_name(main, prog, argv):
-    """Were numpy's MemoryError traceback."""
+@pytest.mark.parametrize("rollouts", ["1001", HUGE, str(10**20)])
+def test_too_many_rollouts_are_refused_by_name(main, prog, argv, most, rollouts):
+    """Were numpy's MemoryError traceback (10**15) and its unnamed 'Maximum allowed dimension exceeded' (10**20)."""
     with fresh_folder() as root:
-        assert f"--rollouts {HUGE}: not enough memory" in check(prog, main, argv, root)[2]
+        line = check(prog, main, [*argv, rollouts], root)[2]
+        assert "argument --rollouts: must be an integer in [" in line and f", {most}], got '{rollouts}'" in line
+
+
+@pytest.mark.parametrize("main, prog, module, drawing", [
+    (plot.main, "skill-plot", plot, "draw_repertoire"),
+    (demo.main, "skillplan-demo", demo, "prior_rollout"),
+])
+def test_running_out_of_memory_while_drawing_names_rollouts_and_closes_the_figure(monkeypatch, main, prog, module,
+                                                                                  drawing):
+    import matplotlib.pyplot as plt
+
+    def too_big(*args, **kwargs):
+        raise MemoryError("Unable to allocate 1.00 TiB")
+
+    monkeypatch.setattr(module, drawing, too_big)
+    before = plt.get_fignums()
+    with fresh_folder() as root:
+        line = check(prog, main, ["gridworld"] * (main is plot.main) + ["--rollouts", "7", "--out", "fig.png"], root)[2]
+    assert "--rollouts 7: not enough memory (Unable to allocate 1.00 TiB)" in line
+    assert plt.get_fignums() == before  # the figure was open when the drawing failed
 
 
 def test_curves_that_do_not_fit_in_memory_do_not_blame_rollouts(monkeypatch):
@@ -307,10 +328,10 @@ def test_curves_that_do_not_fit_in_memory_do_not_blame_rollouts(monkeypatch):
 @pytest.mark.parametrize("main, prog, argv", [
     (demo.main, "skillplan-demo", ["--rollouts", "1", "--out", "fig.png"]),
     (demo.main, "skillplan-demo", ["--rollouts", "1", "--out", "fig.xyz"]),
-    (demo.main, "skillplan-demo", ["--rollouts", HUGE, "--out", "fig.png"]),
     (mindisp.main, "mindisp plot", ["plot", "--n", "10", "--out", "fig.png"]),
     (mindisp.main, "mindisp plot", ["plot", "--n", "10", "--out", "afile/fig.png"]),
-    (plot.main, "skill-plot", ["gridworld", "--rollouts", HUGE, "--out", "fig.png"]),
+    (plot.main, "skill-plot", ["gridworld", "--rollouts", "1", "--out", "fig.png"]),
+    (plot.main, "skill-plot", ["gridworld", "--rollouts", "1", "--out", "fig.xyz"]),
 ])
 def test_commands_close_their_figures(main, prog, argv):
     """Called as functions (tests, notebooks), skillplan-demo and a refused mindisp plot left theirs open."""
