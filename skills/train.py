@@ -33,6 +33,7 @@ import argparse
 import csv
 import os
 import sys
+import textwrap
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
@@ -367,10 +368,22 @@ def train(
     return run(diayn, preset, out, steps, seed, checkpoint_every, progress, callback, export_every)
 
 
+def _presets_help() -> str:
+    """``skill-train --help``'s list of presets: each one's length and what it reproduces."""
+    lines = ["presets:"]
+    for name in sorted(PRESETS):
+        preset = PRESETS[name]
+        lines.append(f"  {name} ({preset.steps:,} steps)")
+        lines += textwrap.wrap(preset.note, width=78, initial_indent=" " * 4, subsequent_indent=" " * 4)
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> None:
     """The ``skill-train`` command: train a preset (with ``--set`` overrides) into a run folder."""
-    parser = argparse.ArgumentParser(prog="skill-train", description=__doc__.splitlines()[0])
-    parser.add_argument("preset", choices=sorted(PRESETS), help="training run to reproduce")
+    parser = argparse.ArgumentParser(prog="skill-train", description=__doc__.splitlines()[0],
+                                     epilog=_presets_help(), formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("preset", choices=sorted(PRESETS), metavar="PRESET",
+                        help="training run to reproduce (listed below)")
     parser.add_argument("--steps", type=int, default=None,
                         help="environment steps, a multiple of the preset's steps per iteration "
                              "(default: a resumed run's, else the preset's)")

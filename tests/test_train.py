@@ -476,7 +476,17 @@ def test_cli_unknown_preset_is_a_usage_error(capsys):
     with pytest.raises(SystemExit) as exit_info:
         main(["nope"])
     err = capsys.readouterr().err
-    assert exit_info.value.code == 2 and "skill-train: error: argument preset: invalid choice" in err
+    assert exit_info.value.code == 2 and "skill-train: error: argument PRESET: invalid choice: 'nope'" in err
+
+
+def test_cli_help_lists_every_preset_with_its_length_and_what_it_reproduces(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    listing = "\n" + capsys.readouterr().out.split("\npresets:\n")[1]
+    for name, preset in PRESETS.items():
+        assert f"\n  {name} ({preset.steps:,} steps)\n" in listing, name
+        assert preset.note and " ".join(preset.note.split()[:4]) in " ".join(listing.split()), name
+    assert "\n  highway_prior (150,000 steps)\n    Figure 7:" in listing
 
 
 @pytest.fixture
