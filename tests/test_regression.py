@@ -2,7 +2,7 @@
 
 A fixed seed and the first EPISODES scenarios of it; the shipped skill sets and
 min-dispersion n = 10. Thresholds sit 2.5-5 points under the success rates and
-at most 13 samples and about 20 % above the sample counts measured when the sets
+at most 13 samples and 22 % above the sample counts measured when the sets
 were shipped (see the README), so a change that makes planning or the shipped
 skills worse fails here. They are never loosened to make a run pass.
 """
@@ -24,7 +24,7 @@ THRESHOLDS = {
     "diayn": (0.97, 42.0),  # 45 let 29 % more samples pass
     "diayn_prior": (0.68, 80.0),
     "diayn_prior_warmup+mirror": (0.95, 85.0),
-    "diayn_prior_tied": (0.96, 85.0),
+    "diayn_prior_tied": (0.96, 84.5),
     "lane-change-5x2": (0.975, 30.0),  # 35 let 42 % more samples pass
 }
 
