@@ -97,10 +97,12 @@ def test_cli_refuses_an_output_that_is_a_folder_or_under_a_file(tmp_path, capsys
     assert f"{tmp_path / 'a_file'} is a file, not a folder" in error
 
 
-def test_cli_refuses_a_negative_number_of_rollouts_naming_the_flag(tmp_path, capsys):
+@pytest.mark.parametrize("rollouts", ["-2", "1001"])
+def test_cli_refuses_rollouts_outside_0_to_1000_naming_the_flag(tmp_path, capsys, rollouts):
     with pytest.raises(SystemExit):
-        main(["diayn", "--rollouts", "-2", "--out", str(tmp_path / "x.png")])
-    assert "argument --rollouts: must be an integer >= 0, got '-2'" in capsys.readouterr().err
+        main(["diayn", "--rollouts", rollouts, "--out", str(tmp_path / "x.png")])
+    assert f"argument --rollouts: must be an integer in [0, 1000], got '{rollouts}'" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
 
 
 def test_cli_creates_the_output_directory(small_skill_file, tmp_path):
