@@ -163,10 +163,13 @@ def draw_curves(run: str | Path, axes: tuple[plt.Axes, plt.Axes]) -> None:
     An unreadable ``skills.pt`` or ``checkpoint.pt`` only loses the chance line, with a warning on stderr.
     """
     m = read_metrics(run, CURVE_COLUMNS)
-    run_dir = metrics_path(run).resolve().parent
+    path = metrics_path(run).resolve()
+    run_dir = path.parent
+    # a run folder's metrics.csv is named after its folder; a CSV of another name (docs/runs/PRESET.csv) after itself
+    name = run_dir.name if path.name == RUN_METRICS else path.stem
     steps = m["steps"]
     draw_series(axes[0], steps, m["episode_return"], "no episode finished yet")
-    axes[0].set(xlabel="environment steps", ylabel="episode return (pseudo-reward)", title=f"{run_dir.name}: return")
+    axes[0].set(xlabel="environment steps", ylabel="episode return (pseudo-reward)", title=f"{name}: return")
     draw_series(axes[1], steps, m["disc_accuracy"], "no discriminator accuracy yet (before learning_starts)")
     axes[1].set(xlabel="environment steps", ylabel="discriminator accuracy", ylim=(0, 1), title="discriminator accuracy")
     try:

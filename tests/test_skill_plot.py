@@ -190,6 +190,13 @@ def test_curve_title_names_the_run_folder_when_given_as_dot_or_a_bare_csv(tmp_pa
         assert curves(given)[0].get_title() == "my_run: return"
 
 
+def test_curve_title_names_a_csv_of_another_name_after_itself(tmp_path):
+    """``skill-plot --curves docs/runs/highway_prior.csv``: 'highway_prior', not the folder 'runs' holding it."""
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "runs" / "highway_prior.csv").write_text("steps,episode_return,disc_accuracy\n1000,-3.0,0.12\n")
+    assert curves(tmp_path / "runs" / "highway_prior.csv")[0].get_title() == "highway_prior: return"
+
+
 @pytest.mark.parametrize("data", [b"\x00\x01\x02garbage\x00", b"hello world\n", b"", b"\x89PNG\r\n\x1a\n\x00"],
                          ids=["binary", "text", "empty", "png"])
 def test_cli_says_a_file_that_is_no_metrics_csv_is_not_one(tmp_path, data, capsys):
