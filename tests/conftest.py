@@ -2,6 +2,7 @@
 on one thread, and the CI machine has two shared cores)."""
 
 import os
+from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -14,9 +15,9 @@ from hypothesis import HealthCheck, settings  # noqa: E402
 import numpy as np  # noqa: E402
 
 from skills import priors  # noqa: E402
-from skills.checkpoint import save_skills, skills_from_training  # noqa: E402
+from skills.checkpoint import RUN_SKILLS, save_skills, skills_from_training  # noqa: E402
 from skills.diayn import DIAYN  # noqa: E402
-from skills.presets import get_preset  # noqa: E402
+from skills.presets import PRESETS, get_preset  # noqa: E402
 
 
 # The property tests (tests/test_properties_*.py) draw the same examples on every run of one hypothesis
@@ -31,6 +32,19 @@ def pytest_addoption(parser):
     parser.addoption("--skills-dir", default=None, metavar="DIR",
                      help="check skill files you retrained (skill-train PRESET --out DIR/PRESET) in "
                           "tests/test_shipped.py instead of the shipped ones; presets without a file are skipped")
+
+
+def pytest_configure(config):
+    """A ``--skills-dir`` that holds no run of any preset is refused: every check would be skipped,
+    and the run would end in '1 passed, 25 skipped' as if the files had been checked."""
+    folder = config.getoption("--skills-dir")
+    if folder is None:
+        return
+    if not Path(folder).is_dir():
+        raise pytest.UsageError(f"--skills-dir {folder}: no such folder")
+    if not any((Path(folder) / preset / RUN_SKILLS).is_file() for preset in PRESETS):
+        raise pytest.UsageError(f"--skills-dir {folder}: holds no PRESET/{RUN_SKILLS} for any preset (give the folder "
+                                f"that holds the run folders, e.g. runs for runs/highway_prior/{RUN_SKILLS})")
 
 
 @pytest.fixture(autouse=True)
