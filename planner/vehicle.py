@@ -53,8 +53,10 @@ def step(states: np.ndarray, actions: np.ndarray, dt: float = DT) -> np.ndarray:
     operation for operation, in the types numpy uses (float32 actions give
     float32 accelerations and curvatures), so it gives the bits the array code
     gave and skill files retrain bit for bit (``tests/test_vehicle.py`` holds
-    that code's outputs). ``tan`` is numpy's: its last bit differs from that of
-    the C library's ``tan``, which compiled code calls. States of other types
+    that code's outputs). ``tan`` is numpy's: on AVX-512 machines its float32
+    last bit differs from that of the C library's ``tanf``, which compiled code
+    calls (on AVX2 ones they agree, so float32 bits, and bit-for-bit retraining,
+    hold only on the kind of CPU that made them). States of other types
     are cast to float64, and so are actions that are neither float32 nor float64.
     """
     _check_dt(dt)

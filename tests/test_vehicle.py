@@ -131,21 +131,29 @@ def test_step_and_observation_give_the_bits_of_the_numpy_code_shipped_skills_wer
     # start, straight and saturated steering, float32 actions, broadcasting, 3-D batches) and the outputs
     # of the numpy implementation at commit 2187389. The compiled loops must reproduce them bit for bit:
     # shipped skill files retrain bit for bit only then.
+    #
+    # numpy's float32 tan is the CPU's: the file's machine (AVX-512) and an AVX2 one differ by one ulp on
+    # 3 of its 96 steering angles, and the file holds the file machine's (tan_f32). A float32 row is
+    # checked where this machine's numpy gives the same tan; the others cannot carry those bits here.
     from skills.highway import observe_ego
 
     golden = np.load(Path(__file__).parent / "data" / "step_golden.npz")
     states, actions = golden["states"], golden["actions"]
     f32 = actions.astype(np.float32)
-    got = {
-        "step_f64": vehicle.step(states, actions),
-        "step_f32": vehicle.step(states, f32),
-        "step_broadcast": vehicle.step(states[:1], f32),
-        "step_3d": vehicle.step(states.reshape(4, 24, 4), f32.reshape(4, 24, 2)),
-        "rollout": vehicle.rollout(states, np.repeat(f32[:, None], 10, axis=1)),
-        "observe": observe_ego(states),
+    same_tan = np.tan(np.float32(vehicle.MAX_STEER) * np.clip(f32[:, 1], -1, 1)) == golden["tan_f32"]
+    assert same_tan.sum() >= 90, f"numpy's float32 tan differs from the file's on {np.sum(~same_tan)} of 96 angles"
+    every_row = np.ones(len(states), dtype=bool)
+    got = {  # name: (output, the rows it is checked on)
+        "step_f64": (vehicle.step(states, actions), every_row),
+        "step_f32": (vehicle.step(states, f32), same_tan),
+        "step_broadcast": (vehicle.step(states[:1], f32), same_tan),
+        "step_3d": (vehicle.step(states.reshape(4, 24, 4), f32.reshape(4, 24, 2)), same_tan.reshape(4, 24)),
+        "rollout": (vehicle.rollout(states, np.repeat(f32[:, None], 10, axis=1)), same_tan),
+        "observe": (observe_ego(states), every_row),
     }
-    for name, value in got.items():
-        assert value.dtype == golden[name].dtype and value.tobytes() == golden[name].tobytes(), name
+    for name, (value, rows) in got.items():
+        assert value.dtype == golden[name].dtype and value.shape == golden[name].shape, name
+        assert value[rows].tobytes() == golden[name][rows].tobytes(), name
 
 
 def test_step_refuses_states_or_actions_of_the_wrong_width():
