@@ -40,7 +40,7 @@ import numpy as np
 import torch
 
 from evaluation.bench_env import require_bench_extra
-from planner.fields import positive_int
+from planner.fields import positive_int, thread_count
 from skills.diayn import DIAYN
 from skills.presets import get_preset
 
@@ -171,7 +171,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="skillplan-bench-sac", description=__doc__.splitlines()[0])
     parser.add_argument("--updates", type=positive_int, default=200, help="gradient updates per timed repeat")
     parser.add_argument("--repeats", type=positive_int, default=5)
-    parser.add_argument("--threads", type=positive_int, default=1, help="torch threads for both learners")
+    parser.add_argument("--threads", type=thread_count, default=1, help="torch threads for both learners")
     parser.add_argument("--loop", action="store_true", help="time whole training loops, 1 update per env step")
     parser.add_argument("--variants", action="store_true",
                         help="also time torch.compile, bfloat16 autocast and parallel-learner versions of the "

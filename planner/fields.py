@@ -196,6 +196,16 @@ def positive_ints(text: str) -> list[int]:
     return [positive_int(part) for part in text.split(",")] if text.strip() else []
 
 
+#: The most torch CPU threads a command takes: far beyond it torch's thread pool fails to start its threads
+#: or crashes the process (100000: a segmentation fault; 10**20: an overflow traceback).
+MAX_THREADS = 1024
+
+
+def thread_count(text: str) -> int:
+    """An ``argparse`` type: a torch thread count, refused (one usage line) outside ``[1, MAX_THREADS]``."""
+    return _int_at_least(text, 1, MAX_THREADS)
+
+
 def int_between(minimum: int, maximum: int) -> Callable[[str], int]:
     """An ``argparse`` type: the integer ``text``, refused (one usage line) outside ``[minimum, maximum]``."""
     return lambda text: _int_at_least(text, minimum, maximum)

@@ -40,7 +40,7 @@ from pathlib import Path
 import torch
 from tqdm import tqdm
 
-from planner.fields import file_in_the_way, is_bool, is_int, positive_int
+from planner.fields import file_in_the_way, is_bool, is_int, thread_count
 from skills.checkpoint import (
     RUN_CHECKPOINT, RUN_METRICS, RUN_SKILLS, TRAIN_FORMAT, VERSION, CheckpointError, SkillSet, load_checked,
     replace_durably, save_atomic, save_skills, skills_from_training,
@@ -398,7 +398,7 @@ def main(argv: list[str] | None = None) -> None:
                              "preset's steps per iteration (default: off, or a resumed run's)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.FIELD=VALUE",
                         help="override a preset field, e.g. diayn.beta=0.02 or env.start_lane=random (repeatable)")
-    parser.add_argument("--threads", type=positive_int, default=None, help="torch CPU threads (default: torch's)")
+    parser.add_argument("--threads", type=thread_count, default=None, help="torch CPU threads (default: torch's)")
     args = parser.parse_args(argv)
     if args.threads is not None:  # the run's other settings are checked by set_up, below
         torch.set_num_threads(args.threads)

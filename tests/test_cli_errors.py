@@ -61,10 +61,15 @@ def test_benchmarks_without_their_peer_give_the_install_hint(main, prog, module,
     (bench_env.main, "skillplan-bench-env", ["--repeats", "0"]),
     (bench_env.main, "skillplan-bench-env", ["--num-envs", "0"]),
     (bench_sac.main, "skillplan-bench-sac", ["--updates", "0"]),
-    (bench_sac.main, "skillplan-bench-sac", ["--threads", "0"]),
 ])
 def test_benchmarks_refuse_counts_below_one(main, prog, argv, capsys):
     assert f"argument {argv[0]}: must be an integer >= 1" in usage_error(main, argv, prog, capsys)
+
+
+def test_bench_sac_refuses_thread_counts_outside_1_to_1024(capsys):
+    for threads in ("0", "1025", str(10**20)):  # 100000 crashed torch's thread pool, 10**20 gave an overflow traceback
+        line = usage_error(bench_sac.main, ["--threads", threads], "skillplan-bench-sac", capsys)
+        assert f"argument --threads: must be an integer in [1, 1024], got '{threads}'" in line
 
 
 def test_demo_refuses_a_negative_seed_by_name(tmp_path, capsys):

@@ -443,6 +443,7 @@ def test_preset_steps_must_be_an_integer():
     ["--set", "diayn.n_skills=abc"], ["--set", "diayn.beta=nan"], ["--set", "env.size=3"], ["--steps", "0"],
     ["--steps", "1"], ["--steps", "600"],  # not a multiple of gridworld's 400 steps per iteration
     ["--seed", "-1"], ["--threads", "-1"], ["--checkpoint-every", "0"],
+    ["--threads", "1025"], ["--threads", str(10**20)],  # 100000 crashed torch, 10**20 gave an overflow traceback
     ["--export-every", "-400"], ["--export-every", "200"],  # not a multiple of the steps per iteration
     ["--export-every", "800"],  # more than the run's 400 steps: nothing would be exported
     ["--set", "diayn.features=speed"],  # refused while building the DIAYN, after the preset
