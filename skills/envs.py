@@ -274,7 +274,13 @@ def _factories(env_id: str, core_cls: type) -> tuple[Callable, Callable]:
         _check_render_mode(render_mode)
         if not is_int(num_envs) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-        return BatchVectorEnv(core_cls(num_envs, config(kwargs)))
+        settings = config(kwargs)
+        try:
+            core = core_cls(num_envs, settings)
+        except (MemoryError, ValueError) as err:  # ValueError: numpy's unnamed "Maximum allowed dimension exceeded"
+            kind = MemoryError if isinstance(err, MemoryError) else ValueError  # kept: skill-plot names --rollouts
+            raise kind(f"num_envs={num_envs}: {env_id} cannot allocate that many environments ({err})") from None
+        return BatchVectorEnv(core)
 
     return make_single, make_vector
 

@@ -11,9 +11,11 @@ from gymnasium.vector import AutoresetMode
 
 from planner.road import ROAD, Road
 from planner.traffic import TrafficConfig
+from skills.checkpoint import load_skills
 from skills.envs import ENV_IDS, BatchVectorEnv, SingleEnv, check_env_kwargs
 from skills.highway import NEIGHBOUR_SLOTS, SENSING_RANGE, observe_ego, observe_neighbours
 from skills.presets import get_preset
+from skills.shipped import resolve_skill_file
 
 IDS = sorted(ENV_IDS)
 OBS_DIM = {"skillplan/Gridworld-v0": 2, "skillplan/Highway-v0": 11, "skillplan/HighwayTraffic-v0": 35}
@@ -324,6 +326,20 @@ def test_traffic_config_without_traffic_is_refused_not_ignored():
 def test_make_vec_refuses_a_bad_number_of_envs(num_envs):
     with pytest.raises(ValueError, match=f"num_envs must be an integer >= 1, got {num_envs!r}"):
         gym.make_vec("skillplan/HighwayTraffic-v0", num_envs=num_envs)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_make_vec_names_num_envs_it_cannot_allocate(env_id):
+    # were a MemoryError naming only an array shape, and numpy's unnamed ValueError; each keeps its type
+    for num_envs, error in ((10**17, MemoryError), (10**20, ValueError)):
+        with pytest.raises(error, match=f"num_envs={num_envs}: {env_id} cannot allocate that many"):
+            gym.make_vec(env_id, num_envs=num_envs)
+
+
+def test_skill_rollouts_name_a_number_of_envs_they_cannot_allocate():
+    diayn = load_skills(resolve_skill_file("diayn"))  # its rollouts run in one vector env of n_skills x n_per_skill
+    with pytest.raises(ValueError, match="cannot allocate that many environments"):
+        diayn.rollout(10**20)
 
 
 @pytest.mark.parametrize("env_id", IDS)
