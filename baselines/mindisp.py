@@ -45,7 +45,8 @@ import numpy as np
 
 from planner import vehicle
 from planner.fields import (
-    check_fields, check_finite, check_shape, file_in_the_way, is_int, positive_ints, random_generator,
+    check_fields, check_finite, check_shape, file_in_the_way, is_int, positive_ints, print_lines,
+    random_generator,
 )
 from planner.primitives import OpenLoopPrimitives
 from planner.road import CRUISE_SPEED, ROAD
@@ -433,11 +434,11 @@ def _show(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
         primitives = load_min_dispersion(args.set)
     except ValueError as error:
         parser.error(str(error))
-    paths = reference_paths(primitives.controls)
-    print(f"{'path':>4}  {'dy (m)':>7}  {'dy / lane':>9}  {'heading (rad)':>13}  {'v (m/s)':>7}")
-    for i, end in enumerate(paths[:, -1]):
-        dy = end[1] - REFERENCE_STATE[1]
-        print(f"{i:4d}  {dy:7.2f}  {dy / ROAD.lane_width:9.2f}  {end[2]:13.3f}  {end[3]:7.2f}")
+    ends = reference_paths(primitives.controls)[:, -1]
+    dys = ends[:, 1] - REFERENCE_STATE[1]
+    print_lines([f"{'path':>4}  {'dy (m)':>7}  {'dy / lane':>9}  {'heading (rad)':>13}  {'v (m/s)':>7}",
+                 *(f"{i:4d}  {dy:7.2f}  {dy / ROAD.lane_width:9.2f}  {end[2]:13.3f}  {end[3]:7.2f}"
+                   for i, (end, dy) in enumerate(zip(ends, dys)))])
 
 
 def main(argv: list[str] | None = None) -> None:

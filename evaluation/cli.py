@@ -24,7 +24,7 @@ from pathlib import Path
 from evaluation.primitive_sets import PrimitiveSpec, parse_min_dispersion
 from evaluation.runner import BenchmarkResult, check_run_settings, run_benchmark
 from evaluation.tables import format_tables
-from planner.fields import file_in_the_way
+from planner.fields import file_in_the_way, print_lines
 from planner.search import EXPANSIONS, PlanConfig
 
 DEFAULT_SKILLS = ("diayn", "diayn_prior", "diayn_prior_tied")
@@ -210,13 +210,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     tables = format_tables(result.results, result.config, result.comparisons)
     figures = write_outputs(result, tables, args, specs, config)  # first: a closed stdout cannot lose them
-    try:
-        print(tables)
-        for path in figures:
-            print(f"wrote {path}")
-        sys.stdout.flush()
-    except BrokenPipeError:  # `plan-bench | head` stopped reading: no traceback, and a quiet flush at exit
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    print_lines([tables, *(f"wrote {path}" for path in figures)])  # `plan-bench | head`: no traceback
     return 0
 
 

@@ -45,9 +45,11 @@ import dataclasses
 import functools
 import math
 import numbers
+import os
+import sys
 import types
 import typing
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, TypeGuard
 
@@ -204,6 +206,20 @@ MAX_THREADS = 1024
 def thread_count(text: str) -> int:
     """An ``argparse`` type: a torch thread count, refused (one usage line) outside ``[1, MAX_THREADS]``."""
     return _int_at_least(text, 1, MAX_THREADS)
+
+
+def print_lines(lines: Iterable[str]) -> None:
+    """Print a command's output ``lines``; a reader that stops reading (``cmd | head``) ends it quietly.
+
+    Python's ``BrokenPipeError`` would be a traceback, and its flush at exit a second
+    one; stdout is pointed at ``os.devnull`` instead.
+    """
+    try:
+        for line in lines:
+            print(line)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
 
 
 def int_between(minimum: int, maximum: int) -> Callable[[str], int]:

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import re
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -157,6 +160,17 @@ def test_show_reads_a_set_built_elsewhere(tmp_path, capsys):
     rows = capsys.readouterr().out.splitlines()
     assert rows[0].split() == ["path", "dy", "(m)", "dy", "/", "lane", "heading", "(rad)", "v", "(m/s)"]
     assert [int(r.split()[0]) for r in rows[1:]] == list(range(7))
+
+
+@pytest.mark.parametrize("unbuffered", ["1", ""])
+def test_show_to_a_reader_that_stops_reading_ends_quietly(unbuffered):
+    """``mindisp show 100 | head`` ended in a BrokenPipeError traceback (or, buffered, Python's 'Exception ignored')."""
+    env = {**os.environ, "PYTHONUNBUFFERED": unbuffered}
+    proc = subprocess.Popen([sys.executable, "-m", "baselines.mindisp", "show", "100"], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader is gone before the table is printed (the imports alone take longer)
+    err = proc.communicate(timeout=120)[1].decode()
+    assert proc.returncode == 0 and "BrokenPipeError" not in err, err
 
 
 @pytest.mark.parametrize("main, prog, bad_argv, error", [
