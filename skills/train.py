@@ -248,8 +248,9 @@ def _check_arguments(preset: Preset, steps: int | None, seed: int, resume: bool,
             raise ValueError(f"{name} must be an integer, got {value!r}")
     if not is_bool(resume):  # the string "no" is truthy: it would resume
         raise ValueError(f"resume must be True or False, got {resume!r}")
-    if checkpoint_every < 1 or seed < 0:
-        raise ValueError(f"checkpoint_every must be >= 1 and seed >= 0, got {checkpoint_every}, {seed}")
+    for name, value, least in (("seed", seed, 0), ("checkpoint_every", checkpoint_every, 1)):
+        if value < least:  # each by its own name: 'seed -1' blamed checkpoint_every too
+            raise ValueError(f"{name} must be >= {least}, got {value}")
 
 
 def _check_run_folder(out: Path, resume: bool) -> None:

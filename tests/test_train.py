@@ -416,8 +416,10 @@ def test_nested_env_config_cannot_be_set_from_text():
     ({"steps": 400.0}, "steps must be an integer"),
     ({"export_every": True}, "export_every must be an integer"),
     ({"resume": "no"}, "resume must be True or False"),  # truthy: it resumed
+    ({"seed": -1}, r"^seed must be >= 0, got -1$"),  # one message named both seed and checkpoint_every
+    ({"checkpoint_every": 0}, r"^checkpoint_every must be >= 1, got 0$"),
 ])
-def test_train_refuses_arguments_of_the_wrong_type_by_name(tmp_path, kwargs, message):
+def test_train_refuses_arguments_of_the_wrong_type_or_range_by_name(tmp_path, kwargs, message):
     with pytest.raises(ValueError, match=message):
         train("gridworld", tmp_path / "run", **{"steps": 400, **kwargs}, progress=False)
     assert not (tmp_path / "run").exists()
