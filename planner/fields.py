@@ -198,16 +198,6 @@ def positive_ints(text: str) -> list[int]:
     return [positive_int(part) for part in text.split(",")] if text.strip() else []
 
 
-#: The most torch CPU threads a command takes: far beyond it torch's thread pool fails to start its threads
-#: or crashes the process (100000: a segmentation fault; 10**20: an overflow traceback).
-MAX_THREADS = 1024
-
-
-def thread_count(text: str) -> int:
-    """An ``argparse`` type: a torch thread count, refused (one usage line) outside ``[1, MAX_THREADS]``."""
-    return _int_at_least(text, 1, MAX_THREADS)
-
-
 def print_lines(lines: Iterable[str]) -> None:
     """Print a command's output ``lines``; a reader that stops reading (``cmd | head``) ends it quietly.
 
@@ -225,6 +215,13 @@ def print_lines(lines: Iterable[str]) -> None:
 def int_between(minimum: int, maximum: int) -> Callable[[str], int]:
     """An ``argparse`` type: the integer ``text``, refused (one usage line) outside ``[minimum, maximum]``."""
     return lambda text: _int_at_least(text, minimum, maximum)
+
+
+#: The most torch CPU threads a command takes: far beyond it torch's thread pool fails to start its threads
+#: or crashes the process (100000: a segmentation fault; 10**20: an overflow traceback).
+MAX_THREADS = 1024
+#: An ``argparse`` type: a torch thread count, refused (one usage line) outside ``[1, MAX_THREADS]``.
+thread_count = int_between(1, MAX_THREADS)
 
 
 def _int_at_least(text: str, minimum: int, maximum: int | None = None) -> int:

@@ -132,7 +132,7 @@ def test_step_and_observation_give_the_bits_of_the_numpy_code_shipped_skills_wer
     # of the numpy implementation at commit 2187389. The compiled loops must reproduce them bit for bit:
     # shipped skill files retrain bit for bit only then.
     #
-    # numpy's float32 tan is the CPU's: the file's machine (AVX-512) and an AVX2 one differ by one ulp on
+    # numpy's float32 tan is the CPU's: the file's machine (presumably AVX-512) and an AVX2 one differ by one ulp on
     # 3 of its 96 steering angles, and the file holds the file machine's (tan_f32). A float32 row is
     # checked where this machine's numpy gives the same tan; the others cannot carry those bits here.
     from skills.highway import observe_ego
