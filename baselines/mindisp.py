@@ -27,7 +27,7 @@ the 10-path set is the start of the 50-path set, which is the start of the 100.
 
 Build the shipped files with ``python -m baselines.mindisp build --n 10,50,100 --seed 0 --force``
 (``--force`` because they are Table 1's baseline: without it ``build`` refuses to overwrite them);
-plot them with ``python -m baselines.mindisp plot``; print a set's end poses with
+plot them with ``python -m baselines.mindisp plot --out docs/mindisp.png``; print a set's end poses with
 ``python -m baselines.mindisp show 10``.
 """
 
@@ -448,7 +448,7 @@ def main(argv: list[str] | None = None) -> None:
     _add_build_arguments(commands.add_parser("build", help=BUILD_HELP))
     plot = commands.add_parser("plot", help="plot the shipped sets")
     plot.add_argument("--n", type=_parse_ns, default=list(SHIPPED_N))
-    plot.add_argument("--out", type=Path, default=Path("docs/mindisp.png"))
+    plot.add_argument("--out", type=Path, default=Path("mindisp.png"), help="the figure (default: ./mindisp.png)")
     show = commands.add_parser("show", help="print each path's end pose relative to the start lane")
     show.add_argument("set", metavar="N_OR_PATH", help="a shipped size or a .npz file written by build --out")
     args = parser.parse_args(argv)

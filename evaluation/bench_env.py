@@ -20,7 +20,7 @@ import gymnasium as gym
 import numpy as np
 
 import skills  # noqa: F401  (registers the skillplan environments)
-from planner.fields import non_negative_int, positive_int
+from planner.fields import non_negative_int, positive_int, reader_may_stop
 
 HIGHWAY_ENV_CONFIG = {
     "lanes_count": 5,
@@ -76,6 +76,7 @@ def highway_env_steps_per_second(env_id: str, n_steps: int, seed: int) -> float:
     return n_steps / elapsed
 
 
+@reader_may_stop()
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="skillplan-bench-env", description=__doc__.splitlines()[0])
     parser.add_argument("--num-envs", type=positive_int, default=64, help="environments in our vector env")

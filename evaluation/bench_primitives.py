@@ -26,7 +26,7 @@ import time
 import numpy as np
 
 from evaluation.primitive_sets import PrimitiveSpec
-from planner.fields import positive_int
+from planner.fields import positive_int, reader_may_stop
 from planner.primitives import PrimitiveSet
 from planner.road import CRUISE_SPEED
 
@@ -54,6 +54,7 @@ def parse_set(text: str) -> PrimitiveSpec:
     return PrimitiveSpec(kind, value)
 
 
+@reader_may_stop()
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="skillplan-bench-primitives", description=__doc__.splitlines()[0])
     parser.add_argument("--sets", default=",".join(DEFAULT_SETS), help="comma-separated KIND:VALUE list")

@@ -40,7 +40,7 @@ import numpy as np
 import torch
 
 from evaluation.bench_env import require_bench_extra
-from planner.fields import positive_int, thread_count
+from planner.fields import positive_int, reader_may_stop, thread_count
 from skills.diayn import DIAYN
 from skills.presets import get_preset
 
@@ -167,6 +167,7 @@ def time_updates(run: Callable[[int], object], n: int) -> float:
     return (time.perf_counter() - start) / n
 
 
+@reader_may_stop()
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="skillplan-bench-sac", description=__doc__.splitlines()[0])
     parser.add_argument("--updates", type=positive_int, default=200, help="gradient updates per timed repeat")

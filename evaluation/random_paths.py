@@ -23,10 +23,13 @@ import numpy as np
 from baselines import mindisp
 from evaluation.cli import check_output_file
 from evaluation.primitive_sets import PrimitiveSpec
-from evaluation.runner import BenchmarkResult, run_benchmark
-from planner.fields import positive_int
+from evaluation.runner import BenchmarkResult, check_run_settings, run_benchmark
+from planner.fields import int_between, positive_int, reader_may_stop
 from planner.primitives import OpenLoopPrimitives
 from planner.road import ROAD
+
+#: The most random sets one run draws (10**20 used to run silently without end).
+MAX_DRAWS = 1000
 
 
 def random_path_sets(
@@ -65,10 +68,12 @@ def summary(report: BenchmarkResult, dispersions: dict[str, float]) -> dict:
             "comparisons": [c for c in report.comparisons if c["a"] == reference]}
 
 
+@reader_may_stop()
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m evaluation.random_paths", description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=positive_int, default=10, help="paths per set (a shipped min-dispersion size)")
-    parser.add_argument("--draws", type=positive_int, default=10, help="random sets, drawn with seeds 0, 1, ...")
+    parser.add_argument("--draws", type=int_between(1, MAX_DRAWS), default=10,
+                        help=f"random sets, drawn with seeds 0, 1, ... (at most {MAX_DRAWS})")
     parser.add_argument("--within-lanes", type=float, metavar="L",
                         help="add the greedy set of the candidates within L lane widths of the start lane's centre")
     parser.add_argument("--episodes", type=positive_int, default=1000)
@@ -77,6 +82,10 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     if args.n not in mindisp.SHIPPED_N:
         parser.error(f"--n must be a shipped min-dispersion size {list(mindisp.SHIPPED_N)}, got {args.n}")
+    try:
+        check_run_settings(args.episodes, 0, args.workers)
+    except ValueError as error:
+        parser.error(str(error))
     if args.within_lanes is not None and not args.within_lanes > 0:
         parser.error(f"--within-lanes must be > 0, got {args.within_lanes}")
     if args.json is not None:

@@ -151,6 +151,12 @@ def summarise(name: str, entry: Entry, n_primitives: int, records: list[dict], w
     }
 
 
+#: The most episodes one run plans per set: its records stay in memory, and a pool of workers gets its whole
+#: job list at once (10**20 episodes used to grow without bound before the first was planned). A longer
+#: study is several runs with different seeds.
+MAX_EPISODES = 100_000
+
+
 def check_run_settings(episodes: int, seed: int, workers: int) -> None:
     """Refuse run settings ``run_benchmark`` cannot use (callers check them before any long set-up)."""
     for name, value, minimum in (("episodes", episodes, 1), ("seed", seed, 0), ("workers", workers, 1)):
@@ -158,6 +164,8 @@ def check_run_settings(episodes: int, seed: int, workers: int) -> None:
             raise ValueError(f"{name} must be an integer, got {value!r}")
         if value < minimum:
             raise ValueError(f"{name} must be >= {minimum}, got {value}")
+    if episodes > MAX_EPISODES:
+        raise ValueError(f"episodes must be at most {MAX_EPISODES} per run (run more seeds for more), got {episodes}")
 
 
 def _check_entries(primitive_sets: list[Entry], workers: int) -> None:

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from planner.fields import positive_int, positive_ints
+from planner.fields import ints_between, positive_int, reader_may_stop
 from planner.primitives import OpenLoopPrimitives
 from planner.scenario import Scenario
 from planner.search import PlanConfig, check_horizon, plan
@@ -29,6 +29,8 @@ from planner.search import PlanConfig, check_horizon, plan
 #: Steering amplitude that moves the ego one 3.7 m lane over a 2 s primitive at 21 m/s
 #: and ends heading straight (tests/test_search.py checks both).
 LANE_CHANGE_STEER = 0.6419
+#: The largest lane-change set the command times (10**20 paths ended in numpy's unnamed size error).
+MAX_PRIMITIVES = 10_000
 
 
 def lane_change_primitives(
@@ -74,12 +76,13 @@ def run_once(primitives: OpenLoopPrimitives, config: PlanConfig, scenarios: list
     return totals
 
 
+@reader_may_stop()
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="skillplan-planner-bench", description=__doc__.splitlines()[0])
     parser.add_argument("--scenarios", type=positive_int, default=50, help="random scenarios per run")
     parser.add_argument("--repeats", type=positive_int, default=3, help="runs; figures are medians over them")
-    parser.add_argument("--primitives", type=positive_ints, default="10,100",
-                        help="sizes of the lane-change sets ('' for none)")
+    parser.add_argument("--primitives", type=ints_between(1, MAX_PRIMITIVES), default="10,100",
+                        help=f"sizes of the lane-change sets, each at most {MAX_PRIMITIVES} ('' for none)")
     parser.add_argument("--controls", type=str, default="", help="comma-separated .npz files of open-loop sets")
     parser.add_argument("--budget", type=int, default=PlanConfig.budget)
     parser.add_argument("--horizon", type=int, default=PlanConfig.horizon)

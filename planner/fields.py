@@ -41,15 +41,17 @@ from __future__ import annotations
 
 import argparse
 import ast
+import contextlib
 import dataclasses
 import functools
 import math
 import numbers
 import os
+import select
 import sys
 import types
 import typing
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any, TypeGuard
 
@@ -195,21 +197,53 @@ def non_negative_int(text: str) -> int:
 
 def positive_ints(text: str) -> list[int]:
     """An ``argparse`` type: ``"10,100"`` -> ``[10, 100]``, ``""`` -> ``[]``; every item >= 1."""
-    return [positive_int(part) for part in text.split(",")] if text.strip() else []
+    return _int_list(text, positive_int)
+
+
+def ints_between(minimum: int, maximum: int) -> Callable[[str], list[int]]:
+    """An ``argparse`` type: ``positive_ints`` with every item in ``[minimum, maximum]``."""
+    return lambda text: _int_list(text, int_between(minimum, maximum))
+
+
+def _int_list(text: str, item: Callable[[str], int]) -> list[int]:
+    return [item(part) for part in text.split(",")] if text.strip() else []
+
+
+@contextlib.contextmanager
+def reader_may_stop() -> Iterator[None]:
+    """Around a command's printing (or, as a decorator, its whole ``main``): a reader that stops reading
+    stdout (``cmd | head``) ends the command quietly.
+
+    Python's ``BrokenPipeError`` would be a traceback, and its flush at exit a second one; stdout is
+    pointed at ``os.devnull`` instead. A broken pipe that is not stdout's (a worker's) is raised as ever.
+    """
+    try:
+        yield
+        sys.stdout.flush()
+    except BrokenPipeError:
+        if not _stdout_reader_gone():
+            raise
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+
+
+def _stdout_reader_gone() -> bool:
+    """Whether stdout is a pipe whose reader has closed it (poll reports an error on its write end)."""
+    if not hasattr(select, "poll"):  # Windows: no poll on pipes; a broken pipe there is taken to be stdout's
+        return True
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # a stream in memory (a test's captured stdout): no pipe
+        return False
+    poller = select.poll()
+    poller.register(fd, select.POLLOUT)
+    return any(events & select.POLLERR for _, events in poller.poll(0))
 
 
 def print_lines(lines: Iterable[str]) -> None:
-    """Print a command's output ``lines``; a reader that stops reading (``cmd | head``) ends it quietly.
-
-    Python's ``BrokenPipeError`` would be a traceback, and its flush at exit a second
-    one; stdout is pointed at ``os.devnull`` instead.
-    """
-    try:
+    """Print a command's output ``lines``; a reader that stops reading ends it quietly (``reader_may_stop``)."""
+    with reader_may_stop():
         for line in lines:
             print(line)
-        sys.stdout.flush()
-    except BrokenPipeError:
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
 
 
 def int_between(minimum: int, maximum: int) -> Callable[[str], int]:

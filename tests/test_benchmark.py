@@ -268,6 +268,7 @@ def test_benchmark_compares_every_two_sets_on_paired_episodes():
         (["--skills", "gridworld"], "cannot be planner primitives"),  # a checkpoint for another environment
         (["--skills", "traffic_prior"], "cannot be planner primitives"),
         (["--episodes", "0"], "episodes must be >= 1"),
+        (["--episodes", "100001", "--workers", "2"], "episodes must be at most 100000 per run"),
         (["--budget", "-5", "--min-dispersion", "10"], "budget must be an integer >= 1, got -5"),
         (["--min-dispersion", "7"], "no shipped min-dispersion set with n=7"),
         (["--seed", "-1"], "seed must be >= 0"),
@@ -328,6 +329,7 @@ def test_search_settings_reach_the_planner_and_the_report(tmp_path, capsys):
     [
         ([MD10], {"episodes": 2.5}, "episodes must be an integer, got 2.5"),
         ([MD10], {"episodes": 2, "workers": "2"}, "workers must be an integer, got '2'"),
+        ([MD10], {"episodes": 10**20, "workers": 2}, "episodes must be at most 100000 per run"),  # grew memory
         (["diayn"], {"episodes": 2}, r"takes PrimitiveSpec entries.*or primitive sets.*got 'diayn'"),
         ([], {"episodes": 2}, "no primitive set"),
         (MD10, {"episodes": 2}, r"takes a list of primitive sets, got one: PrimitiveSpec.*pass it in a list"),
@@ -692,6 +694,8 @@ def test_random_path_study_compares_min_dispersion_with_seeded_random_subsets(tm
     assert np.all(paths[0, :, 1] == mindisp.REFERENCE_STATE[1]) and offsets.max() <= 2.0 and offsets.max() > 1.5
     for argv, message in [(["--n", "7"], "--n must be a shipped min-dispersion size [10, 50, 100], got 7"),
                           (["--within-lanes", "0"], "--within-lanes must be > 0, got 0.0"),
+                          (["--draws", "1001"], "argument --draws: must be an integer in [1, 1000]"),
+                          (["--episodes", str(10**20)], "episodes must be at most 100000 per run"),
                           (["--within-lanes", "0.01"], "--within-lanes 0.01: only 5 candidates stay within 0.01 lanes")]:
         with pytest.raises(SystemExit):
             random_paths.main(argv)

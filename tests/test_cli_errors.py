@@ -1,5 +1,8 @@
-"""The speed benchmarks and skillplan-demo refuse bad input in one line, before any long work."""
+"""The speed benchmarks and skillplan-demo refuse bad input in one line, before any long work, and end
+quietly when their reader stops reading."""
 
+import os
+import subprocess
 import sys
 
 import pytest
@@ -34,13 +37,14 @@ def test_bench_primitives_refuses_bad_input(argv, message, capsys):
 @pytest.mark.parametrize("argv, message", [
     (["--scenarios", "0"], "argument --scenarios: must be an integer >= 1, got '0'"),
     (["--repeats", "-1"], "argument --repeats: must be an integer >= 1, got '-1'"),
-    (["--primitives", "10,0"], "argument --primitives: must be an integer >= 1, got '0'"),
-    (["--primitives", "ten"], "argument --primitives: must be an integer >= 1, got 'ten'"),
+    (["--primitives", "10,0"], "argument --primitives: must be an integer in [1, 10000], got '0'"),
+    (["--primitives", "ten"], "argument --primitives: must be an integer in [1, 10000], got 'ten'"),
     (["--controls", "/nonexistent/nope.npz"], "cannot read a 'controls' array from '/nonexistent/nope.npz'"),
     (["--seed", "-1"], "seed must be an integer >= 0"),
     (["--budget", "0"], "budget must be an integer >= 1"),
     (["--horizon", "3"], "horizon=3 steps is shorter than one primitive"),
     (["--primitives", ""], "no primitive set to time"),
+    (["--primitives", f"10,{10**20}"], f"argument --primitives: must be an integer in [1, 10000], got '{10**20}'"),
 ])
 def test_planner_bench_refuses_bad_input(argv, message, capsys):
     assert message in usage_error(planner_bench.main, argv, "skillplan-planner-bench", capsys)
@@ -96,3 +100,17 @@ def test_demo_refuses_an_unwritable_output_in_one_line(tmp_path, capsys):
     line = usage_error(demo.main, ["--rollouts", "1", "--out", str(tmp_path / "file" / "demo.png")],
                        "skillplan-demo", capsys)
     assert "is a file, not a folder" in line
+
+
+@pytest.mark.parametrize("unbuffered", ["1", ""])
+@pytest.mark.parametrize("argv", [
+    ["planner.bench", "--scenarios", "1", "--repeats", "1", "--primitives", "10,20"],
+    ["evaluation.bench_primitives", "--sets", "min-dispersion:10,min-dispersion:50", "--calls", "1", "--repeats", "1"],
+], ids=["planner_bench", "bench_primitives"])
+def test_benchmarks_to_a_reader_that_stops_reading_end_quietly(argv, unbuffered):
+    """``skillplan-planner-bench | head`` ended in a BrokenPipeError traceback: the benchmarks print as they go."""
+    proc = subprocess.Popen([sys.executable, "-m", *argv], env={**os.environ, "PYTHONUNBUFFERED": unbuffered},
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader is gone before the first line (the imports alone take longer)
+    err = proc.communicate(timeout=300)[1].decode()
+    assert proc.returncode == 0 and "Traceback" not in err, err

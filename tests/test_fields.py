@@ -228,3 +228,15 @@ def test_real_array_copies_no_array_of_real_numbers_and_refuses_what_float_array
         real_array("obs", [1j, 0.0])
     with pytest.raises(ValueError, match="obs must be an array of real numbers"):
         real_array("obs", ["left"])
+
+
+def test_a_broken_pipe_that_is_not_stdouts_is_raised_as_ever():
+    """``reader_may_stop`` quiets only a reader of stdout that has gone, not, say, a worker's broken pipe."""
+    from planner.fields import reader_may_stop
+
+    @reader_may_stop()
+    def command() -> None:
+        raise BrokenPipeError("a worker's pipe")
+
+    with pytest.raises(BrokenPipeError, match="a worker's pipe"):
+        command()
