@@ -45,7 +45,7 @@ import numpy as np
 
 from planner import vehicle
 from planner.fields import (
-    check_fields, check_finite, check_shape, file_in_the_way, is_int, positive_ints, print_lines,
+    check_fields, check_finite, check_shape, file_in_the_way, is_int, path_argument, positive_ints, print_lines,
     random_generator,
 )
 from planner.primitives import OpenLoopPrimitives
@@ -284,7 +284,7 @@ def save_path_set(path_set: PathSet, path: Path) -> None:
 
 def read_path_set(path: str | Path) -> PathSet:
     """Read and validate a file written by ``save_path_set``; ``ValueError`` if missing or corrupt."""
-    path = Path(path)
+    path = path_argument("path", path)
     if path.is_dir():
         raise ValueError(f"min-dispersion file {str(path)!r} is a folder; give a .npz file in it")
     if not path.is_file():
@@ -326,7 +326,7 @@ def load_min_dispersion(n_or_path: int | str | Path) -> OpenLoopPrimitives:
             n_or_path.lower().endswith(".npz") or "/" in n_or_path or os.sep in n_or_path):
         raise ValueError(f"a min-dispersion set is a size (10, 50, 100) or a .npz file, got {n_or_path!r}")
     if isinstance(n_or_path, (str, Path)):
-        path = Path(n_or_path)
+        path = path_argument("path", n_or_path)
     elif not is_int(n_or_path):
         raise ValueError(f"n must be an integer, got {n_or_path!r}")
     else:

@@ -23,13 +23,15 @@ would otherwise go wrong much later, or silently:
 Command lines. ``coerce_text(text, annotation)`` turns a command-line string into
 a value of a field's type (``"false"`` -> ``False``, ``"1e4"`` -> ``10000`` for an
 ``int``), so that command lines and configs share these rules; ``positive_int``
-and its kin are the ``argparse`` types of every command's counts.
+and its kin are the ``argparse`` types of every command's counts; ``reader_may_stop``
+ends a command quietly when its reader stops reading (``cmd | head``).
 
 Arguments. ``check_instance`` refuses an argument that must be one of the
 package's objects (a ``Road``) with ``WrongTypeError``, a ``TypeError`` that is
 also a ``ValueError``; ``check_widths`` checks the hidden layer sizes of every
 network config; ``random_generator`` / ``seeded_generator`` turn seeds into numpy
-generators; ``file_in_the_way`` finds the file that blocks an output folder.
+generators; ``path_argument`` refuses a path that is ``None`` or empty; ``file_in_the_way`` finds the
+file that blocks an output folder.
 
 Arrays. ``float_array`` (an array built once) and ``real_array`` (the inputs of
 every step) refuse what is not real numbers; ``check_shape`` and ``check_finite``
@@ -313,6 +315,22 @@ def seeded_generator(seed: Any, what: str) -> np.random.Generator:
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{what} must be a numpy Generator, integer seeds >= 0 or a SeedSequence, got {seed!r} "
                          f"({exc})") from None
+
+
+def path_argument(name: str, value: object) -> Path:
+    """``value`` as a ``Path``, refused (naming ``name``) unless a non-empty ``str`` or ``os.PathLike``: ``None``
+    would end in pathlib's "expected str, bytes or os.PathLike object", and ``""`` is ``Path(".")``, the current
+    folder, which a writer would fill and a reader would call a folder."""
+    if not isinstance(value, (str, os.PathLike)):
+        raise WrongTypeError(f"{name} must be a path, a str or os.PathLike, got a {type(value).__name__}")
+    try:
+        text = os.fspath(value)
+        path = Path(text)
+    except TypeError as exc:  # an os.PathLike whose path is bytes
+        raise WrongTypeError(f"{name} must be a path, a str or os.PathLike, got {value!r} ({exc})") from None
+    if not text:
+        raise ValueError(f"{name} must be a path, got an empty string (which would mean the current folder)")
+    return path
 
 
 def file_in_the_way(folder: Path) -> Path | None:

@@ -19,7 +19,7 @@ from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
 from planner import vehicle  # noqa: E402
-from planner.fields import check_instance, file_in_the_way, is_finite_real, is_int  # noqa: E402
+from planner.fields import check_instance, file_in_the_way, is_finite_real, is_int, path_argument  # noqa: E402
 from planner.road import ROAD, Road  # noqa: E402
 from planner.scenario import Scenario  # noqa: E402
 from planner.search import PlanResult  # noqa: E402
@@ -30,7 +30,7 @@ def save_figure(fig: plt.Figure, out: str | Path, dpi: int = 110) -> Path:
 
     An ``out`` that is a folder is refused (``ValueError``), rather than written beside it as ``out.png``.
     """
-    path = Path(out)
+    path = path_argument("out", out)
     if path.is_dir():
         raise ValueError(f"{str(out)!r} is a directory; give an image file path, e.g. {path / 'figure.png'}")
     if not path.suffix:  # matplotlib would add it silently

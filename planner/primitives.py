@@ -20,7 +20,7 @@ import numba
 import numpy as np
 
 from planner import vehicle
-from planner.fields import check_finite, check_shape, float_array, is_bool
+from planner.fields import check_finite, check_shape, float_array, is_bool, is_int
 
 
 @runtime_checkable
@@ -48,6 +48,17 @@ class PrimitiveSet(Protocol):
 
 #: what an object needs to be a ``PrimitiveSet``
 PRIMITIVE_SET_MEMBERS = ("name", "n_primitives", "n_steps", "adaptive", "rollout")
+
+
+#: The longest primitive a set built from settings may declare (2000 s at 5 Hz): a rollout holds
+#: ``n_steps + 1`` states per path, and 10**20 steps used to fail only there, in numpy's unnamed size error.
+MAX_STEPS = 10_000
+
+
+def check_n_steps(n_steps: object) -> None:
+    """Refuse ``n_steps`` (control periods per primitive) unless an integer in ``[1, MAX_STEPS]``."""
+    if not is_int(n_steps) or not 1 <= n_steps <= MAX_STEPS:
+        raise ValueError(f"n_steps must be an integer in [1, {MAX_STEPS}], got {n_steps!r}")
 
 
 def check_name(name: object) -> None:

@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import torch
 
-from planner.fields import check_finite, is_bool, is_int, random_generator, real_array
+from planner.fields import check_finite, is_bool, is_int, path_argument, random_generator, real_array
 from planner.vehicle import ACTION_DIM
 from skills.envs import ENV_IDS, BatchVectorEnv, plain_env_kwargs
 from skills.features import FeatureLayout
@@ -81,7 +81,7 @@ def save_atomic(obj: dict, path: str | os.PathLike) -> None:
     removes the temporary file and raises ``OSError`` naming ``path``; a file already at
     ``path`` is left as it was, and a folder there is refused.
     """
-    path = Path(path)
+    path = path_argument("path", path)
     if path.is_dir():
         raise IsADirectoryError(f"cannot write {path}: a directory, not a file; give a file path")
     tmp = path.with_name(path.name + ".tmp")
@@ -190,7 +190,7 @@ def _load_problem(exc: Exception) -> str:
 
 def load_checked(path: str | os.PathLike, expected_format: str) -> dict:
     """Open ``path`` safely and check its integrity, format name and version; return the dict."""
-    path = Path(path)
+    path = path_argument("path", path)
     if path.is_dir():
         inside = path / _RUN_FILES[expected_format]
         hint = f"; did you mean {inside}?" if inside.is_file() else ""

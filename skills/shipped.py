@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from planner.fields import path_argument
+
 SHIPPED_DIR = Path(__file__).parent / "data"
 
 
@@ -21,7 +23,7 @@ def shipped_skill_names() -> list[str]:
 
 def resolve_skill_file(value: str | Path) -> Path:
     """An existing path, or the shipped file of that name; ``FileNotFoundError`` otherwise."""
-    path, text = Path(value), str(value)
+    path, text = path_argument("skill file", value), str(value)
     if path.exists():
         return path
     shipped = SHIPPED_DIR / (path.name if path.suffix == ".pt" else f"{path.name}.pt")

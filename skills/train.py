@@ -40,7 +40,7 @@ from pathlib import Path
 import torch
 from tqdm import tqdm
 
-from planner.fields import file_in_the_way, is_bool, is_int, thread_count
+from planner.fields import file_in_the_way, is_bool, is_int, path_argument, thread_count
 from skills.checkpoint import (
     RUN_CHECKPOINT, RUN_METRICS, RUN_SKILLS, TRAIN_FORMAT, VERSION, CheckpointError, SkillSet, load_checked,
     replace_durably, save_atomic, save_skills, skills_from_training,
@@ -185,7 +185,7 @@ def set_up(preset: Preset, out: str | os.PathLike, steps: int | None = None, see
     """
     _check_arguments(preset, steps, seed, resume, checkpoint_every, export_every)
     resume = bool(resume)
-    out = Path(out)
+    out = path_argument("out", out)
     _check_run_folder(out, resume)
     ckpt_path, csv_path = out / RUN_CHECKPOINT, out / RUN_METRICS
     try:

@@ -175,9 +175,9 @@ def test_every_primitive_set_refuses_an_index_one_past_its_last(primitive_sets):
             primitives.rollout(start, np.array([primitives.n_primitives]))
 
 
-@pytest.mark.parametrize("n_steps", [float("nan"), 2.5, 0, True])
-def test_skill_primitives_need_a_whole_number_of_steps(n_steps):
-    with pytest.raises(ValueError, match="n_steps must be an integer >= 1"):
+@pytest.mark.parametrize("n_steps", [float("nan"), 2.5, 0, True, 10_001, 10**20])  # 10**20: failed only at rollout
+def test_skill_primitives_need_a_whole_number_of_steps_up_to_10000(n_steps):
+    with pytest.raises(ValueError, match=r"n_steps must be an integer in \[1, 10000\]"):
         SkillPrimitives(load_skills(resolve_skill_file("diayn")), n_steps=n_steps)
 
 
@@ -240,3 +240,34 @@ def test_a_broken_pipe_that_is_not_stdouts_is_raised_as_ever():
 
     with pytest.raises(BrokenPipeError, match="a worker's pipe"):
         command()
+
+
+@pytest.mark.parametrize("call, name", [
+    (lambda p: resolve_skill_file(p), "skill file"),
+    (lambda p: load_skills(p), "path"),
+])
+@pytest.mark.parametrize("bad, problem", [
+    (None, "must be a path, a str or os.PathLike, got a NoneType"),  # was pathlib's unnamed TypeError
+    ("", "must be a path, got an empty string"),  # was Path('.'): "a directory" or the current folder
+])
+def test_a_path_that_is_none_or_empty_is_refused_by_name(call, name, bad, problem):
+    with pytest.raises(ValueError, match=f"^{name} {problem}"):
+        call(bad)
+
+
+def test_an_empty_min_dispersion_path_is_refused_not_read_as_the_current_folder():
+    with pytest.raises(ValueError, match="^path must be a path, got an empty string"):
+        load_min_dispersion("")
+
+
+def test_writers_refuse_an_empty_path_before_writing_into_the_current_folder(tmp_path, monkeypatch):
+    from planner.plot import save_figure
+    from skills.checkpoint import save_atomic
+    from skills.train import train
+
+    monkeypatch.chdir(tmp_path)
+    for write in (lambda: save_atomic({"x": 1}, ""), lambda: save_figure(None, ""),
+                  lambda: train("gridworld", out="", steps=400)):
+        with pytest.raises(ValueError, match="must be a path, got an empty string"):
+            write()
+    assert list(tmp_path.iterdir()) == []

@@ -92,7 +92,8 @@ def test_it_plans_and_is_a_plan_bench_row():
     ({"accelerations": (False,)}, "accelerations must be distinct normalised values"),
     ({"accelerations": ([0.5],)}, "accelerations must be distinct normalised values"),
     ({"accelerations": 0.5}, "accelerations must be a sequence"),
-    ({"n_steps": 0}, "n_steps must be an integer >= 1"),
+    ({"n_steps": 0}, r"n_steps must be an integer in \[1, 10000\]"),
+    ({"n_steps": 10**20}, r"n_steps must be an integer in \[1, 10000\]"),  # failed only at rollout
     ({"road": "ROAD"}, "road must be a planner.road.Road"),
     ({"name": ""}, "name must be a non-empty string"),
 ])
