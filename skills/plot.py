@@ -36,7 +36,7 @@ from skills.checkpoint import (
 )
 from skills.gridworld import GridworldConfig
 from skills.shipped import resolve_skill_file
-from skills.train import COLUMNS as METRICS_COLUMNS
+from skills.train import COLUMNS as METRICS_COLUMNS, complete_rows
 
 
 def skill_colours(n_skills: int) -> list[tuple[float, ...]]:
@@ -89,7 +89,8 @@ def read_metrics(run: str | Path, required: tuple[str, ...] = ()) -> dict[str, n
     """A run's metrics CSV (``RUN_DIR/metrics.csv``, or the CSV file itself) as float columns (empty cells NaN).
 
     ``ValueError`` names the file and its problem: not a metrics CSV (no skill-train column in its
-    first line), no rows, a ``required`` column it lacks, or the cell that is not a number.
+    first line), no rows, a ``required`` column it lacks, a row of too few or too many cells before
+    the last (a last one cut short is a row being written, and left out), or the cell that is not a number.
     """
     path = metrics_path(run)
     if path != Path(run) and Path(run).is_file():
@@ -104,7 +105,7 @@ def read_metrics(run: str | Path, required: tuple[str, ...] = ()) -> dict[str, n
                 problem = "no skill-train column in its first line" if names else "an empty file"
                 raise ValueError(f"{path}: not a metrics CSV file ({problem})")
             columns: dict[str, list[float]] = {name: [] for name in names}
-            for row in reader:
+            for row in complete_rows(reader, path):  # a live run's row being written now is left out
                 for name in names:
                     cell = row[name]
                     try:

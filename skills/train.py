@@ -34,7 +34,7 @@ import csv
 import os
 import sys
 import textwrap
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 
 import torch
@@ -57,32 +57,39 @@ COLUMNS = (
 
 
 def _read_rows(path: Path, up_to_iteration: int) -> list[dict]:
-    """The rows of metrics file ``path`` up to ``up_to_iteration`` (a resumed checkpoint's).
-
-    A last row cut short (a kill while it was written; always after the checkpoint) is
-    dropped; a malformed row before it is refused, naming the file and line.
-    """
+    """The rows of metrics file ``path`` up to ``up_to_iteration`` (a resumed checkpoint's), read by
+    ``complete_rows`` (a torn last row dropped, a malformed earlier one refused)."""
     if not path.is_file():
         return []
-    rows, torn_line = [], None
     try:
         with path.open(newline="") as f:
             reader = csv.DictReader(f)
-            header = reader.fieldnames or []
-            if "iteration" not in header:
+            if "iteration" not in (reader.fieldnames or []):
                 raise CheckpointError(f"{path}: not a metrics CSV file (no 'iteration' column in its header)")
-            for row in reader:
-                complete = None not in row and None not in row.values() and row["iteration"].isdigit()
-                if torn_line is not None:  # a malformed row that was not the last one
-                    raise CheckpointError(f"{path}, line {torn_line}: malformed metrics row (not the header's "
-                                          f"{len(header)} fields, or no iteration number)")
-                if not complete:
-                    torn_line = reader.line_num
-                elif int(row["iteration"]) <= up_to_iteration:
-                    rows.append(row)
+            return [row for row in complete_rows(reader, path, whole_number="iteration")
+                    if int(row["iteration"]) <= up_to_iteration]
     except (csv.Error, UnicodeDecodeError) as err:
         raise CheckpointError(f"{path}: not a metrics CSV file ({err})") from None
-    return rows
+
+
+def complete_rows(reader: csv.DictReader, path: Path, whole_number: str | None = None) -> Iterator[dict[str, str]]:
+    """The rows of metrics file ``path`` (read by ``reader``) that hold all the header's fields (and, if
+    given, a whole number in column ``whole_number``), each as it is read.
+
+    A last row cut short (a kill while it was written: the run's next row, or a live run's row being
+    written now) is dropped; a malformed row before it is refused (``CheckpointError`` naming the file
+    and line), for it is not one a run writes.
+    """
+    torn_line = None
+    for row in reader:
+        if torn_line is not None:
+            wanted = f", or no whole number in {whole_number!r}" if whole_number else ""
+            raise CheckpointError(f"{path}, line {torn_line}: malformed metrics row (not the header's "
+                                  f"{len(reader.fieldnames or [])} fields{wanted})")
+        if None not in row and None not in row.values() and (not whole_number or row[whole_number].isdigit()):
+            yield row
+        else:
+            torn_line = reader.line_num
 
 
 def _write_rows(path: Path, rows: list[dict], mode: str) -> None:

@@ -89,9 +89,9 @@ def test_cli_refuses_an_output_that_is_a_folder_or_under_a_file(tmp_path, capsys
     error = cli_error(["--curves", str(tmp_path / "run"), "--out", str(tmp_path / "figs")], capsys)
     assert f"{str(tmp_path / 'figs')!r} is a directory; give an image file path" in error
     assert not (tmp_path / "figs.png").exists()
-    # an empty --out is the current folder, named as such (it read "error:  is a directory")
+    # an empty --out is refused as such (it read "error:  is a directory", then "'' is a directory")
     error = cli_error(["--curves", str(tmp_path / "run"), "--out", ""], capsys)
-    assert "'' is a directory; give an image file path" in error
+    assert "out must be a path, got an empty string (which would mean the current folder)" in error
     (tmp_path / "a_file").write_text("")
     error = cli_error(["--curves", str(tmp_path / "run"), "--out", str(tmp_path / "a_file" / "x.png")], capsys)
     assert f"{tmp_path / 'a_file'} is a file, not a folder" in error
@@ -132,7 +132,10 @@ def test_cli_names_the_file_it_writes_with_its_extension(tmp_path, capsys):
     ("steps,episode_return,disc_accuracy\n1000,-3.0,0.12\n2000,n/a,0.4\n",
      ("line 3", "column 'episode_return' holds 'n/a', not a number")),
     ("steps,episode_return,disc_accuracy\n", ("no iterations logged yet",)),
-], ids=["no-steps-column", "not-a-number", "no-rows"])
+    ("steps,episode_return,disc_accuracy\n1000,-3.0\n2000,-2.0,0.4\n",  # was drawn, its accuracy as NaN
+     ("line 2: malformed metrics row", "not the header's 3 fields")),
+    ("steps,episode_return,disc_accuracy\n1000,-3.0,0.1,7\n2000,-2.0,0.4\n", ("line 2: malformed metrics row",)),
+], ids=["no-steps-column", "not-a-number", "no-rows", "short-row", "long-row"])
 def test_cli_names_the_metrics_file_and_its_problem(tmp_path, csv_text, words, capsys):
     (tmp_path / "run").mkdir()
     (tmp_path / "run" / "metrics.csv").write_text(csv_text)
@@ -172,6 +175,13 @@ def test_a_one_row_run_shows_its_point_and_says_why_accuracy_is_empty(tmp_path):
     for ax in (returns, accuracy):
         low, high = ax.get_xlim()
         assert low <= 0 and 400 < high < 1000, (ax.get_title(), low, high)
+
+
+def test_a_row_being_written_is_left_out_of_a_live_runs_curves(tmp_path):
+    """The last row of a run still training may be half written: it is not drawn, as the earlier ones are."""
+    (tmp_path / "metrics.csv").write_text("steps,episode_return,disc_accuracy\n1000,-3.0,0.12\n2000,-2.0,0.4\n3000,-1")
+    for ax in curves(tmp_path):
+        assert list(ax.lines[0].get_xdata()) == [1000.0, 2000.0]
 
 
 def test_a_long_run_draws_plain_lines(tmp_path):
