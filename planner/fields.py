@@ -202,6 +202,11 @@ def positive_ints(text: str) -> list[int]:
     return _int_list(text, positive_int)
 
 
+def int_between(minimum: int, maximum: int) -> Callable[[str], int]:
+    """An ``argparse`` type: the integer ``text``, refused (one usage line) outside ``[minimum, maximum]``."""
+    return lambda text: _int_at_least(text, minimum, maximum)
+
+
 def ints_between(minimum: int, maximum: int) -> Callable[[str], list[int]]:
     """An ``argparse`` type: ``positive_ints`` with every item in ``[minimum, maximum]``."""
     return lambda text: _int_list(text, int_between(minimum, maximum))
@@ -209,6 +214,24 @@ def ints_between(minimum: int, maximum: int) -> Callable[[str], list[int]]:
 
 def _int_list(text: str, item: Callable[[str], int]) -> list[int]:
     return [item(part) for part in text.split(",")] if text.strip() else []
+
+
+#: The most torch CPU threads a command takes: far beyond it torch's thread pool fails to start its threads
+#: or crashes the process (100000: a segmentation fault; 10**20: an overflow traceback).
+MAX_THREADS = 1024
+#: An ``argparse`` type: a torch thread count, refused (one usage line) outside ``[1, MAX_THREADS]``.
+thread_count = int_between(1, MAX_THREADS)
+
+
+def _int_at_least(text: str, minimum: int, maximum: int | None = None) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = None
+    if value is None or value < minimum or (maximum is not None and value > maximum):
+        wanted = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
+        raise argparse.ArgumentTypeError(f"must be an integer {wanted}, got {text!r}")
+    return value
 
 
 @contextlib.contextmanager
@@ -246,29 +269,6 @@ def print_lines(lines: Iterable[str]) -> None:
     with reader_may_stop():
         for line in lines:
             print(line)
-
-
-def int_between(minimum: int, maximum: int) -> Callable[[str], int]:
-    """An ``argparse`` type: the integer ``text``, refused (one usage line) outside ``[minimum, maximum]``."""
-    return lambda text: _int_at_least(text, minimum, maximum)
-
-
-#: The most torch CPU threads a command takes: far beyond it torch's thread pool fails to start its threads
-#: or crashes the process (100000: a segmentation fault; 10**20: an overflow traceback).
-MAX_THREADS = 1024
-#: An ``argparse`` type: a torch thread count, refused (one usage line) outside ``[1, MAX_THREADS]``.
-thread_count = int_between(1, MAX_THREADS)
-
-
-def _int_at_least(text: str, minimum: int, maximum: int | None = None) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = None
-    if value is None or value < minimum or (maximum is not None and value > maximum):
-        wanted = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
-        raise argparse.ArgumentTypeError(f"must be an integer {wanted}, got {text!r}")
-    return value
 
 
 # --- arguments -----------------------------------------------------------------------------------
