@@ -45,8 +45,8 @@ import numpy as np
 
 from planner import vehicle
 from planner.fields import (
-    check_fields, check_finite, check_shape, file_in_the_way, is_int, path_argument, positive_ints, print_lines,
-    random_generator,
+    check_fields, check_finite, check_shape, file_in_the_way, is_int, path_argument, path_option, positive_ints,
+    print_lines, random_generator,
 )
 from planner.primitives import OpenLoopPrimitives
 from planner.road import CRUISE_SPEED, ROAD
@@ -382,7 +382,7 @@ def _add_build_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of the ``build`` command (``mindisp build`` and ``mindisp-build``)."""
     parser.add_argument("--n", type=_parse_ns, default=list(SHIPPED_N), help="set sizes, e.g. 10,50,100")
     parser.add_argument("--seed", type=int, default=DEFAULT_SEED)
-    parser.add_argument("--out", type=Path, default=DATA_DIR, help="output folder (default: the shipped data)")
+    parser.add_argument("--out", type=path_option, default=DATA_DIR, help="output folder (default: the shipped data)")
     parser.add_argument("--force", action="store_true", help="overwrite shipped sets (the Table 1 baseline)")
 
 
@@ -448,7 +448,7 @@ def main(argv: list[str] | None = None) -> None:
     _add_build_arguments(commands.add_parser("build", help=BUILD_HELP))
     plot = commands.add_parser("plot", help="plot the shipped sets")
     plot.add_argument("--n", type=_parse_ns, default=list(SHIPPED_N))
-    plot.add_argument("--out", type=Path, default=Path("mindisp.png"), help="the figure (default: ./mindisp.png)")
+    plot.add_argument("--out", type=path_option, default=Path("mindisp.png"), help="the figure (default: ./mindisp.png)")
     show = commands.add_parser("show", help="print each path's end pose relative to the start lane")
     show.add_argument("set", metavar="N_OR_PATH", help="a shipped size or a .npz file written by build --out")
     args = parser.parse_args(argv)

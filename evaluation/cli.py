@@ -24,7 +24,7 @@ from pathlib import Path
 from evaluation.primitive_sets import PrimitiveSpec, parse_min_dispersion
 from evaluation.runner import BenchmarkResult, check_run_settings, run_benchmark
 from evaluation.tables import format_tables
-from planner.fields import file_in_the_way, print_lines
+from planner.fields import file_in_the_way, path_option, print_lines
 from planner.search import EXPANSIONS, PlanConfig
 
 DEFAULT_SKILLS = ("diayn", "diayn_prior", "diayn_prior_tied")
@@ -62,10 +62,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--lattice", type=cell_sizes, default=(), metavar="X,Y,HEADING,SPEED",
                         help="drop children in a state cell already reached at the same time step (cell sizes "
                              "in m, m, rad, m/s, e.g. 4,0.5,0.05,1); default: no lattice")
-    parser.add_argument("--json", type=Path, metavar="PATH", help="write the results as JSON")
-    parser.add_argument("--csv", type=Path, metavar="PATH", help="write one row per episode and primitive set")
-    parser.add_argument("--markdown", type=Path, metavar="PATH", help="write the tables as markdown")
-    parser.add_argument("--plots", type=Path, metavar="DIR", help="write figures (success/samples bars, example plan)")
+    parser.add_argument("--json", type=path_option, metavar="PATH", help="write the results as JSON")
+    parser.add_argument("--csv", type=path_option, metavar="PATH", help="write one row per episode and primitive set")
+    parser.add_argument("--markdown", type=path_option, metavar="PATH", help="write the tables as markdown")
+    parser.add_argument("--plots", type=path_option, metavar="DIR", help="write figures (success/samples bars, example plan)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     return parser
 

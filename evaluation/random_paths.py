@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
 import numpy as np
 
@@ -24,7 +23,7 @@ from baselines import mindisp
 from evaluation.cli import check_output_file
 from evaluation.primitive_sets import PrimitiveSpec
 from evaluation.runner import BenchmarkResult, check_run_settings, run_benchmark
-from planner.fields import int_between, positive_int, reader_may_stop
+from planner.fields import int_between, path_option, positive_int, reader_may_stop
 from planner.primitives import OpenLoopPrimitives
 from planner.road import ROAD
 
@@ -78,7 +77,7 @@ def main(argv: list[str] | None = None) -> None:
                         help="add the greedy set of the candidates within L lane widths of the start lane's centre")
     parser.add_argument("--episodes", type=positive_int, default=1000)
     parser.add_argument("--workers", type=positive_int, default=1)
-    parser.add_argument("--json", type=Path, help="write the summary here")
+    parser.add_argument("--json", type=path_option, help="write the summary here")
     args = parser.parse_args(argv)
     if args.n not in mindisp.SHIPPED_N:
         parser.error(f"--n must be a shipped min-dispersion size {list(mindisp.SHIPPED_N)}, got {args.n}")

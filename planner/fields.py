@@ -23,7 +23,8 @@ would otherwise go wrong much later, or silently:
 Command lines. ``coerce_text(text, annotation)`` turns a command-line string into
 a value of a field's type (``"false"`` -> ``False``, ``"1e4"`` -> ``10000`` for an
 ``int``), so that command lines and configs share these rules; ``positive_int``
-and its kin are the ``argparse`` types of every command's counts; ``reader_may_stop``
+and its kin are the ``argparse`` types of every command's counts (``path_option`` of its
+paths); ``reader_may_stop``
 ends a command quietly when its reader stops reading (``cmd | head``).
 
 Arguments. ``check_instance`` refuses an argument that must be one of the
@@ -207,6 +208,14 @@ def int_between(minimum: int, maximum: int) -> Callable[[str], int]:
     return lambda text: _int_at_least(text, minimum, maximum)
 
 
+def path_option(text: str) -> Path:
+    """An ``argparse`` type: the path ``text``, refused (one usage line) when empty, as ``path_argument`` refuses
+    it (an empty shell variable would otherwise write into the current folder)."""
+    if not text:
+        raise argparse.ArgumentTypeError(_EMPTY_PATH)
+    return Path(text)
+
+
 def ints_between(minimum: int, maximum: int) -> Callable[[str], list[int]]:
     """An ``argparse`` type: ``positive_ints`` with every item in ``[minimum, maximum]``."""
     return lambda text: _int_list(text, int_between(minimum, maximum))
@@ -329,8 +338,11 @@ def path_argument(name: str, value: object) -> Path:
     except TypeError as exc:  # an os.PathLike whose path is bytes
         raise WrongTypeError(f"{name} must be a path, a str or os.PathLike, got {value!r} ({exc})") from None
     if not text:
-        raise ValueError(f"{name} must be a path, got an empty string (which would mean the current folder)")
+        raise ValueError(f"{name} {_EMPTY_PATH}")
     return path
+
+
+_EMPTY_PATH = "must be a path, got an empty string (which would mean the current folder)"
 
 
 def file_in_the_way(folder: Path) -> Path | None:

@@ -15,7 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from planner.fields import int_between, non_negative_int
+from planner.fields import int_between, non_negative_int, path_option
 from planner.plot import draw_lane_lines
 from skills.envs import BatchVectorEnv, make_gridworld_vec, make_highway_vec
 from skills.plot import MAX_ROLLOUTS, write_figure
@@ -57,7 +57,7 @@ def draw_priors(n_rollouts: int, rng: np.random.Generator) -> plt.Figure:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="skillplan-demo", description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="priors.png", help="image file to write (.png added when it has no extension)")
+    parser.add_argument("--out", type=path_option, default="priors.png", help="image file to write (.png added when it has no extension)")
     parser.add_argument("--rollouts", type=int_between(1, MAX_ROLLOUTS), default=8, help="rollouts per prior")
     parser.add_argument("--seed", type=non_negative_int, default=0)
     args = parser.parse_args(argv)

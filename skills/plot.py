@@ -28,7 +28,7 @@ import matplotlib.pyplot as plt
 from matplotlib.colors import hsv_to_rgb
 import numpy as np
 
-from planner.fields import int_between, non_negative_int
+from planner.fields import int_between, non_negative_int, path_option
 from planner.plot import draw_lane_lines, save_figure
 from planner.road import ROAD
 from skills.checkpoint import (
@@ -213,9 +213,9 @@ def write_figure(parser: argparse.ArgumentParser, draw: Callable[[], plt.Figure]
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="skill-plot", description=__doc__.splitlines()[0])
     parser.add_argument("checkpoint", nargs="?", help="skill file (.pt) to draw")
-    parser.add_argument("--curves", metavar="RUN_DIR",
+    parser.add_argument("--curves", type=path_option, metavar="RUN_DIR",
                         help="draw the return and accuracy curves of a run (its directory or metrics CSV) instead")
-    parser.add_argument("--out", required=True, help="image file to write (.png added when it has no extension)")
+    parser.add_argument("--out", type=path_option, required=True, help="image file to write (.png added when it has no extension)")
     parser.add_argument("--rollouts", type=int_between(0, MAX_ROLLOUTS), default=5,
                         help="stochastic rollouts per skill, besides the deterministic one")
     parser.add_argument("--seed", type=non_negative_int, default=0)
@@ -224,7 +224,7 @@ def main(argv: list[str] | None = None) -> None:
         parser.error("give either a CHECKPOINT or --curves RUN_DIR")
 
     def draw() -> plt.Figure:
-        if args.curves is not None:  # "" too: the current folder, as for CHECKPOINT
+        if args.curves is not None:
             fig, axes = plt.subplots(1, 2, figsize=(11, 4))
             draw_curves(args.curves, axes)
         else:

@@ -40,7 +40,7 @@ from pathlib import Path
 import torch
 from tqdm import tqdm
 
-from planner.fields import file_in_the_way, is_bool, is_int, path_argument, thread_count
+from planner.fields import file_in_the_way, is_bool, is_int, path_argument, path_option, thread_count
 from skills.checkpoint import (
     RUN_CHECKPOINT, RUN_METRICS, RUN_SKILLS, TRAIN_FORMAT, VERSION, CheckpointError, SkillSet, load_checked,
     replace_durably, save_atomic, save_skills, skills_from_training,
@@ -396,7 +396,7 @@ def main(argv: list[str] | None = None) -> None:
                         help="environment steps, a multiple of the preset's steps per iteration "
                              "(default: a resumed run's, else the preset's)")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", default=None,
+    parser.add_argument("--out", type=path_option, default=None,
                         help="run directory (default: runs/NAME, NAME the preset and its --set overrides, "
                              "e.g. runs/highway_prior+diayn.beta=0.02)")
     parser.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.pt")

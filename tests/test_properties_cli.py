@@ -276,11 +276,14 @@ def test_demo_draws_or_refuses_cleanly(argv):
         check("skillplan-demo", demo.main, ["--rollouts", "1", *argv], root)
 
 
-def test_skill_plot_reads_curves_named_by_an_empty_path_from_the_current_folder():
-    """Was a TypeError traceback: ``--curves ''`` was taken for no ``--curves``."""
+def test_skill_plot_refuses_curves_named_by_an_empty_path_as_it_refuses_an_empty_checkpoint():
+    """Was a TypeError traceback (``--curves ''`` taken for no ``--curves``), then the current folder's curves:
+    an empty path is an empty shell variable more often than the current folder, which is ``.``."""
     with fresh_folder() as root:
         (root / "metrics.csv").write_text(SHIPPED_RUN.read_text())
-        assert check("skill-plot", plot.main, ["--curves", "", "--out", "fig.png"], root)[0] == 0
+        for argv in (["--curves", ""], [""]):
+            code, _, err = check("skill-plot", plot.main, [*argv, "--out", "fig.png"], root)
+            assert code == 2 and "must be a path, got an empty string" in err, err
 
 
 @pytest.mark.parametrize("main, prog, argv, most", [

@@ -91,7 +91,7 @@ def test_cli_refuses_an_output_that_is_a_folder_or_under_a_file(tmp_path, capsys
     assert not (tmp_path / "figs.png").exists()
     # an empty --out is refused as such (it read "error:  is a directory", then "'' is a directory")
     error = cli_error(["--curves", str(tmp_path / "run"), "--out", ""], capsys)
-    assert "out must be a path, got an empty string (which would mean the current folder)" in error
+    assert "argument --out: must be a path, got an empty string (which would mean the current folder)" in error
     (tmp_path / "a_file").write_text("")
     error = cli_error(["--curves", str(tmp_path / "run"), "--out", str(tmp_path / "a_file" / "x.png")], capsys)
     assert f"{tmp_path / 'a_file'} is a file, not a folder" in error

@@ -751,6 +751,16 @@ def test_an_out_folder_that_is_a_file_is_named(tmp_path):
             train(_tiny(), out, steps=100, progress=False)
 
 
+def test_skill_train_with_an_empty_out_is_refused_not_run_into_the_default_folder(tmp_path, monkeypatch, capsys):
+    """``skill-train gridworld --out ""`` trained into runs/gridworld, as if no --out were given."""
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exit_info:
+        skills.train.main(["gridworld", "--out", "", "--steps", "400"])
+    assert exit_info.value.code == 2
+    assert "skill-train: error: argument --out: must be a path, got an empty string" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_resuming_without_the_log_says_what_it_lacks(tmp_path, capsys):
     preset = _tiny()
     with pytest.raises(Interrupted):
