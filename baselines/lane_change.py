@@ -22,7 +22,7 @@ import numpy as np
 
 from planner import vehicle
 from planner.fields import check_instance, is_finite_real, is_int
-from planner.primitives import check_n_steps, check_name, check_rollout_inputs
+from planner.primitives import check_name, check_rollout_inputs, check_steps
 from planner.pursuit import LOOKAHEAD_TIME, MIN_LOOKAHEAD, steer_unchecked
 from planner.road import ROAD, Road, center_of
 
@@ -51,7 +51,7 @@ class LaneChangePrimitives:
         normalised = all(is_finite_real(a) and -1.0 <= a <= 1.0 for a in accelerations)
         if not accelerations or not normalised or len(set(accelerations)) < len(accelerations):
             raise ValueError(f"accelerations must be distinct normalised values in [-1, 1], got {accelerations!r}")
-        check_n_steps(n_steps)
+        check_steps("n_steps", n_steps)
         self.name = f"lane-change-{len(shifts)}x{len(accelerations)}" if name is None else name
         check_name(self.name)
         #: per primitive, in the order of itertools.product(shifts, accelerations)

@@ -50,15 +50,16 @@ class PrimitiveSet(Protocol):
 PRIMITIVE_SET_MEMBERS = ("name", "n_primitives", "n_steps", "adaptive", "rollout")
 
 
-#: The longest primitive a set built from settings may declare (2000 s at 5 Hz): a rollout holds
-#: ``n_steps + 1`` states per path, and 10**20 steps used to fail only there, in numpy's unnamed size error.
+#: The most control periods of one primitive or one training episode (2000 s at 5 Hz): a rollout holds
+#: ``n_steps + 1`` states per path, and 10**20 steps used to fail only there, in numpy's unnamed size error
+#: (an episode of 10**9 steps ran for ever).
 MAX_STEPS = 10_000
 
 
-def check_n_steps(n_steps: object) -> None:
-    """Refuse ``n_steps`` (control periods per primitive) unless an integer in ``[1, MAX_STEPS]``."""
-    if not is_int(n_steps) or not 1 <= n_steps <= MAX_STEPS:
-        raise ValueError(f"n_steps must be an integer in [1, {MAX_STEPS}], got {n_steps!r}")
+def check_steps(name: str, value: object) -> None:
+    """Refuse ``value``, a count of control periods named ``name``, unless an integer in ``[1, MAX_STEPS]``."""
+    if not is_int(value) or not 1 <= value <= MAX_STEPS:
+        raise ValueError(f"{name} must be an integer in [1, {MAX_STEPS}], got {value!r}")
 
 
 def check_name(name: object) -> None:

@@ -29,7 +29,7 @@ import numpy as np
 
 from planner import vehicle
 from planner.fields import is_bool
-from planner.primitives import check_n_steps, check_name, check_rollout_inputs
+from planner.primitives import check_name, check_rollout_inputs, check_steps
 from planner.road import ROAD
 from skills.checkpoint import SkillSet
 from skills.highway import EGO_LAYOUT, EGO_MIRROR, observe_ego
@@ -70,7 +70,7 @@ class SkillPrimitives:
         if skills.layout != EGO_LAYOUT:
             raise ValueError(f"{skills.source}: the skills' observation layout {skills.layout} is not this "
                              f"version's ego observation {EGO_LAYOUT}")
-        check_n_steps(n_steps)
+        check_steps("n_steps", n_steps)
         if not is_bool(mirrored):  # the string "false" is truthy: it would double the set
             raise ValueError(f"mirrored must be True or False, got {mirrored!r}")
         mirrored = bool(mirrored)

@@ -35,7 +35,7 @@ from skills.envs import BatchVectorEnv
 from skills.features import parse_names
 from skills.mirror import MirroredActor
 from skills.priors import GaussianPrior, make_prior, prior_class
-from skills.sac import SAC, ReplayBuffer, SACConfig, make_adam, mlp
+from skills.sac import FLOAT32_MAX, SAC, ReplayBuffer, SACConfig, check_float32_settings, make_adam, mlp
 
 
 @dataclass(frozen=True)
@@ -89,9 +89,10 @@ class DIAYNConfig:
         if self.prior is not None:
             with _naming("prior"):
                 prior_class(self.prior)
-        if not self.beta >= 0:
-            raise ValueError(f"beta must be >= 0, got {self.beta}")
-        for name in ("reward_scale", "disc_lr", "num_envs", "steps_per_iteration"):
+        if not 0 <= self.beta <= FLOAT32_MAX:
+            raise ValueError(f"beta must be >= 0 and at most {FLOAT32_MAX:.4g} (float32's largest), got {self.beta}")
+        check_float32_settings(self, ("reward_scale", "disc_lr"))
+        for name in ("num_envs", "steps_per_iteration"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         if self.updates_per_iteration < 0 or self.learning_starts < 0 or self.beta_warmup_steps < 0:
@@ -129,6 +130,10 @@ def pseudo_reward(
     """
     log_d = disc_log_probs.gather(1, skills[:, None]).squeeze(1)
     return log_d + math.log(n_skills), beta * prior_log_prob
+
+
+class TrainingDiverged(ValueError):
+    """A training iteration whose metrics are not finite (``DIAYN.iterate``)."""
 
 
 class DIAYN:
@@ -306,7 +311,11 @@ class DIAYN:
         return {k: float(v) / n_updates for k, v in sums.items()}
 
     def iterate(self) -> dict[str, float]:
-        """One iteration of Algorithm 1: collect, then update (once past ``learning_starts``)."""
+        """One iteration of Algorithm 1: collect, then update (once past ``learning_starts``); its metrics.
+
+        A metric that is NaN or infinite raises ``TrainingDiverged``: the learner's numbers have
+        overflowed, and every iteration after this one would train on NaN.
+        """
         cfg = self.config
         start, updates_before = time.perf_counter(), self.total_updates
         metrics = self.collect(cfg.steps_per_iteration)
@@ -324,6 +333,11 @@ class DIAYN:
             updates_per_s=(self.total_updates - updates_before) / max(updated - collected, 1e-9),
             wall_s=updated - start,
         )
+        diverged = sorted(name for name, value in metrics.items() if not math.isfinite(value))
+        if diverged:
+            raise TrainingDiverged(f"iteration {self.iteration} (step {self.total_steps}): {', '.join(diverged)} "
+                                   "not finite (a learning rate, reward scale or temperature so large that the "
+                                   "numbers overflow?)")
         return metrics
 
     # -- state --------------------------------------------------------------------------------------

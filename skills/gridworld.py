@@ -7,7 +7,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.fields import check_fields
+from planner.primitives import check_steps
 from skills.features import Feature, FeatureLayout
+
+
+#: The largest box: observations are float32 and normalised by ``half_size`` (1e39 overflowed float32 to
+#: inf, 1e308 made the normaliser inf, and training ran to its end on NaN).
+MAX_HALF_SIZE = 1e6
 
 
 @dataclass(frozen=True)
@@ -19,10 +25,9 @@ class GridworldConfig:
 
     def __post_init__(self) -> None:
         check_fields(self)
-        if not self.half_size > 0:
-            raise ValueError(f"half_size must be > 0, got {self.half_size}")
-        if self.max_steps < 1:
-            raise ValueError(f"max_steps must be >= 1, got {self.max_steps}")
+        if not 0 < self.half_size <= MAX_HALF_SIZE:
+            raise ValueError(f"half_size must be in (0, {MAX_HALF_SIZE:g}], got {self.half_size}")
+        check_steps("max_steps", self.max_steps)
 
 
 class GridworldCore:

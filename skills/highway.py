@@ -16,6 +16,7 @@ import numpy as np
 
 from planner import collision, vehicle
 from planner.fields import check_fields, check_finite
+from planner.primitives import check_steps
 from planner.road import CRUISE_SPEED, ROAD, Road, center_of, lane_at, line_margin
 from planner.traffic import TrafficConfig, drive_straight, generate_traffic
 from skills.features import Feature, FeatureLayout
@@ -104,8 +105,7 @@ class HighwayConfig:
             raise ValueError(f"start_lane must be in [0, {ROAD.n_lanes - 1}], got {self.start_lane}")
         if not vehicle.MIN_SPEED <= self.start_speed <= vehicle.MAX_SPEED:
             raise ValueError(f"start_speed must be in [0, 40] m/s, got {self.start_speed}")
-        if self.max_steps < 1:
-            raise ValueError(f"max_steps must be >= 1, got {self.max_steps}")
+        check_steps("max_steps", self.max_steps)
         if not self.goal_x > 0:
             raise ValueError(f"goal_x must be > 0, got {self.goal_x}")
 

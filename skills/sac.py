@@ -32,6 +32,17 @@ from torch import nn
 from planner.fields import check_fields, check_widths, plain_dict
 
 LOG_2 = math.log(2.0)
+#: The largest setting a float32 network can take: torch's Adam fails on a learning rate beyond it
+#: ("value cannot be converted to type float without overflow") after the run has started.
+FLOAT32_MAX = float(torch.finfo(torch.float32).max)
+
+
+def check_float32_settings(config: object, names: tuple[str, ...]) -> None:
+    """Refuse fields ``names`` of ``config`` unless each is > 0 and at most ``FLOAT32_MAX``."""
+    for name in names:
+        value = getattr(config, name)
+        if not 0 < value <= FLOAT32_MAX:
+            raise ValueError(f"{name} must be > 0 and at most {FLOAT32_MAX:.4g} (float32's largest), got {value}")
 
 
 @dataclass(frozen=True)
@@ -59,8 +70,8 @@ class SACConfig:
     def __post_init__(self) -> None:
         check_fields(self)
         check_widths("hidden", self.hidden)
-        positive = ("lr", "batch_size", "buffer_size", "init_temperature")
-        for name in positive:
+        check_float32_settings(self, ("lr", "init_temperature"))
+        for name in ("batch_size", "buffer_size"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         if not 0.0 <= self.gamma < 1.0:

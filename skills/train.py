@@ -45,7 +45,7 @@ from skills.checkpoint import (
     RUN_CHECKPOINT, RUN_METRICS, RUN_SKILLS, TRAIN_FORMAT, VERSION, CheckpointError, SkillSet, load_checked,
     replace_durably, save_atomic, save_skills, skills_from_training,
 )
-from skills.diayn import DIAYN
+from skills.diayn import DIAYN, TrainingDiverged
 from skills.presets import PRESETS, Preset, canonical_name, get_preset
 
 #: metrics.csv columns, in order (a metric missing from an iteration is left empty)
@@ -351,6 +351,9 @@ def run(
     except OSError as err:  # a full disk or a folder made read-only: what was saved is kept, say how to go on
         raise OSError(f"{err}; training stopped at step {diayn.total_steps} of {steps}: "
                       f"{_how_to_go_on(saved_steps)}") from None
+    except TrainingDiverged as err:  # resuming would diverge again: the settings must change
+        kept = "nothing was saved" if saved_steps is None else f"{ckpt_path} holds step {saved_steps}, before it"
+        raise TrainingDiverged(f"training diverged at {err}; {kept}; train again with other settings") from None
     finally:
         bar.close()  # before any message, which then gets a line of its own
     return skills
@@ -433,8 +436,8 @@ def main(argv: list[str] | None = None) -> None:
     except KeyboardInterrupt as interrupt:
         print(f"skill-train: {interrupt}", file=sys.stderr)
         sys.exit(130)  # the shell's status for a run ended by Ctrl-C
-    except OSError as err:  # a full disk or a folder made read-only during the run
-        print(f"skill-train: {err}", file=sys.stderr)
+    except (OSError, TrainingDiverged) as err:  # a full disk or a folder made read-only during the run; NaN
+        print(f"skill-train: error: {err}", file=sys.stderr)
         sys.exit(1)
     print(f"wrote {os.path.join(out, RUN_SKILLS)}: {skills}")
 

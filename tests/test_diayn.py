@@ -20,7 +20,7 @@ def test_config_names_the_bad_field():
         DIAYNConfig(n_skills=1)
     with pytest.raises(ValueError, match="DIAYNConfig.prior: unknown prior 'wiggle'"):
         DIAYNConfig(prior="wiggle")
-    with pytest.raises(ValueError, match="beta must be >= 0, got -1.0"):
+    with pytest.raises(ValueError, match=r"beta must be >= 0 and at most 3.403e\+38 .float32.s largest., got -1.0"):
         DIAYNConfig(beta=-1.0)
     with pytest.raises(ValueError, match="multiple of num_envs"):
         DIAYNConfig(num_envs=3, steps_per_iteration=1000)

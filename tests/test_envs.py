@@ -262,6 +262,12 @@ def test_bad_settings_raise_value_error_naming_them():
         gym.make_vec("skillplan/HighwayTraffic-v0", num_envs=2, start_lane=7)
     with pytest.raises(ValueError, match="max_steps"):
         gym.make("skillplan/Gridworld-v0", max_steps=0)
+    # 10**9 steps: a skill file holding it loaded, then skill-plot's rollouts ran for ever; 1e308: NaN training
+    for env_id in ("skillplan/Gridworld-v0", "skillplan/Highway-v0"):
+        with pytest.raises(ValueError, match=r"max_steps must be an integer in \[1, 10000\], got 1000000000"):
+            gym.make(env_id, max_steps=10**9)
+    with pytest.raises(ValueError, match=r"half_size must be in \(0, 1e\+06\], got 1e\+308"):
+        gym.make("skillplan/Gridworld-v0", half_size=1e308)
     # A misspelt or foreign setting is named with the settings there are, not as the dataclass's TypeError.
     with pytest.raises(ValueError, match=r"unknown environment setting 'start_lanes' for 'skillplan/Highway-v0' "
                                          r"\(the settings of HighwayConfig are start_lane, start_speed"):

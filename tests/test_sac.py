@@ -10,8 +10,11 @@ from skills.sac import SAC, Actor, ReplayBuffer, SACConfig, mlp
 
 
 def test_config_names_the_bad_field():
-    with pytest.raises(ValueError, match=r"^lr must be > 0, got 0.0$"):
+    with pytest.raises(ValueError, match=r"^lr must be > 0 and at most 3.403e\+38 \(float32's largest\), got 0.0$"):
         SACConfig(lr=0.0)
+    for name in ("lr", "init_temperature"):  # 1e308: torch's Adam failed on it once the run had started
+        with pytest.raises(ValueError, match=rf"^{name} must be > 0 and at most 3.403e\+38"):
+            SACConfig(**{name: 1e308})
     with pytest.raises(ValueError, match=r"^gamma must be in \[0, 1\), got 1.0$"):
         SACConfig(gamma=1.0)
     with pytest.raises(ValueError, match=r"^tau must be in \(0, 1\], got 0.0$"):

@@ -693,7 +693,7 @@ def test_a_failed_checkpoint_write_keeps_the_last_one_and_says_so(tmp_path, monk
     with pytest.raises(SystemExit) as stop:  # the command line: one line, no traceback
         main(["gridworld", "--steps", "800", "--out", str(tmp_path / "cli"), "--checkpoint-every", "1"])
     last = capsys.readouterr().err.splitlines()[-1]  # it failed on the checkpoint of the run's start
-    assert stop.value.code == 1 and last.startswith("skill-train: cannot write ")
+    assert stop.value.code == 1 and last.startswith("skill-train: error: cannot write ")
     assert last.endswith("training stopped at step 0 of 800: no checkpoint was written yet: run it again without "
                          "--resume")
     monkeypatch.undo()
@@ -851,3 +851,22 @@ def test_each_metrics_row_is_on_disk_before_the_checkpoint_that_follows_it(tmp_p
     checkpoints = [i for i, e in enumerate(events) if e == "-> checkpoint.pt"]
     for previous, checkpoint in zip(checkpoints[:2], checkpoints[1:3]):  # each iteration: its row, then checkpoint
         assert "metrics.csv" in events[previous:checkpoint]
+
+
+def test_a_run_whose_numbers_overflow_stops_at_its_first_nan_iteration_and_keeps_the_last_checkpoint(tmp_path, capsys):
+    """``--set sac.lr=1e308`` trained to the end on NaN, then failed to export with a traceback."""
+    preset = _tiny()
+    preset = replace(preset, sac=replace(preset.sac, lr=1e30))
+    with pytest.raises(skills.train.TrainingDiverged,
+                       match=r"training diverged at iteration 1 \(step 100\): actor_loss, .*q_loss.* not finite.*"
+                             r"checkpoint.pt holds step 0, before it; train again with other settings"):
+        train(preset, tmp_path, steps=1000, progress=False)
+    assert torch.isfinite(torch.cat([p.flatten() for p in load_checked(tmp_path / "checkpoint.pt", TRAIN_FORMAT)
+                                     ["diayn"]["sac"].values() if p.is_floating_point()])).all()
+    assert not (tmp_path / "skills.pt").exists()
+    with pytest.raises(SystemExit) as exit_info:  # the command: one line, no traceback
+        skills.train.main(["gridworld", "--steps", "800", "--out", str(tmp_path / "cli"), "--set", "sac.lr=1e30",
+                           "--set", "diayn.learning_starts=400", "--set", "sac.hidden=(8,)"])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 1 and "Traceback" not in err
+    assert err.strip().splitlines()[-1].startswith("skill-train: error: training diverged at iteration 1 (step 400)")
