@@ -287,8 +287,9 @@ def read_path_set(path: str | Path) -> PathSet:
     path = path_argument("path", path)
     if path.is_dir():
         raise ValueError(f"min-dispersion file {str(path)!r} is a folder; give a .npz file in it")
-    if not path.is_file():
-        raise ValueError(f"min-dispersion file {str(path)!r} does not exist")
+    if not path.is_file():  # a pipe or a device exists, but is no file
+        raise ValueError(f"min-dispersion file {str(path)!r} " + ("is not a regular file" if path.exists()
+                                                                  else "does not exist"))
     if not zipfile.is_zipfile(path):  # what save_path_set writes; np.load would read other files as pickles
         raise ValueError(f"min-dispersion file {str(path)!r} is not a path set (not an .npz archive)")
     try:

@@ -195,8 +195,8 @@ def load_checked(path: str | os.PathLike, expected_format: str) -> dict:
         inside = path / _RUN_FILES[expected_format]
         hint = f"; did you mean {inside}?" if inside.is_file() else ""
         raise CheckpointError(f"{path}: a directory, not a file{hint}")
-    if not path.is_file():
-        raise CheckpointError(f"{path}: no such file")
+    if not path.is_file():  # a pipe or a device (/dev/zero) exists, but is no file to read a skill set from
+        raise CheckpointError(f"{path}: " + ("not a regular file" if path.exists() else "no such file"))
     try:
         with open(path, "rb") as f:
             head = f.read(2)
@@ -277,6 +277,8 @@ class SkillSet:
                       f"{self.layout.dim} columns (got {len(self.mirror.perm)})")
         if self.obs_offset.shape != (self.layout.dim,) or self.obs_scale.shape != (self.layout.dim,):
             raise bad(f"normaliser shapes {self.obs_offset.shape}, {self.obs_scale.shape} do not match the layout ({self.layout.dim})")
+        if len(self.layers) < 2:  # what SAC writes: hidden layers (SACConfig.hidden is never empty), then the output
+            raise bad(f"policy has {len(self.layers)} layer(s), expected at least 2 (a hidden layer and the output)")
         width = self.layout.dim + self.n_policy_skills
         for i, (w, b) in enumerate(self.layers):
             if w.ndim != 2 or w.shape[0] != width or b.shape != (w.shape[1],):
@@ -353,12 +355,16 @@ class SkillSet:
         if mirror is not None:
             skills, flip = split_skills(skills, self.n_policy_skills)
             obs = np.where(flip[:, None], mirror(obs), obs)
-        mean, log_std = self.forward(self.policy_input(obs, skills))
+        with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused below, by name
+            mean, log_std = self.forward(self.policy_input(obs, skills))
         if mirror is not None:
             mean = np.where(flip[:, None], mirror.actions(mean), mean)
         if generator is not None:  # not deterministic
             mean = mean + np.exp(log_std) * generator.standard_normal(mean.shape).astype(np.float32)
         actions = np.tanh(mean)
+        if not np.isfinite(actions).all():  # finite observations whose normalised values overflow float32
+            raise ValueError(f"observations too large for the policy: its actions are NaN (largest |observation| "
+                             f"{float(np.abs(obs).max()):.3g})")
         return actions[0] if single else actions
 
     def _skill_indices(self, skill: int | np.ndarray, n_rows: int) -> np.ndarray:

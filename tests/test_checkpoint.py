@@ -6,6 +6,7 @@ import shutil
 import struct
 import zipfile
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -185,7 +186,7 @@ def test_wrong_version_and_foreign_files(trained, tmp_path):
     _expect_error(tmp_path / "foreign.pt", "not a skillplan file")
     torch.save(torch.zeros(3), tmp_path / "tensor.pt")
     _expect_error(tmp_path / "tensor.pt", "not a skillplan file")
-    bad = {**data, "policy": data["policy"][:1]}
+    bad = {**data, "policy": data["policy"][:-1]}  # the output layer lost: a hidden width at the end
     save_atomic(bad, tmp_path / "shapes.pt")
     _expect_error(tmp_path / "shapes.pt", "policy output width")
     missing = {k: v for k, v in data.items() if k != "n_skills"}
@@ -271,9 +272,12 @@ def test_flipped_tensor_bytes_fail_the_crc_check(tmp_path):
     (lambda d: {"beta": float("nan")}, ("beta, steps and seed must be finite and >= 0",)),
     (lambda d: {"steps": -5}, ("beta, steps and seed must be finite and >= 0",)),
     (lambda d: {"n_skills": 1}, ("n_skills must be >= 2, got 1",)),
+    (lambda d: {"policy": [[torch.zeros(d["policy"][0][0].shape[0], 4), torch.zeros(4)]]},  # planning failed unnamed
+     ("policy has 1 layer(s), expected at least 2",)),
 ], ids=["scale-0", "scale-negative", "scale-inf", "offset-nan", "log-std-nan", "log-std-inverted", "weights-nan",
         "unknown-setting", "bad-setting-value", "fixed-setting", "other-env", "gridworld-env", "unknown-feature",
-        "prior-not-a-name", "seed-bool", "relative-features-int", "beta-nan", "steps-negative", "one-skill"])
+        "prior-not-a-name", "seed-bool", "relative-features-int", "beta-nan", "steps-negative", "one-skill",
+        "one-layer"])
 def test_metadata_values_are_checked(trained, tmp_path, change, words):
     _, path = trained
     data = torch.load(path, weights_only=True)
@@ -344,8 +348,10 @@ def test_act_takes_a_tensor_that_requires_grad(trained):
     (lambda o: o, 2**70, f"skill indices must be in [0, 9], got {2**70}"),  # an integer, if not a 64-bit one
     (lambda o: o + 1j, 0, "observations must be an array of real numbers, got dtype complex"),  # not dropped
     (lambda o: o.astype(str).astype(object) + "m", 0, "observations must be an array of real numbers"),
+    (lambda o: np.full_like(o, 3e38), 0, "observations too large for the policy: its actions are NaN"),  # were NaN
 ], ids=["obs-nan", "obs-inf", "obs-3d", "obs-short", "skill-float", "skill-str", "skills-float", "skill-bool",
-        "skill-too-big", "skill-negative", "skill-huge-uint64", "skill-beyond-64-bits", "obs-complex", "obs-words"])
+        "skill-too-big", "skill-negative", "skill-huge-uint64", "skill-beyond-64-bits", "obs-complex", "obs-words",
+        "obs-huge"])
 def test_act_refuses_bad_observations_and_skills(trained, obs, skill, words):
     diayn, path = trained
     skills = load_skills(path)
@@ -570,3 +576,16 @@ def test_save_atomic_flushes_its_file_through_a_handle_open_for_writing(tmp_path
     monkeypatch.setattr(os, "fsync", fsync)
     save_atomic({"a": torch.zeros(3)}, tmp_path / "f.pt")
     assert torch.load(tmp_path / "f.pt", weights_only=True)["a"].shape == (3,)
+
+
+def test_a_pipe_or_a_device_is_not_a_regular_file_rather_than_missing(tmp_path):
+    """``plan-bench --skills /dev/zero`` (or a named pipe) said 'no such file' of a path that exists."""
+    from baselines.mindisp import load_min_dispersion
+
+    fifo = tmp_path / "skills.pt"
+    os.mkfifo(fifo)
+    for path in (fifo, Path("/dev/zero")):
+        with pytest.raises(CheckpointError, match=f"^{path}: not a regular file$"):
+            load_skills(path)
+        with pytest.raises(ValueError, match=f"^min-dispersion file '{path}' is not a regular file$"):
+            load_min_dispersion(path)
