@@ -21,16 +21,17 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from planner.fields import ints_between, positive_int, reader_may_stop
-from planner.primitives import OpenLoopPrimitives
+from planner.fields import int_between, ints_between, reader_may_stop
+from planner.primitives import MAX_PRIMITIVES, OpenLoopPrimitives
 from planner.scenario import Scenario
 from planner.search import PlanConfig, check_horizon, plan
 
 #: Steering amplitude that moves the ego one 3.7 m lane over a 2 s primitive at 21 m/s
 #: and ends heading straight (tests/test_search.py checks both).
 LANE_CHANGE_STEER = 0.6419
-#: The largest lane-change set the command times (10**20 paths ended in numpy's unnamed size error).
-MAX_PRIMITIVES = 10_000
+#: The most scenarios and runs the command takes: it builds every scenario before its first line
+#: (10**11 grew in memory without a word).
+MAX_SCENARIOS, MAX_REPEATS = 100_000, 1000
 
 
 def lane_change_primitives(
@@ -79,8 +80,10 @@ def run_once(primitives: OpenLoopPrimitives, config: PlanConfig, scenarios: list
 @reader_may_stop()
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="skillplan-planner-bench", description=__doc__.splitlines()[0])
-    parser.add_argument("--scenarios", type=positive_int, default=50, help="random scenarios per run")
-    parser.add_argument("--repeats", type=positive_int, default=3, help="runs; figures are medians over them")
+    parser.add_argument("--scenarios", type=int_between(1, MAX_SCENARIOS), default=50,
+                        help=f"random scenarios per run (at most {MAX_SCENARIOS})")
+    parser.add_argument("--repeats", type=int_between(1, MAX_REPEATS), default=3,
+                        help=f"runs; figures are medians over them (at most {MAX_REPEATS})")
     parser.add_argument("--primitives", type=ints_between(1, MAX_PRIMITIVES), default="10,100",
                         help=f"sizes of the lane-change sets, each at most {MAX_PRIMITIVES} ('' for none)")
     parser.add_argument("--controls", type=str, default="", help="comma-separated .npz files of open-loop sets")

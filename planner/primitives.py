@@ -56,6 +56,11 @@ PRIMITIVE_SET_MEMBERS = ("name", "n_primitives", "n_steps", "adaptive", "rollout
 MAX_STEPS = 10_000
 
 
+#: The most primitives one set may hold: a node's expansion rolls them all out at once (a set declaring
+#: 10**9 ended in numpy's unnamed MemoryError).
+MAX_PRIMITIVES = 10_000
+
+
 def check_steps(name: str, value: object) -> None:
     """Refuse ``value``, a count of control periods named ``name``, unless an integer in ``[1, MAX_STEPS]``."""
     if not is_int(value) or not 1 <= value <= MAX_STEPS:
@@ -213,6 +218,9 @@ class OpenLoopPrimitives:
         check_finite(f"controls of {name!r}", controls)
         if len(controls) == 0 or controls.shape[1] == 0:
             raise ValueError(f"primitive set {name!r} needs at least one primitive of at least one step")
+        if len(controls) > MAX_PRIMITIVES or controls.shape[1] > MAX_STEPS:
+            raise ValueError(f"primitive set {name!r} holds {len(controls)} primitives of {controls.shape[1]} steps, "
+                             f"more than the {MAX_PRIMITIVES} primitives of {MAX_STEPS} steps a set may have")
         if np.any(np.abs(controls) > 1.0):
             raise ValueError(f"controls of {name!r} must be normalised to [-1, 1]")
         self.name = name

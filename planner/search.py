@@ -32,7 +32,9 @@ import numpy as np
 
 from planner import collision, vehicle
 from planner.fields import check_fields, check_instance, is_bool, is_int
-from planner.primitives import PRIMITIVE_SET_MEMBERS, PrimitiveSet, check_name, check_paths
+from planner.primitives import (
+    MAX_PRIMITIVES, MAX_STEPS, PRIMITIVE_SET_MEMBERS, PrimitiveSet, check_name, check_paths,
+)
 from planner.road import Road
 from planner.scenario import Scenario
 
@@ -141,10 +143,10 @@ def check_primitive_set(primitives: PrimitiveSet) -> None:
                          f"it has no {', '.join(missing)}")
     name = primitives.name
     check_name(name)
-    for attr in ("n_primitives", "n_steps"):
+    for attr, most in (("n_primitives", MAX_PRIMITIVES), ("n_steps", MAX_STEPS)):
         value = getattr(primitives, attr)
-        if not (is_int(value) and value >= 1):
-            raise ValueError(f"primitive set {name!r} declares {attr}={value!r}, expected an integer >= 1")
+        if not (is_int(value) and 1 <= value <= most):
+            raise ValueError(f"primitive set {name!r} declares {attr}={value!r}, expected an integer in [1, {most}]")
     if not is_bool(primitives.adaptive):
         raise ValueError(f"primitive set {name!r} declares adaptive={primitives.adaptive!r}, expected True or False")
 

@@ -35,8 +35,9 @@ def test_bench_primitives_refuses_bad_input(argv, message, capsys):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--scenarios", "0"], "argument --scenarios: must be an integer >= 1, got '0'"),
-    (["--repeats", "-1"], "argument --repeats: must be an integer >= 1, got '-1'"),
+    (["--scenarios", "0"], "argument --scenarios: must be an integer in [1, 100000], got '0'"),
+    (["--scenarios", str(10**11)], f"argument --scenarios: must be an integer in [1, 100000], got '{10**11}'"),
+    (["--repeats", "-1"], "argument --repeats: must be an integer in [1, 1000], got '-1'"),
     (["--primitives", "10,0"], "argument --primitives: must be an integer in [1, 10000], got '0'"),
     (["--primitives", "ten"], "argument --primitives: must be an integer in [1, 10000], got 'ten'"),
     (["--controls", "/nonexistent/nope.npz"], "cannot read a 'controls' array from '/nonexistent/nope.npz'"),

@@ -444,6 +444,22 @@ def test_badly_typed_declarations_are_refused(attr, value):
         plan(Scenario.from_vehicles(np.zeros((0, 4)), start_state(0), goal_lane=2), primitives)
 
 
+@pytest.mark.parametrize("attr, value", [("n_primitives", 10**9), ("n_steps", 10**8)])
+def test_declared_sizes_beyond_what_a_search_can_hold_are_refused_by_name(attr, value):
+    """A set declaring 10**9 primitives ended in numpy's unnamed 'Unable to allocate 82.0 GiB'."""
+    primitives = Counting(keep_left_right())
+    setattr(primitives, attr, value)
+    with pytest.raises(ValueError, match=rf"'{primitives.name}' declares {attr}={value}, expected an integer in \[1, "):
+        plan(Scenario.from_vehicles(np.zeros((0, 4)), start_state(0), goal_lane=2), primitives,
+             PlanConfig(budget=10, horizon=10**8))
+
+
+def test_open_loop_controls_beyond_what_a_set_may_hold_are_refused_by_name():
+    for shape in ((10_001, 10, 2), (1, 10_001, 2)):
+        with pytest.raises(ValueError, match=r"'big' holds .* more than the 10000 primitives of 10000 steps"):
+            OpenLoopPrimitives("big", np.zeros(shape))
+
+
 def test_a_scene_that_is_not_a_traffic_scene_is_refused_once_at_each_entry_as_a_type_error():
     """collision.path_collides reads a scene unchecked (it is the innermost loop): given the traffic array
     in its place it raised AttributeError ("'numpy.ndarray' object has no attribute 'dt'"). The entries
