@@ -402,6 +402,9 @@ def _build(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
     if shipped and not args.force:
         parser.error(f"{shipped[0]} is a shipped set (Table 1's baseline); pass --force to overwrite it, "
                      f"or --out DIR to write elsewhere")
+    folders = [out for out in outs.values() if out.is_dir()]
+    if folders:  # refused before the build, not by a traceback after it
+        parser.error(f"{folders[0]} is a folder, in the way of the set to write there")
     try:
         path_sets = build_path_sets(args.n, args.seed)
     except ValueError as error:
@@ -411,7 +414,10 @@ def _build(args: argparse.Namespace, parser: argparse.ArgumentParser) -> None:
     except OSError as error:  # e.g. no permission
         parser.error(f"--out {args.out}: cannot create folder: {error.strerror or error}")
     for n, path_set in path_sets.items():
-        save_path_set(path_set, outs[n])
+        try:
+            save_path_set(path_set, outs[n])
+        except OSError as error:  # a full disk, a folder made read-only meanwhile
+            parser.error(f"cannot write {outs[n]}: {error.strerror or error}")
         print(f"n={n:4d}  dispersion {path_set.dispersion:.3f} m  "
               f"({path_set.n_candidates} candidates, seed {args.seed}) -> {outs[n]}")
 

@@ -76,13 +76,15 @@ def draw_repertoire(skills: SkillSet, ax: plt.Axes, n_rollouts: int = 5, seed: i
 
 #: metrics.csv columns the curves need
 CURVE_COLUMNS = ("steps", "episode_return", "disc_accuracy")
+#: the largest step count a metrics row may hold: the curves' x axis (1e308 or inf could not be drawn)
+MAX_LOGGED_STEPS = 1e15
 #: series with at most this many points are drawn with markers (a lone point on a line is invisible)
 MARKERS_UP_TO = 20
 
 
 def metrics_path(run: str | Path) -> Path:
     """``RUN_DIR/metrics.csv``, or ``run`` itself when it names a CSV file."""
-    return Path(run) if Path(run).suffix == ".csv" else Path(run) / RUN_METRICS
+    return Path(run) if Path(run).suffix.lower() == ".csv" else Path(run) / RUN_METRICS
 
 
 def read_metrics(run: str | Path, required: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
@@ -90,7 +92,8 @@ def read_metrics(run: str | Path, required: tuple[str, ...] = ()) -> dict[str, n
 
     ``ValueError`` names the file and its problem: not a metrics CSV (no skill-train column in its
     first line), no rows, a ``required`` column it lacks, a row of too few or too many cells before
-    the last (a last one cut short is a row being written, and left out), or the cell that is not a number.
+    the last (a last one cut short is a row being written, and left out), the cell that is not a number,
+    or a ``steps`` cell that is no step count.
     """
     path = metrics_path(run)
     if path != Path(run) and Path(run).is_file():
@@ -109,10 +112,14 @@ def read_metrics(run: str | Path, required: tuple[str, ...] = ()) -> dict[str, n
                 for name in names:
                     cell = row[name]
                     try:
-                        columns[name].append(float(cell) if cell else np.nan)
+                        value = float(cell) if cell else np.nan
                     except ValueError:
                         raise ValueError(f"{path}, line {reader.line_num}: column {name!r} holds {cell!r}, "
                                          f"not a number") from None
+                    if name == "steps" and not 0 <= value <= MAX_LOGGED_STEPS:  # the x axis: inf cannot be drawn
+                        raise ValueError(f"{path}, line {reader.line_num}: column 'steps' holds {cell!r}, not a step "
+                                         f"count in [0, {MAX_LOGGED_STEPS:.0e}]")
+                    columns[name].append(value)
     except (csv.Error, UnicodeDecodeError) as err:
         raise ValueError(f"{path}: not a metrics CSV file ({err})") from None
     if not any(columns.values()):

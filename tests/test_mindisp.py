@@ -312,6 +312,17 @@ def test_build_refuses_to_overwrite_shipped_sets_without_force(tmp_path, monkeyp
     assert mindisp.read_path_set(data / "min_dispersion_20.npz").n == 20
 
 
+def test_build_refuses_a_folder_where_a_set_goes_before_building(tmp_path, monkeypatch, capsys):
+    """``mindisp-build --out mo`` with a folder mo/min_dispersion_10.npz ended in an IsADirectoryError traceback."""
+    (tmp_path / "min_dispersion_10.npz").mkdir()
+    monkeypatch.setattr(mindisp, "build_path_sets", lambda *args: pytest.fail("built before the check"))
+    with pytest.raises(SystemExit) as exit_info:
+        mindisp.build_main(["--n", "10", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and "Traceback" not in err
+    assert f"mindisp-build: error: {tmp_path / 'min_dispersion_10.npz'} is a folder, in the way of the set" in err
+
+
 def test_plot_closes_its_figure_when_it_cannot_write(tmp_path):
     import matplotlib.pyplot as plt
 

@@ -135,7 +135,10 @@ def test_cli_names_the_file_it_writes_with_its_extension(tmp_path, capsys):
     ("steps,episode_return,disc_accuracy\n1000,-3.0\n2000,-2.0,0.4\n",  # was drawn, its accuracy as NaN
      ("line 2: malformed metrics row", "not the header's 3 fields")),
     ("steps,episode_return,disc_accuracy\n1000,-3.0,0.1,7\n2000,-2.0,0.4\n", ("line 2: malformed metrics row",)),
-], ids=["no-steps-column", "not-a-number", "no-rows", "short-row", "long-row"])
+    ("steps,episode_return,disc_accuracy\n1000,-3.0,0.1\ninf,-2.0,0.4\n",  # was "Axis limits cannot be NaN or Inf"
+     ("line 3: column 'steps' holds 'inf', not a step count in [0, 1e+15]",)),
+    ("steps,episode_return,disc_accuracy\n1e308,-2.0,0.4\n", ("line 2: column 'steps' holds '1e308'",)),
+], ids=["no-steps-column", "not-a-number", "no-rows", "short-row", "long-row", "steps-inf", "steps-huge"])
 def test_cli_names_the_metrics_file_and_its_problem(tmp_path, csv_text, words, capsys):
     (tmp_path / "run").mkdir()
     (tmp_path / "run" / "metrics.csv").write_text(csv_text)
@@ -182,6 +185,12 @@ def test_a_row_being_written_is_left_out_of_a_live_runs_curves(tmp_path):
     (tmp_path / "metrics.csv").write_text("steps,episode_return,disc_accuracy\n1000,-3.0,0.12\n2000,-2.0,0.4\n3000,-1")
     for ax in curves(tmp_path):
         assert list(ax.lines[0].get_xdata()) == [1000.0, 2000.0]
+
+
+def test_a_metrics_file_named_in_capitals_is_read_as_a_csv(tmp_path):
+    """``--curves run/M.CSV`` said it was 'a file, not a run directory or a .csv metrics file'."""
+    (tmp_path / "M.CSV").write_text("steps,episode_return,disc_accuracy\n1000,-3.0,0.12\n")
+    assert curves(tmp_path / "M.CSV")[0].get_title() == "M: return"
 
 
 def test_a_long_run_draws_plain_lines(tmp_path):
