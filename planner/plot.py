@@ -59,6 +59,10 @@ def footprint(state: np.ndarray) -> np.ndarray:
     return half @ rotation.T + [x, y]
 
 
+#: The most ego snapshots ``plot_plan`` draws (one per time step of a 2000-step path; 10**10 asked for 74.5 GiB).
+MAX_SNAPSHOTS = 2000
+
+
 def plot_plan(
     scenario: Scenario, result: PlanResult, ax: Axes | None = None, n_snapshots: int = 5, window: float = 30.0,
     label: str = "",
@@ -78,8 +82,8 @@ def plot_plan(
     if not np.array_equal(result.path[0], scenario.start):
         raise ValueError(f"plot_plan: the result's path starts at {result.path[0].tolist()}, not at the scenario's "
                          f"start {scenario.start.tolist()}: it was planned on another scenario")
-    if not (is_int(n_snapshots) and n_snapshots >= 0):
-        raise ValueError(f"plot_plan n_snapshots must be an integer >= 0, got {n_snapshots!r}")
+    if not (is_int(n_snapshots) and 0 <= n_snapshots <= MAX_SNAPSHOTS):
+        raise ValueError(f"plot_plan n_snapshots must be an integer in [0, {MAX_SNAPSHOTS}], got {n_snapshots!r}")
     if not (is_finite_real(window) and window > 0):
         raise ValueError(f"plot_plan window must be a finite number of metres > 0, got {window!r}")
     if not isinstance(label, str):

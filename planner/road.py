@@ -58,6 +58,11 @@ def line_margin(heading: float | np.ndarray, lane_width: float) -> float | np.nd
     return 0.5 * lane_width - half
 
 
+#: The most lanes a road may have: traffic fills every lane (10**6 lanes took 38 s and 1 GB for one scenario,
+#: 10**7 grew without end).
+MAX_LANES = 1000
+
+
 @dataclass(frozen=True)
 class Road:
     """A straight road of ``n_lanes`` lanes of ``lane_width`` metres each."""
@@ -67,8 +72,8 @@ class Road:
 
     def __post_init__(self) -> None:
         check_fields(self)
-        if self.n_lanes < 1:
-            raise ValueError(f"n_lanes must be >= 1, got {self.n_lanes}")
+        if not 1 <= self.n_lanes <= MAX_LANES:
+            raise ValueError(f"n_lanes must be in [1, {MAX_LANES}], got {self.n_lanes}")
         if not self.lane_width > 0:
             raise ValueError(f"lane_width must be > 0, got {self.lane_width}")
         if not math.isfinite(self.width):  # off_road would then take +inf for a place on the road

@@ -9,6 +9,7 @@ episode starts in collision.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,8 +49,9 @@ class TrafficConfig:
         if not n_slots <= MAX_SLOTS:  # inf too: a window wider than a float can hold
             raise ValueError(f"slot_spacing={self.slot_spacing!r} over window={self.window!r} gives {n_slots:.3g} slots "
                              f"per lane, more than MAX_SLOTS = {MAX_SLOTS}: widen slot_spacing or narrow the window")
-        if not self.offset_range[0] <= self.offset_range[1]:
-            raise ValueError(f"offset_range must be (low, high), got {self.offset_range}")
+        if not 0 <= self.offset_range[1] - self.offset_range[0] < math.inf:  # numpy cannot draw from a wider one
+            raise ValueError(f"offset_range must be (low, high) with low <= high and a finite width, "
+                             f"got {self.offset_range}")
         if not vehicle.MIN_SPEED <= self.speed <= vehicle.MAX_SPEED:
             raise ValueError(f"speed must be in [0, 40] m/s, got {self.speed}")
         if not self.clear_behind >= 0 or not self.clear_ahead >= 0:

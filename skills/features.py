@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from planner.fields import check_fields
+from planner.fields import WrongTypeError, check_fields
 
 
 @dataclass(frozen=True)
@@ -105,6 +105,8 @@ def parse_names(spec: str | list[str] | tuple[str, ...]) -> list[str]:
     An empty name (``"speed,,lane"``, ``"speed,"``) is refused: most likely a name left
     out, which would otherwise select fewer features without a word.
     """
+    if not isinstance(spec, (str, list, tuple)):  # a number would end in "'int' object is not iterable"
+        raise WrongTypeError(f"a feature selection must be names, as a string or a list, got a {type(spec).__name__}")
     names = [n.strip() for n in spec.split(",")] if isinstance(spec, str) else [str(n).strip() for n in spec]
     if not any(names):
         raise ValueError("empty observation feature selection")

@@ -44,6 +44,8 @@ def test_unknown_or_empty_selection_raises_naming_it():
     with pytest.raises(ValueError, match="empty observation feature selection"):
         EGO_LAYOUT.select(" , ")
     assert parse_names(" speed , lane") == ["speed", "lane"]
+    with pytest.raises(TypeError, match="a feature selection must be names, as a string or a list, got a int"):
+        EGO_LAYOUT.select(3)  # was "'int' object is not iterable"
     for spec in ["speed,,lane", "speed, lane,", ["speed", " "]]:  # a name left out is not dropped silently
         with pytest.raises(ValueError, match="an empty feature name in"):
             EGO_LAYOUT.select(spec)

@@ -69,6 +69,7 @@ def test_geometry_is_batched_over_any_shape():
 
 
 @pytest.mark.parametrize("kwargs, field", [({"n_lanes": 0}, "n_lanes"), ({"lane_width": -1.0}, "lane_width"),
+                                           ({"n_lanes": 10**6}, r"n_lanes must be in \[1, 1000\], got 1000000"),
                                            ({"lane_width": 1e308}, r"n_lanes x lane_width must be a finite width, got 5 x 1e\+308")])
 def test_bad_road_settings_name_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):

@@ -648,8 +648,8 @@ def test_plot_refuses_a_result_of_another_scenario_and_bad_settings():
         plot_plan(scenario, None)
     with pytest.raises(ValueError, match="plot_plan ax must be a matplotlib.axes._axes.Axes, got a str"):
         plot_plan(scenario, result, "plan.png")  # a file name where the axes go
-    for bad in (-1, 2.0):
-        with pytest.raises(ValueError, match="n_snapshots must be an integer >= 0"):
+    for bad in (-1, 2.0, 10**10):  # 10**10 asked numpy for 74.5 GiB
+        with pytest.raises(ValueError, match=r"n_snapshots must be an integer in \[0, 2000\]"):
             plot_plan(scenario, result, n_snapshots=bad)
     for bad in (-5.0, 0.0, float("nan"), float("inf")):  # -5 drew an inverted x axis and no traffic
         with pytest.raises(ValueError, match="window must be a finite number of metres > 0"):

@@ -138,6 +138,7 @@ def test_bad_states_raise_value_error():
         ({"window": (10.0, -10.0)}, "window"),
         ({"p_occupied": 1.5}, "p_occupied"),
         ({"offset_range": (25.0, 1.0)}, "offset_range"),
+        ({"offset_range": (-1e308, 1e308)}, "offset_range .* a finite width"),  # was numpy's OverflowError
         ({"speed": 50.0}, "speed"),
     ],
 )
