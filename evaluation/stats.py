@@ -10,9 +10,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import stats
+from scipy import special, stats
 
-from planner.fields import is_finite_real, is_int
+from planner.fields import is_finite_real, is_int, seeded_generator
 
 #: resamples of every bootstrap interval; its seed is fixed so that tables are reproducible
 BOOTSTRAP_RESAMPLES = 4999
@@ -29,9 +29,12 @@ def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[f
     if not 0 <= successes <= trials:
         raise ValueError(f"successes must be in [0, {trials}], got {successes}")
     p = successes / trials
-    denom = 1.0 + z**2 / trials
-    centre = (p + z**2 / (2 * trials)) / denom
-    half = z * math.sqrt(p * (1 - p) / trials + z**2 / (4 * trials**2)) / denom
+    # With t = z**2 / trials, the interval is centre +- half for centre = (p + t / 2) / (1 + t) and
+    # half = sqrt(t p (1 - p) + t**2 / 4) / (1 + t): written in a = t / (1 + t) and 1 - a, from log t,
+    # so that neither a large z nor a large trials overflows (z = 1e200 was an OverflowError)
+    a = float(special.expit(2 * math.log(z) - math.log(trials)))
+    centre = (1 - a) * p + a / 2
+    half = math.sqrt(a * ((1 - a) * p * (1 - p) + a / 4))
     # At 0 and 100 % the bound is the rate itself; rounding put it an ulp inside (44 of 44: high 0.9999999999999999)
     low = 0.0 if successes == 0 else max(0.0, centre - half)
     high = 1.0 if successes == trials else min(1.0, centre + half)
@@ -45,6 +48,7 @@ def mean_interval(values: np.ndarray | list[float], seed: int = 0) -> list[float
     Samples per episode are heavy-tailed (a few episodes take hundreds), so the
     interval is bootstrapped rather than taken from a normal approximation.
     """
+    rng = seeded_generator(seed, "seed")  # first: refused whatever the values (-1 got numpy's unnamed message)
     x = np.asarray(values, dtype=float)
     if x.ndim != 1 or not np.isfinite(x).all():
         raise ValueError(f"values must be a 1-D array of finite numbers, got shape {x.shape}")
@@ -52,10 +56,15 @@ def mean_interval(values: np.ndarray | list[float], seed: int = 0) -> list[float
         return None
     if np.all(x == x[0]):  # no spread: the bootstrap is degenerate, the interval is the point
         return [float(x[0]), float(x[0])]
+    # The interval scales with the values, so it is taken of them scaled by a power of two (exactly) to at most 1
+    # in size: there BCa's sums of squares and cubes neither overflow ([1e200, -1e200, 1e200] gave [nan, nan])
+    # nor underflow (distinct values differ by at least 2**-54 of the largest; [1e-160, 2e-160] gave NaN too)
+    exponent = math.frexp(np.abs(x).max())[1]
     # batch bounds the resample matrix (batch x n) for runs of many episodes
-    res = stats.bootstrap((x,), np.mean, n_resamples=BOOTSTRAP_RESAMPLES, batch=500, method="BCa",
-                          rng=np.random.default_rng(seed))
-    return [float(res.confidence_interval.low), float(res.confidence_interval.high)]
+    res = stats.bootstrap((np.ldexp(x, -exponent),), np.mean, n_resamples=BOOTSTRAP_RESAMPLES, batch=500,
+                          method="BCa", rng=rng)
+    return [float(np.ldexp(res.confidence_interval.low, exponent)),
+            float(np.ldexp(res.confidence_interval.high, exponent))]
 
 
 def paired_comparison(a: list[dict], b: list[dict]) -> dict:

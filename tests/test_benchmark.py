@@ -186,6 +186,19 @@ def test_wilson_interval_refuses_counts_that_are_not_integers_and_a_bad_z(args, 
     assert wilson_interval(np.int64(1), np.int64(3)) == wilson_interval(1, 3)
 
 
+def test_wilson_interval_neither_overflows_for_a_large_z_nor_for_many_trials():
+    assert wilson_interval(5, 10, z=1e200) == (0.0, 1.0)  # was an OverflowError; the limit of z -> inf
+    assert wilson_interval(5, 10**200, z=1e100) == pytest.approx((0.0, 0.5))  # z**2 / trials = 1, a rate near 0
+    assert wilson_interval(10**400 // 2, 10**400) == pytest.approx((0.5, 0.5))  # "int too large to convert to float"
+
+
+@pytest.mark.parametrize("seed", [-1, 1.5, "0"])
+def test_mean_interval_refuses_a_bad_seed_by_name(seed):
+    for values in ([1.0, 2.0, 3.0], [1.0]):  # with too few values for an interval too
+        with pytest.raises(ValueError, match=f"seed must be .*integer seeds >= 0.*, got {re.escape(repr(seed))}"):
+            mean_interval(values, seed=seed)
+
+
 def test_mean_interval_covers_the_mean_and_refuses_bad_values():
     x = np.random.default_rng(3).exponential(40.0, 400)  # heavy-tailed, like samples per episode
     low, high = mean_interval(x)

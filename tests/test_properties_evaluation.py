@@ -74,8 +74,9 @@ def test_the_wilson_interval_holds_the_rate_is_symmetric_monotone_and_narrows_wi
     assert (high - low) / k < more_high - more_low < high - low
 
 
-#: samples per solved episode: small whole numbers with ties (as the benchmark's), or reals to 1e-3 (spreads
-#: of 1e-150 and less make scipy's BCa acceleration 0 / 0, a NaN interval: no benchmark figure is so close)
+#: samples per solved episode: small whole numbers with ties (as the benchmark's), or reals to 1e-3 (a spread
+#: as small as the values' rounding, 1e6 and the next float, makes scipy's BCa acceleration 0 / 0, a NaN
+#: interval: no benchmark figure is so close)
 sample_lists = st.one_of(st.lists(st.integers(1, 2000).map(float), max_size=40),
                          st.lists(st.integers(-10**9, 10**9).map(lambda k: k / 1000), max_size=40))
 
@@ -97,6 +98,15 @@ def test_the_bootstrap_interval_holds_the_mean_within_the_values_and_is_fixed_by
     if np.all(x == x[0]):
         assert interval == [x[0], x[0]]
     assert mean_interval(values, seed) == interval
+
+
+@STATS
+@given(values=sample_lists.filter(lambda v: len(v) > 1), exponent=st.integers(-1000, 1000))
+def test_the_bootstrap_interval_scales_with_the_values_at_any_size(values, exponent):
+    """The interval of the values times a power of two (exact: the values are at most 1e6 and at least 1e-3
+    in size) is theirs times it, however large or small they become: at hundreds of powers of ten BCa's sums
+    of cubes overflowed or underflowed ([1e200, -1e200, 1e200] gave [nan, nan], [1e-160, 2e-160] too)."""
+    assert mean_interval(np.ldexp(values, exponent)) == list(np.ldexp(mean_interval(values), exponent))
 
 
 #: one episode of two sets: (a solved, a's samples, b solved, b's samples)
