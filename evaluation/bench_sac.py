@@ -44,13 +44,14 @@ from planner.fields import positive_int, reader_may_stop, thread_count
 from skills.diayn import DIAYN
 from skills.presets import get_preset
 
+PRESET = "highway_prior"  #: the skill preset whose learner and highway both benchmarks build
 HIDDEN = (300, 300)
 BATCH = 256
 PREFILL = 10_000
 
 
 def make_ours(seed: int = 0, fused_adam: bool = False) -> DIAYN:
-    preset = get_preset("highway_prior")
+    preset = get_preset(PRESET)
     diayn = DIAYN(preset.make_env(), preset.diayn, replace(preset.sac, fused_adam=fused_adam), seed=seed)
     assert preset.sac.hidden == HIDDEN and preset.sac.batch_size == BATCH
     diayn.collect(PREFILL)  # random actions (before learning_starts)
@@ -126,7 +127,7 @@ def make_sb3(obs_dim: int, seed: int = 0, env: gym.Env | None = None) -> Any:
 
 def loop_runners(updates: int) -> dict:
     """Whole training loops at one update per environment step (see the module docstring)."""
-    preset = get_preset("highway_prior")
+    preset = get_preset(PRESET)
     cfg = replace(preset.diayn, steps_per_iteration=updates, updates_per_iteration=updates, learning_starts=0)
     ours = DIAYN(preset.make_env(), cfg, preset.sac, seed=0)
     ours.collect(PREFILL)
@@ -180,6 +181,10 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     if args.loop and args.variants:
         parser.error("--variants times the update alone; it does not combine with --loop")
+    num_envs = get_preset(PRESET).diayn.num_envs
+    if args.loop and args.updates % num_envs:  # DIAYN.iterate steps all its environments together
+        parser.error(f"--loop needs --updates a multiple of {num_envs} (the highway environments stepped together), "
+                     f"got {args.updates}")
     require_bench_extra(parser, "stable_baselines3")
     torch.set_num_threads(args.threads)
 

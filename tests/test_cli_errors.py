@@ -77,6 +77,13 @@ def test_bench_sac_refuses_thread_counts_outside_1_to_1024(capsys):
         assert f"argument --threads: must be an integer in [1, 1024], got '{threads}'" in line
 
 
+def test_bench_sac_loop_refuses_updates_its_environments_cannot_share_before_any_set_up(capsys, monkeypatch):
+    """Was a ValueError traceback from DIAYNConfig, after the bench extra's import."""
+    monkeypatch.setitem(sys.modules, "stable_baselines3", None)  # the check comes before the extra is needed
+    line = usage_error(bench_sac.main, ["--loop", "--updates", "15", "--repeats", "1"], "skillplan-bench-sac", capsys)
+    assert "--loop needs --updates a multiple of 10 (the highway environments stepped together), got 15" in line
+
+
 def test_demo_refuses_a_negative_seed_by_name(tmp_path, capsys):
     line = usage_error(demo.main, ["--seed", "-1", "--out", str(tmp_path / "d.png")], "skillplan-demo", capsys)
     assert "argument --seed: must be an integer >= 0" in line
