@@ -20,7 +20,16 @@ import gymnasium as gym
 import numpy as np
 
 import skills  # noqa: F401  (registers the skillplan environments)
-from planner.fields import non_negative_int, positive_int, reader_may_stop
+from planner.fields import int_between, non_negative_int, positive_int, reader_may_stop
+
+#: highway-env's highways, the peers ``HIGHWAY_ENV_CONFIG`` configures (its other ids, and ids not its own,
+#: take other configs or none: CartPole-v1 was a TypeError traceback, skillplan/Highway-v0 a ValueError)
+PEERS = ("highway-fast-v0", "highway-v0")
+#: The most environments in our vector env: 100000 take about 1.6 GB (10**8 was a MemoryError traceback).
+MAX_NUM_ENVS = 100_000
+#: Actions drawn at a time, ahead of the steps they are timed for: their memory does not grow with the steps
+#: (drawn for all 10**10 steps of 64 environments at once, they would have taken 9.3 TiB).
+ACTION_CHUNK = 1 << 20
 
 HIGHWAY_ENV_CONFIG = {
     "lanes_count": 5,
@@ -50,11 +59,14 @@ def ours_steps_per_second(num_envs: int, n_steps: int, seed: int) -> float:
     envs = gym.make_vec("skillplan/HighwayTraffic-v0", num_envs=num_envs)
     envs.reset(seed=seed)
     rng = np.random.default_rng(seed)
-    actions = rng.uniform(-1.0, 1.0, (n_steps, num_envs, 2)).astype(np.float32)
-    start = time.perf_counter()
-    for t in range(n_steps):
-        envs.step(actions[t])
-    elapsed = time.perf_counter() - start
+    chunk_steps = max(1, ACTION_CHUNK // num_envs)
+    elapsed = 0.0
+    for first in range(0, n_steps, chunk_steps):
+        actions = rng.uniform(-1.0, 1.0, (min(chunk_steps, n_steps - first), num_envs, 2)).astype(np.float32)
+        start = time.perf_counter()  # the steps alone are timed, not the drawing
+        for step_actions in actions:
+            envs.step(step_actions)
+        elapsed += time.perf_counter() - start
     envs.close()
     return n_steps * num_envs / elapsed
 
@@ -79,16 +91,15 @@ def highway_env_steps_per_second(env_id: str, n_steps: int, seed: int) -> float:
 @reader_may_stop()
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="skillplan-bench-env", description=__doc__.splitlines()[0])
-    parser.add_argument("--num-envs", type=positive_int, default=64, help="environments in our vector env")
+    parser.add_argument("--num-envs", type=int_between(1, MAX_NUM_ENVS), default=64,
+                        help=f"environments in our vector env (at most {MAX_NUM_ENVS})")
     parser.add_argument("--steps", type=positive_int, default=500, help="vector steps per repeat (ours)")
     parser.add_argument("--peer-steps", type=positive_int, default=200, help="steps per repeat (highway-env)")
-    parser.add_argument("--peer", default="highway-fast-v0", help="highway-env id: highway-v0 or highway-fast-v0")
+    parser.add_argument("--peer", choices=PEERS, default=PEERS[0], help="highway-env id")
     parser.add_argument("--repeats", type=positive_int, default=5)
     parser.add_argument("--seed", type=non_negative_int, default=0)
     args = parser.parse_args(argv)
-    require_bench_extra(parser, "highway_env")  # importing it registers its ids
-    if args.peer not in gym.registry:
-        parser.error(f"--peer {args.peer!r} is not a registered highway-env id (try highway-fast-v0 or highway-v0)")
+    require_bench_extra(parser, "highway_env")
 
     ours, peer = [], []
     for r in range(args.repeats):  # interleaved, so both see the same machine load

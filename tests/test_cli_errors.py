@@ -5,6 +5,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from evaluation import bench_env, bench_primitives, bench_sac
@@ -64,11 +65,63 @@ def test_benchmarks_without_their_peer_give_the_install_hint(main, prog, module,
 
 @pytest.mark.parametrize("main, prog, argv", [
     (bench_env.main, "skillplan-bench-env", ["--repeats", "0"]),
-    (bench_env.main, "skillplan-bench-env", ["--num-envs", "0"]),
+    (bench_env.main, "skillplan-bench-env", ["--steps", "0"]),
     (bench_sac.main, "skillplan-bench-sac", ["--updates", "0"]),
 ])
 def test_benchmarks_refuse_counts_below_one(main, prog, argv, capsys):
     assert f"argument {argv[0]}: must be an integer >= 1" in usage_error(main, argv, prog, capsys)
+
+
+@pytest.mark.parametrize("num_envs", ["0", "100001", str(10**8)])  # 10**8 was a MemoryError traceback
+def test_bench_env_refuses_environment_counts_outside_1_to_100000(num_envs, capsys):
+    line = usage_error(bench_env.main, ["--num-envs", num_envs, "--steps", "1", "--repeats", "1"],
+                       "skillplan-bench-env", capsys)
+    assert f"argument --num-envs: must be an integer in [1, 100000], got '{num_envs}'" in line
+
+
+@pytest.mark.parametrize("peer", ["CartPole-v1", "skillplan/Highway-v0", "merge-v0"])
+def test_bench_env_refuses_a_peer_that_is_not_a_highway_env_highway(peer, capsys):
+    """CartPole-v1 was a TypeError traceback (it takes no config), skillplan/Highway-v0 a ValueError one."""
+    line = usage_error(bench_env.main, ["--peer", peer], "skillplan-bench-env", capsys)
+    assert f"argument --peer: invalid choice: '{peer}'" in line and "highway-fast-v0" in line
+
+
+class _FakeVectorEnv:
+    """Records the actions it is stepped with; raises ``_Stopped`` at step ``stop_after + 1``."""
+
+    def __init__(self, stop_after: int | None = None) -> None:
+        self.actions: list = []
+        self.stop_after = stop_after
+
+    def reset(self, seed: int) -> None:
+        pass
+
+    def step(self, actions) -> None:
+        if len(self.actions) == self.stop_after:
+            raise _Stopped
+        self.actions.append(actions.copy())
+
+    def close(self) -> None:
+        pass
+
+
+class _Stopped(Exception):
+    pass
+
+
+def test_bench_env_draws_its_actions_a_chunk_at_a_time_as_one_stream(monkeypatch):
+    """All 10**10 steps' actions were drawn before the first step: numpy's 9.31 TiB ArrayMemoryError traceback."""
+    env = _FakeVectorEnv(stop_after=3)
+    monkeypatch.setattr(bench_env.gym, "make_vec", lambda env_id, num_envs: env)
+    with pytest.raises(_Stopped):
+        bench_env.ours_steps_per_second(64, 10**10, seed=0)
+    assert len(env.actions) == 3
+    env = _FakeVectorEnv()
+    monkeypatch.setattr(bench_env.gym, "make_vec", lambda env_id, num_envs: env)
+    monkeypatch.setattr(bench_env, "ACTION_CHUNK", 7)  # 2 steps of 3 environments a chunk
+    bench_env.ours_steps_per_second(3, 5, seed=4)
+    drawn_at_once = np.random.default_rng(4).uniform(-1.0, 1.0, (5, 3, 2)).astype(np.float32)
+    np.testing.assert_array_equal(env.actions, drawn_at_once)
 
 
 def test_bench_sac_refuses_thread_counts_outside_1_to_1024(capsys):
