@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from evaluation.primitive_sets import Entry, load_entry  # noqa: E402
-from evaluation.runner import BenchmarkResult  # noqa: E402
+from evaluation.runner import BenchmarkResult, _unique_name  # noqa: E402
 from evaluation.scenarios import plan_episode  # noqa: E402
 from planner.plot import plot_plan  # noqa: E402
 from planner.search import PlanConfig  # noqa: E402
@@ -65,13 +65,17 @@ def is_figure_file(name: str) -> bool:
 
 def save_figures(result: BenchmarkResult, out_dir: str | Path, entries: Sequence[Entry], config: PlanConfig) -> list[Path]:
     """Write ``summary.png`` and one ``example_<set>.png`` per primitive set into ``out_dir``
-    (characters of a set's name that a file name cannot hold, such as ``/``, become ``_``)."""
+    (characters of a set's name that a file name cannot hold, such as ``/``, become ``_``; names that then
+    agree, ``a b`` and ``a_b``, become ``example_a_b.png`` and ``example_a_b (2).png``, not one file)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / SUMMARY_FILE]
     plot_summary(result).savefig(paths[0], dpi=120)
+    stems: set[str] = set()
     for entry, record in zip(entries, result.results):
-        path = out_dir / (EXAMPLE_PREFIX + re.sub(r"[^\w.@+()-]+", "_", record["name"]) + ".png")
+        stem = _unique_name(EXAMPLE_PREFIX + re.sub(r"[^\w.@+()-]+", "_", record["name"]), stems)
+        stems.add(stem)
+        path = out_dir / (stem + ".png")
         plot_example(entry, result.config["seed"], config).savefig(path, dpi=120)
         paths.append(path)
     plt.close("all")
