@@ -19,6 +19,7 @@ import argparse
 import csv
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 from evaluation.primitive_sets import PrimitiveSpec, parse_min_dispersion
@@ -126,13 +127,10 @@ def _resolved(path: Path) -> Path:
 def check_output_file(option: str, path: Path) -> None:
     """Refuse file ``path`` of command-line ``option`` (``ValueError``) unless it can be written, leaving it
     and its folders as they were (a missing folder is created when the file is written)."""
-    def unwritable(error: Exception) -> ValueError:
-        return ValueError(f"{option} {path} cannot be written: {getattr(error, 'strerror', None) or error}")
-
     try:
         is_folder = path.is_dir()
     except OSError as error:  # e.g. a name too long: an OSError, which python -m evaluation.random_paths let through
-        raise unwritable(error) from None
+        raise ValueError(unwritable(option, path, error)) from None
     if is_folder:
         raise ValueError(f"{option} {path} is a directory; give a file path")
     created = _make_folder(option, path.parent)
@@ -140,16 +138,22 @@ def check_output_file(option: str, path: Path) -> None:
         try:
             target = path.resolve()  # where a symbolic link points: the file that will be written
         except (OSError, RuntimeError) as error:  # a symbolic link loop: RuntimeError in Python 3.11
-            raise unwritable(error) from None
+            raise ValueError(unwritable(option, path, error)) from None
         existed = target.exists()
         try:  # open it for appending, as writing it will, without changing what it holds
             target.open("a").close()
         except OSError as error:
-            raise unwritable(error) from None
+            raise ValueError(unwritable(option, path, error)) from None
         if not existed:
             target.unlink()
     finally:
         _remove_folders(created)
+
+
+def unwritable(option: str, path: Path, error: Exception) -> str:
+    """Why ``path`` of command-line ``option`` cannot be written, in the words of ``error``: one message
+    whether the check before the run finds it or the write after it (a full disk)."""
+    return f"{option} {path} cannot be written: {getattr(error, 'strerror', None) or error}"
 
 
 def _make_folder(option: str, folder: Path) -> list[Path]:
@@ -173,27 +177,52 @@ def _remove_folders(folders: list[Path]) -> None:
             folder.rmdir()
 
 
-def write_outputs(result: BenchmarkResult, tables: str, args: argparse.Namespace,
-                  specs: list[PrimitiveSpec], config: PlanConfig) -> list[Path]:
-    """Write the ``--json``, ``--markdown``, ``--csv`` and ``--plots`` outputs; return the figures written."""
-    for path in (args.json, args.markdown, args.csv):
-        if path:
-            path.parent.mkdir(parents=True, exist_ok=True)  # checked before the run, created only now
-    if args.json:
-        args.json.write_text(json.dumps(result.to_json(), indent=2) + "\n")
-    if args.markdown:
-        args.markdown.write_text(tables + "\n")
-    if args.csv:
-        with args.csv.open("w", newline="") as f:
-            rows = [{"primitive_set": name, **r} for name, records in result.episodes.items() for r in records]
-            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
-    if not args.plots:
-        return []
-    from evaluation.figures import save_figures
+def write_output(option: str, path: Path, write: Callable[[Path], object]) -> str | None:
+    """``write(path)``, the output of command-line ``option``, once its folder (checked before the run) is
+    created; None, or why it could not be written (``unwritable``), so that a full disk costs neither a
+    traceback nor the outputs and results still to come."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write(path)
+    except OSError as error:
+        return unwritable(option, path, error)
+    return None
 
-    return save_figures(result, args.plots, specs, config)
+
+def report_unwritten(prog: str, errors: list[str]) -> int:
+    """Print each of ``errors``, the outputs that could not be written, as one ``prog: error:`` line on
+    stderr; return the exit status: 1 if there are any (the run itself was fine), else 0."""
+    for error in errors:
+        print(f"{prog}: error: {error}", file=sys.stderr)
+    return 1 if errors else 0
+
+
+def _write_csv(path: Path, result: BenchmarkResult) -> None:
+    """One row per episode and primitive set."""
+    with path.open("w", newline="") as f:
+        rows = [{"primitive_set": name, **r} for name, records in result.episodes.items() for r in records]
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def write_outputs(result: BenchmarkResult, tables: str, args: argparse.Namespace,
+                  specs: list[PrimitiveSpec], config: PlanConfig) -> tuple[list[Path], list[str]]:
+    """Write the ``--json``, ``--markdown``, ``--csv`` and ``--plots`` outputs, each whether or not the others
+    could be; return the figures written and why each output that could not be written was not."""
+    figures: list[Path] = []
+    outputs: list[tuple[str, Path | None, Callable[[Path], object]]] = [
+        ("--json", args.json, lambda path: path.write_text(json.dumps(result.to_json(), indent=2) + "\n")),
+        ("--markdown", args.markdown, lambda path: path.write_text(tables + "\n")),
+        ("--csv", args.csv, lambda path: _write_csv(path, result)),
+    ]
+    if args.plots is not None:  # matplotlib is imported only for figures
+        from evaluation.figures import save_figures
+
+        outputs.append(("--plots", args.plots,
+                        lambda folder: figures.extend(save_figures(result, folder, specs, config))))
+    errors = [write_output(option, path, write) for option, path, write in outputs if path is not None]
+    return figures, [error for error in errors if error is not None]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -209,9 +238,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"plan-bench: error: {err}", file=sys.stderr)
         return 2
     tables = format_tables(result.results, result.config, result.comparisons)
-    figures = write_outputs(result, tables, args, specs, config)  # first: a closed stdout cannot lose them
+    figures, errors = write_outputs(result, tables, args, specs, config)  # first: a closed stdout cannot lose them
     print_lines([tables, *(f"wrote {path}" for path in figures)])  # `plan-bench | head`: no traceback
-    return 0
+    return report_unwritten("plan-bench", errors)
 
 
 if __name__ == "__main__":

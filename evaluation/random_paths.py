@@ -16,14 +16,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 import numpy as np
 
 from baselines import mindisp
-from evaluation.cli import check_output_file
+from evaluation.cli import check_output_file, report_unwritten, write_output
 from evaluation.primitive_sets import PrimitiveSpec
 from evaluation.runner import BenchmarkResult, check_run_settings, run_benchmark
-from planner.fields import int_between, path_option, positive_int, reader_may_stop
+from planner.fields import int_between, path_option, positive_int, print_lines
 from planner.primitives import OpenLoopPrimitives
 from planner.road import ROAD
 
@@ -67,8 +68,22 @@ def summary(report: BenchmarkResult, dispersions: dict[str, float]) -> dict:
             "comparisons": [c for c in report.comparisons if c["a"] == reference]}
 
 
-@reader_may_stop()
-def main(argv: list[str] | None = None) -> None:
+def table_lines(result: dict) -> list[str]:
+    """The printed table of ``summary``'s ``result``: per set its dispersion, success and samples, then the
+    random sets' range of success."""
+    width = max(len(row["name"]) for row in result["sets"])
+    lines = [f"{'set':>{width}}  {'dispersion':>10}  {'success':>8}  {'samples':>8}"]
+    for row in result["sets"]:
+        samples = "-" if row["avg_samples"] is None else f"{row['avg_samples']:8.1f}"
+        lines.append(f"{row['name']:>{width}}  {row['dispersion_m']:8.2f} m  {100 * row['success_rate']:7.1f}%  "
+                     f"{samples:>8}")
+    rates = [row["success_rate"] for row in result["sets"] if row["name"].startswith("random-")]
+    lines.append(f"random sets: success {100 * min(rates):.1f}-{100 * max(rates):.1f} % "
+                 f"(median {100 * np.median(rates):.1f})")
+    return lines
+
+
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m evaluation.random_paths", description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=positive_int, default=10, help="paths per set (a shipped min-dispersion size)")
     parser.add_argument("--draws", type=int_between(1, MAX_DRAWS), default=10,
@@ -99,17 +114,11 @@ def main(argv: list[str] | None = None) -> None:
     report = run_benchmark([PrimitiveSpec("min-dispersion", str(args.n)), *sets], episodes=args.episodes,
                            workers=args.workers, progress=False)
     result = summary(report, dispersions)
-    width = max(len(row["name"]) for row in result["sets"])
-    print(f"{'set':>{width}}  {'dispersion':>10}  {'success':>8}  {'samples':>8}")
-    for row in result["sets"]:
-        samples = "-" if row["avg_samples"] is None else f"{row['avg_samples']:8.1f}"
-        print(f"{row['name']:>{width}}  {row['dispersion_m']:8.2f} m  {100 * row['success_rate']:7.1f}%  {samples:>8}")
-    rates = [row["success_rate"] for row in result["sets"] if row["name"].startswith("random-")]
-    print(f"random sets: success {100 * min(rates):.1f}-{100 * max(rates):.1f} % (median {100 * np.median(rates):.1f})")
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)  # checked before the run, created only now
-        args.json.write_text(json.dumps(result, indent=1) + "\n")
+    unwritten = None if args.json is None else write_output(  # first: a closed stdout cannot lose it
+        "--json", args.json, lambda path: path.write_text(json.dumps(result, indent=1) + "\n"))
+    print_lines(table_lines(result))  # `... | head`: no traceback
+    return report_unwritten(parser.prog, [] if unwritten is None else [unwritten])
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

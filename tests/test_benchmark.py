@@ -1,7 +1,9 @@
 """plan-bench: scenario derivation, worker-independence, JSON schema, CLI errors."""
 
 import csv
+import errno
 import json
+import os
 import re
 import subprocess
 import sys
@@ -591,6 +593,53 @@ def test_an_output_that_cannot_be_written_is_refused_before_the_run(capsys):
     assert main(["--min-dispersion", "10", "--episodes", "2", "--quiet", "--json", "/proc/skillplan.json"]) == 2
     captured = capsys.readouterr()
     assert "cannot be written" in captured.err and "Table 1" not in captured.out  # refused before any episode
+
+
+FULL_DEVICE = Path("/dev/full")  #: every write to it fails with ENOSPC, as on a full disk
+needs_full_device = pytest.mark.skipif(not FULL_DEVICE.exists(), reason="needs /dev/full (Linux)")
+NO_SPACE = os.strerror(errno.ENOSPC)
+
+
+@needs_full_device
+def test_outputs_that_fail_after_the_run_are_named_and_cost_neither_the_other_outputs_nor_the_tables(
+        tmp_path, capsys, monkeypatch):
+    """--json /dev/full was an OSError traceback after the run (status 1), and the tables and the outputs after
+    it were never written: now each failed output is one error line after the tables, and the status is 1."""
+    import evaluation.figures
+
+    def full_disk(*args: object) -> None:
+        raise OSError(errno.ENOSPC, NO_SPACE)
+
+    monkeypatch.setattr(evaluation.figures, "save_figures", full_disk)  # a second output that fails, the last
+    figures = tmp_path / "figs"
+    assert main(["--min-dispersion", "10", "--episodes", "2", "--quiet", "--json", str(FULL_DEVICE),
+                 "--csv", str(tmp_path / "e.csv"), "--markdown", str(tmp_path / "t.md"), "--plots", str(figures)]) == 1
+    captured = capsys.readouterr()
+    assert captured.err.splitlines() == [f"plan-bench: error: --json {FULL_DEVICE} cannot be written: {NO_SPACE}",
+                                         f"plan-bench: error: --plots {figures} cannot be written: {NO_SPACE}"]
+    assert "Table 1" in captured.out and captured.out == (tmp_path / "t.md").read_text()  # the tables, printed
+    assert len((tmp_path / "e.csv").read_text().splitlines()) == 3  # the header and both episodes
+
+
+@needs_full_device
+def test_random_path_study_prints_its_table_and_names_a_json_it_could_not_write(capsys):
+    from evaluation import random_paths
+
+    assert random_paths.main(["--draws", "1", "--episodes", "1", "--json", str(FULL_DEVICE)]) == 1  # was a traceback
+    captured = capsys.readouterr()
+    assert "random sets: success" in captured.out
+    assert captured.err == f"python -m evaluation.random_paths: error: --json {FULL_DEVICE} cannot be written: {NO_SPACE}\n"
+
+
+def test_random_path_study_writes_its_json_before_a_reader_that_stops_reading_can_end_it(tmp_path):
+    """The summary was written after the table: a reader gone (``... | head``) ended the study quietly without it."""
+    out = tmp_path / "r.json"
+    proc = subprocess.Popen([sys.executable, "-m", "evaluation.random_paths", "--draws", "1", "--episodes", "1",
+                             "--json", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader is gone before the table is printed (the imports alone take longer)
+    err = proc.communicate(timeout=300)[1].decode()
+    assert proc.returncode == 0 and "Traceback" not in err, err
+    assert json.loads(out.read_text())["sets"]
 
 
 def test_a_run_that_fails_before_writing_leaves_no_output_folders_behind(tmp_path, capsys):
