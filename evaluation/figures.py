@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from evaluation.primitive_sets import Entry, load_entry  # noqa: E402
-from evaluation.runner import BenchmarkResult, _unique_name  # noqa: E402
+from evaluation.runner import BenchmarkResult, unique_name  # noqa: E402
 from evaluation.scenarios import plan_episode  # noqa: E402
 from planner.plot import plot_plan  # noqa: E402
 from planner.search import PlanConfig  # noqa: E402
@@ -63,17 +63,28 @@ def is_figure_file(name: str) -> bool:
     return name == SUMMARY_FILE or (name.startswith(EXAMPLE_PREFIX) and name.endswith(".png"))
 
 
+class _CaseFolded(set):
+    """File stems taken, compared as a case-insensitive file system compares them."""
+
+    def add(self, stem: str) -> None:
+        super().add(stem.casefold())
+
+    def __contains__(self, stem: object) -> bool:
+        return isinstance(stem, str) and super().__contains__(stem.casefold())
+
+
 def save_figures(result: BenchmarkResult, out_dir: str | Path, entries: Sequence[Entry], config: PlanConfig) -> list[Path]:
     """Write ``summary.png`` and one ``example_<set>.png`` per primitive set into ``out_dir``
     (characters of a set's name that a file name cannot hold, such as ``/``, become ``_``; names that then
-    agree, ``a b`` and ``a_b``, become ``example_a_b.png`` and ``example_a_b (2).png``, not one file)."""
+    agree, ``a b`` and ``a_b`` (or ``A_B``, on a case-insensitive file system), become ``example_a_b.png`` and
+    ``example_a_b (2).png``, not one file)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / SUMMARY_FILE]
     plot_summary(result).savefig(paths[0], dpi=120)
-    stems: set[str] = set()
+    stems = _CaseFolded()  # 'A' and 'a' are one file on macOS and Windows
     for entry, record in zip(entries, result.results):
-        stem = _unique_name(EXAMPLE_PREFIX + re.sub(r"[^\w.@+()-]+", "_", record["name"]), stems)
+        stem = unique_name(EXAMPLE_PREFIX + re.sub(r"[^\w.@+()-]+", "_", record["name"]), stems)
         stems.add(stem)
         path = out_dir / (stem + ".png")
         plot_example(entry, result.config["seed"], config).savefig(path, dpi=120)

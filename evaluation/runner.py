@@ -228,7 +228,7 @@ def _shared_settings(episodes: int, seed: int, config: PlanConfig) -> dict:
             "dt": vehicle.DT}
 
 
-def _unique_name(name: str, taken: Container[str]) -> str:
+def unique_name(name: str, taken: Container[str]) -> str:
     """``name``, or ``"name (2)"``, ``"name (3)"``, ... if it is taken (two files both called skills.pt:
     their rows are kept apart)."""
     unique, k = name, 2
@@ -277,7 +277,7 @@ def run_benchmark(
         bar.close()
         # wall_s includes the warm-up plan, as the workers' start-up and warm-up count with workers > 1
         wall = time.perf_counter() - start + (warm if workers == 1 else 0.0)
-        name = _unique_name(primitives.name, out.episodes)
+        name = unique_name(primitives.name, out.episodes)
         out.results.append(summarise(name, entry, primitives.n_primitives, records, wall))
         out.episodes[name] = records
     names = list(out.episodes)

@@ -261,7 +261,8 @@ def reader_may_stop() -> Iterator[None]:
 
 
 def _stdout_reader_gone() -> bool:
-    """Whether stdout is a pipe whose reader has closed it (poll reports an error on its write end)."""
+    """Whether stdout is a pipe or socket whose reader has closed it: poll reports an error (a Linux pipe)
+    or a hang-up (a socket; a pipe on macOS and the BSDs) on its write end."""
     if not hasattr(select, "poll"):  # Windows: no poll on pipes; a broken pipe there is taken to be stdout's
         return True
     try:
@@ -270,7 +271,7 @@ def _stdout_reader_gone() -> bool:
         return False
     poller = select.poll()
     poller.register(fd, select.POLLOUT)
-    return any(events & select.POLLERR for _, events in poller.poll(0))
+    return any(events & (select.POLLERR | select.POLLHUP) for _, events in poller.poll(0))
 
 
 def print_lines(lines: Iterable[str]) -> None:

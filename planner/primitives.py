@@ -61,10 +61,15 @@ MAX_STEPS = 10_000
 MAX_PRIMITIVES = 10_000
 
 
+def check_count(name: str, value: object, most: int) -> None:
+    """Refuse ``value``, a count named ``name``, unless an integer in ``[1, most]``."""
+    if not is_int(value) or not 1 <= value <= most:
+        raise ValueError(f"{name} must be an integer in [1, {most}], got {value!r}")
+
+
 def check_steps(name: str, value: object) -> None:
     """Refuse ``value``, a count of control periods named ``name``, unless an integer in ``[1, MAX_STEPS]``."""
-    if not is_int(value) or not 1 <= value <= MAX_STEPS:
-        raise ValueError(f"{name} must be an integer in [1, {MAX_STEPS}], got {value!r}")
+    check_count(name, value, MAX_STEPS)
 
 
 def check_name(name: object) -> None:

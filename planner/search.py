@@ -31,9 +31,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner import collision, vehicle
-from planner.fields import check_fields, check_instance, is_bool, is_int
+from planner.fields import check_fields, check_instance, is_bool
 from planner.primitives import (
-    MAX_PRIMITIVES, MAX_STEPS, PRIMITIVE_SET_MEMBERS, PrimitiveSet, check_name, check_paths,
+    MAX_PRIMITIVES, MAX_STEPS, PRIMITIVE_SET_MEMBERS, PrimitiveSet, check_count, check_name, check_paths,
 )
 from planner.road import Road
 from planner.scenario import Scenario
@@ -144,9 +144,10 @@ def check_primitive_set(primitives: PrimitiveSet) -> None:
     name = primitives.name
     check_name(name)
     for attr, most in (("n_primitives", MAX_PRIMITIVES), ("n_steps", MAX_STEPS)):
-        value = getattr(primitives, attr)
-        if not (is_int(value) and 1 <= value <= most):
-            raise ValueError(f"primitive set {name!r} declares {attr}={value!r}, expected an integer in [1, {most}]")
+        try:
+            check_count(attr, getattr(primitives, attr), most)
+        except ValueError as exc:
+            raise ValueError(f"primitive set {name!r} declares a count it cannot have: {exc}") from None
     if not is_bool(primitives.adaptive):
         raise ValueError(f"primitive set {name!r} declares adaptive={primitives.adaptive!r}, expected True or False")
 

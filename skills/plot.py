@@ -88,7 +88,8 @@ def metrics_path(run: str | Path) -> Path:
 
 
 def read_metrics(run: str | Path, required: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
-    """A run's metrics CSV (``RUN_DIR/metrics.csv``, or the CSV file itself) as float columns (empty cells NaN).
+    """A run's metrics CSV (``RUN_DIR/metrics.csv``, or the CSV file itself) as float columns (empty cells NaN,
+    but for ``steps``, which skill-train always writes).
 
     ``ValueError`` names the file and its problem: not a metrics CSV (no skill-train column in its
     first line), no rows, a ``required`` column it lacks, a row of too few or too many cells before

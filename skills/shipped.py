@@ -22,7 +22,8 @@ def shipped_skill_names() -> list[str]:
 
 
 def resolve_skill_file(value: str | Path) -> Path:
-    """An existing path, or the shipped file of that name; ``FileNotFoundError`` otherwise."""
+    """An existing path, or the shipped file of that name; ``FileNotFoundError`` otherwise (``ValueError`` for an
+    empty path, ``WrongTypeError`` for one that is not a ``str`` or ``os.PathLike``)."""
     path, text = path_argument("skill file", value), str(value)
     if path.exists():
         return path

@@ -312,9 +312,12 @@ def run(
     ckpt_path, csv_path = out / RUN_CHECKPOINT, out / RUN_METRICS
 
     def save_checkpoint() -> None:
+        state = diayn.state_dict()
+        if where := _nonfinite(state, "diayn"):  # finite metrics, yet the last update of the iteration overflowed
+            raise TrainingDiverged(f"step {diayn.total_steps}: {where} holds NaN or infinite values")
         save_atomic({"format": TRAIN_FORMAT, "version": VERSION, "preset": preset.name, "seed": seed,
                      "settings": preset.settings(), "steps": steps, "export_every": export_every,
-                     "threads": torch.get_num_threads(), "diayn": diayn.state_dict()},
+                     "threads": torch.get_num_threads(), "diayn": state},
                     ckpt_path)
 
     bar = tqdm(total=steps, initial=min(diayn.total_steps, steps), unit="step", disable=not progress,
@@ -352,8 +355,8 @@ def run(
         raise OSError(f"{err}; training stopped at step {diayn.total_steps} of {steps}: "
                       f"{_how_to_go_on(saved_steps)}") from None
     except TrainingDiverged as err:  # resuming would diverge again: the settings must change
-        kept = "nothing was saved" if saved_steps is None else f"{ckpt_path} holds step {saved_steps}, before it"
-        raise TrainingDiverged(f"training diverged at {err}; {kept}; train again with other settings") from None
+        raise TrainingDiverged(f"training diverged at {err}; {ckpt_path} holds step {saved_steps}, before it; "
+                               "train again with other settings") from None
     finally:
         bar.close()  # before any message, which then gets a line of its own
     return skills

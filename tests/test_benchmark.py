@@ -487,10 +487,11 @@ def test_sets_whose_names_clean_up_to_one_file_name_get_a_figure_each(tmp_path):
     from evaluation.figures import is_figure_file, save_figures
     from planner.bench import lane_change_primitives
 
-    sets = [lane_change_primitives([0.0, 0.3, -0.3], name=name) for name in ("a b", "a_b", "a/b")]
+    sets = [lane_change_primitives([0.0, 0.3, -0.3], name=name) for name in ("a b", "a_b", "a/b", "A_B")]
     result = run_benchmark(sets, episodes=1)
     paths = save_figures(result, tmp_path, sets, PlanConfig())
-    assert [p.name for p in paths] == ["summary.png", "example_a_b.png", "example_a_b (2).png", "example_a_b (3).png"]
+    assert [p.name for p in paths] == ["summary.png", "example_a_b.png", "example_a_b (2).png", "example_a_b (3).png",
+                                       "example_A_B (4).png"]  # one file with example_a_b.png on macOS and Windows
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in paths)
     assert all(is_figure_file(p.name) for p in paths)  # check_outputs keeps the other outputs off them
 

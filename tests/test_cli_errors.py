@@ -175,3 +175,16 @@ def test_benchmarks_to_a_reader_that_stops_reading_end_quietly(argv, unbuffered)
     proc.stdout.close()  # the reader is gone before the first line (the imports alone take longer)
     err = proc.communicate(timeout=300)[1].decode()
     assert proc.returncode == 0 and "Traceback" not in err, err
+
+
+def test_a_command_writing_to_a_socket_whose_reader_has_gone_ends_quietly():
+    """A socket (journald's stdout, say) shows a gone reader as a hang-up, as pipes do on macOS, not as an error."""
+    import socket
+
+    ours, theirs = socket.socketpair()
+    theirs.close()  # the reader is gone before the first line
+    proc = subprocess.Popen([sys.executable, "-m", "baselines.mindisp", "show", "100"], stdout=ours,
+                            stderr=subprocess.PIPE)
+    ours.close()
+    err = proc.communicate(timeout=120)[1].decode()
+    assert proc.returncode == 0 and "Traceback" not in err, err

@@ -440,7 +440,7 @@ def test_torch_paths_are_planned_and_ones_that_need_grad_are_refused_by_name():
 def test_badly_typed_declarations_are_refused(attr, value):
     primitives = Counting(keep_left_right())
     setattr(primitives, attr, value)
-    with pytest.raises(ValueError, match=f"declares {attr}="):
+    with pytest.raises(ValueError, match=f"declares .*{attr}"):
         plan(Scenario.from_vehicles(np.zeros((0, 4)), start_state(0), goal_lane=2), primitives)
 
 
@@ -449,7 +449,9 @@ def test_declared_sizes_beyond_what_a_search_can_hold_are_refused_by_name(attr, 
     """A set declaring 10**9 primitives ended in numpy's unnamed 'Unable to allocate 82.0 GiB'."""
     primitives = Counting(keep_left_right())
     setattr(primitives, attr, value)
-    with pytest.raises(ValueError, match=rf"'{primitives.name}' declares {attr}={value}, expected an integer in \[1, "):
+    with pytest.raises(ValueError, match=rf"'{primitives.name}' declares a count it cannot have: {attr} must be an "
+                                         rf"integer in \[1, 10000\], "
+                                         rf"got {value}$"):
         plan(Scenario.from_vehicles(np.zeros((0, 4)), start_state(0), goal_lane=2), primitives,
              PlanConfig(budget=10, horizon=10**8))
 

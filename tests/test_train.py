@@ -870,3 +870,23 @@ def test_a_run_whose_numbers_overflow_stops_at_its_first_nan_iteration_and_keeps
     err = capsys.readouterr().err
     assert exit_info.value.code == 1 and "Traceback" not in err
     assert err.strip().splitlines()[-1].startswith("skill-train: error: training diverged at iteration 1 (step 400)")
+
+
+def test_a_run_whose_last_update_of_an_iteration_overflows_keeps_its_checkpoint_finite(tmp_path):
+    """The metrics of an iteration are its losses before each update, so the last update can leave NaN weights
+    behind finite metrics: the checkpoint is checked too, and the one before it is kept."""
+    preset = _tiny()
+    preset = replace(preset, diayn=replace(preset.diayn, updates_per_iteration=1))
+    diayn, steps, export_every = skills.train.set_up(preset, tmp_path, 1000, 0, False, 1, None)
+
+    def poison(metrics):  # the discriminator's next Adam step writes NaN into its weights
+        if metrics["iteration"] == 1:
+            for state in diayn.disc_optimizer.state.values():
+                state["exp_avg"].fill_(float("nan"))
+
+    with pytest.raises(skills.train.TrainingDiverged,
+                       match=r"training diverged at step 200: diayn\.discriminator\..* holds NaN or infinite values; "
+                             r".*checkpoint.pt holds step 100, before it"):
+        skills.train.run(diayn, preset, tmp_path, steps, checkpoint_every=1, progress=False, callback=poison)
+    saved = load_checked(tmp_path / "checkpoint.pt", TRAIN_FORMAT)
+    assert saved["diayn"]["total_steps"] == 100 and skills.train._nonfinite(saved["diayn"], "diayn") is None
