@@ -133,7 +133,8 @@ def pseudo_reward(
 
 
 class TrainingDiverged(ValueError):
-    """A training iteration whose metrics are not finite (``DIAYN.iterate``)."""
+    """Training whose numbers are no longer finite: an iteration's metrics (``DIAYN.iterate``) or the
+    learner's state when ``skill-train`` checkpoints it."""
 
 
 class DIAYN:
