@@ -24,8 +24,8 @@ Command lines. ``coerce_text(text, annotation)`` turns a command-line string int
 a value of a field's type (``"false"`` -> ``False``, ``"1e4"`` -> ``10000`` for an
 ``int``), so that command lines and configs share these rules; ``positive_int``
 and its kin are the ``argparse`` types of every command's counts (``path_option`` of its
-paths); ``reader_may_stop``
-ends a command quietly when its reader stops reading (``cmd | head``).
+paths); ``reader_may_stop`` ends a command quietly when its reader stops reading
+(``cmd | head``).
 
 Arguments. ``check_instance`` refuses an argument that must be one of the
 package's objects (a ``Road``) with ``WrongTypeError``, a ``TypeError`` that is
@@ -208,6 +208,10 @@ def int_between(minimum: int, maximum: int) -> Callable[[str], int]:
     return lambda text: _int_at_least(text, minimum, maximum)
 
 
+#: how ``path_option`` and ``path_argument`` refuse an empty path
+_EMPTY_PATH = "must be a path, got an empty string (which would mean the current folder)"
+
+
 def path_option(text: str) -> Path:
     """An ``argparse`` type: the path ``text``, refused (one usage line) when empty, as ``path_argument`` refuses
     it (an empty shell variable would otherwise write into the current folder)."""
@@ -342,8 +346,6 @@ def path_argument(name: str, value: object) -> Path:
         raise ValueError(f"{name} {_EMPTY_PATH}")
     return path
 
-
-_EMPTY_PATH = "must be a path, got an empty string (which would mean the current folder)"
 
 
 def file_in_the_way(folder: Path) -> Path | None:

@@ -35,7 +35,7 @@ from skills.envs import BatchVectorEnv
 from skills.features import parse_names
 from skills.mirror import MirroredActor
 from skills.priors import GaussianPrior, make_prior, prior_class
-from skills.sac import FLOAT32_MAX, SAC, ReplayBuffer, SACConfig, check_float32_settings, make_adam, mlp
+from skills.sac import SAC, ReplayBuffer, SACConfig, check_float32_settings, make_adam, mlp
 
 
 @dataclass(frozen=True)
@@ -89,8 +89,7 @@ class DIAYNConfig:
         if self.prior is not None:
             with _naming("prior"):
                 prior_class(self.prior)
-        if not 0 <= self.beta <= FLOAT32_MAX:
-            raise ValueError(f"beta must be >= 0 and at most {FLOAT32_MAX:.4g} (float32's largest), got {self.beta}")
+        check_float32_settings(self, ("beta",), zero=True)
         check_float32_settings(self, ("reward_scale", "disc_lr"))
         for name in ("num_envs", "steps_per_iteration"):
             if not getattr(self, name) > 0:

@@ -37,12 +37,14 @@ LOG_2 = math.log(2.0)
 FLOAT32_MAX = float(torch.finfo(torch.float32).max)
 
 
-def check_float32_settings(config: object, names: tuple[str, ...]) -> None:
-    """Refuse fields ``names`` of ``config`` unless each is > 0 and at most ``FLOAT32_MAX``."""
+def check_float32_settings(config: object, names: tuple[str, ...], zero: bool = False) -> None:
+    """Refuse fields ``names`` of ``config`` unless each is > 0 (>= 0 with ``zero``) and at most ``FLOAT32_MAX``."""
     for name in names:
         value = getattr(config, name)
-        if not 0 < value <= FLOAT32_MAX:
-            raise ValueError(f"{name} must be > 0 and at most {FLOAT32_MAX:.4g} (float32's largest), got {value}")
+        above_least = value >= 0 if zero else value > 0
+        if not (above_least and value <= FLOAT32_MAX):
+            raise ValueError(f"{name} must be {'>=' if zero else '>'} 0 and at most {FLOAT32_MAX:.4g} "
+                             f"(float32's largest), got {value}")
 
 
 @dataclass(frozen=True)
